@@ -1,0 +1,64 @@
+"""A phase oscillator with a diagonal (trot-like) gait prior, for residual actions.
+
+The policy's action in ``action_mode="cpg_residual"`` is added to these reference joint
+targets (rad); one extra action dimension scales the oscillator frequency. Diagonal pairs
+(right hind + left fore, left hind + right fore) are in phase, the pairs half a cycle apart,
+as in the lizard's footfall pattern (paper Fig. 5A). The prior only has to get a gait
+started: it is a smooth, hand-set shape, not fitted to the paper's kinematics.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from terrainrun.model import constants as C
+
+# limb -> phase offset (rad). RH leads; LF with it; LH and RF half a cycle later.
+LIMB_PHASE_OFFSET_RAD = {("hind", "R"): 0.0, ("fore", "L"): 0.0,
+                         ("hind", "L"): math.pi, ("fore", "R"): math.pi}
+
+# Amplitudes of the reference, rad.
+HIND_HIP_SWING_RAD = 0.55
+HIND_LIFT_RAD = 0.30          # hip abduction during swing (raises the foot)
+HIND_KNEE_PUSH_RAD = 0.45     # knee extension during stance
+HIND_KNEE_SWING_RAD = 0.45    # knee flexion during swing
+HIND_ANKLE_PUSH_RAD = -0.30   # plantarflexion at push-off
+FORE_SHOULDER_SWING_RAD = 0.45
+FORE_LIFT_RAD = 0.25
+FORE_ELBOW_SWING_RAD = 0.35
+
+
+def stance_phase(phase_rad: float, duty_factor: float) -> float:
+    """Map the oscillator phase to psi in [0, 2pi): psi in [0, pi) is stance, occupying the
+    first ``duty_factor`` of the cycle; [pi, 2pi) is swing."""
+    p = (phase_rad % (2 * math.pi)) / (2 * math.pi)
+    if p < duty_factor:
+        return math.pi * p / duty_factor
+    return math.pi + math.pi * (p - duty_factor) / (1.0 - duty_factor)
+
+
+def reference_targets(phase_rad: float, duty_factor: float = 0.45) -> dict[str, float]:
+    """Reference target angle (rad) for every actuated joint name (``"knee_R"`` ...)."""
+    out: dict[str, float] = {}
+    for (limb, side), offset in LIMB_PHASE_OFFSET_RAD.items():
+        psi = stance_phase(phase_rad + offset, duty_factor)
+        s = math.sin(psi)
+        stance_push = max(0.0, s)      # > 0 in stance
+        swing = max(0.0, -s)           # > 0 in swing
+        hip = math.cos(psi)            # +1 protracted at touchdown, -1 retracted at takeoff
+        if limb == "hind":
+            out[C.joint("hip_flex", side)] = HIND_HIP_SWING_RAD * hip
+            out[C.joint("hip_add", side)] = -HIND_LIFT_RAD * swing
+            out[C.joint("knee", side)] = HIND_KNEE_PUSH_RAD * stance_push * (psi / math.pi) - HIND_KNEE_SWING_RAD * swing
+            out[C.joint("ankle", side)] = HIND_ANKLE_PUSH_RAD * stance_push * (psi / math.pi)
+        else:
+            out[C.joint("shoulder_flex", side)] = FORE_SHOULDER_SWING_RAD * hip
+            out[C.joint("shoulder_add", side)] = -FORE_LIFT_RAD * swing
+            out[C.joint("elbow", side)] = -FORE_ELBOW_SWING_RAD * swing
+    return out
+
+
+def reference_vector(phase_rad: float, actuator_joints: list[str], duty_factor: float = 0.45) -> np.ndarray:
+    ref = reference_targets(phase_rad, duty_factor)
+    return np.array([ref[j] for j in actuator_joints])

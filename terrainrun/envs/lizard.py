@@ -1,0 +1,381 @@
+"""The zebra-tailed lizard running environment (solid or granular terrain)."""
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import EzPickle
+
+from terrainrun.config import (ConfigError, Setting, boolean, check_settings, non_negative, one_of,
+                               open_unit, positive, positive_int)
+from terrainrun.envs import cpg
+from terrainrun.envs import rewards as R
+from terrainrun.model import constants as C
+from terrainrun.model.morphology import Morphology, MorphologyError, sample_morphology
+from terrainrun.sim import GranularParams, LizardSim, standing_qpos
+
+ENV_SCHEMA: dict[str, Setting] = {
+    "terrain": one_of("solid", "granular"),
+    "alpha": positive(),
+    "granular_horizontal": boolean(),
+    "morphology": Setting((Morphology, dict, type(None)), "a Morphology, a mapping of Morphology fields, or None"),
+    "randomize_morphology": boolean(),
+    "morphology_clip_sd": positive(),
+    "timestep_s": Setting((int, float), "a number in (0, 0.002] s", lambda v: 0 < v <= 0.002),
+    "frame_skip": positive_int(),
+    "action_mode": one_of("cpg_residual", "direct"),
+    "cpg_frequency_Hz": positive(),
+    "cpg_frequency_range": Setting((int, float), "a number in [0, 1)", lambda v: 0 <= v < 1),
+    "cpg_duty_factor": open_unit(),
+    "residual_scale": positive(),
+    "reward_mode": one_of(*R.REWARD_MODES),
+    "forward_reward_weight": non_negative(),
+    "work_cost_weight": non_negative(),
+    "lateral_cost_weight": non_negative(),
+    "action_cost_weight": non_negative(),
+    "alive_reward": non_negative(),
+    "target_speed_m_per_s": positive(),
+    "init_forward_speed_m_per_s": non_negative(),
+    "reset_noise_scale": non_negative(),
+    "flip_cos_threshold": Setting((int, float), "a number in [-1, 1)", lambda v: -1 <= v < 1),
+    "max_joint_speed_rad_per_s": positive(),
+    "render_mode": Setting((str, type(None)), "None, 'rgb_array' or 'depth_array'",
+                           lambda v: v in (None, "rgb_array", "depth_array")),
+    "width": positive_int(),
+    "height": positive_int(),
+    "camera_name": Setting(str, "a camera name of the model ('side')", lambda v: v == "side"),
+}
+
+
+class LizardEnv(gym.Env, EzPickle):
+    r"""
+    ## Description
+    An 11 g zebra-tailed lizard (*Callisaurus draconoides*; Li, Hsieh & Goldman 2012, J. Exp.
+    Biol.) built from Table 1 of the paper runs on a rigid high-traction board (``terrain="solid"``)
+    or on a 12 cm bed of loosely packed glass beads (``terrain="granular"``). The hind limbs carry
+    the paper's strut-spring foot: an elastic tendon (k = 4.4e3 N/m, stretch only, resilience 0.44)
+    whose stretch is sum_i r_i dtheta_i over the knee, ankle, MP and PP joints. On granular terrain
+    the paper's penetration law F_z = alpha |z| A (penetration only) with a resistive-force-theory
+    horizontal component acts every physics substep on every foot and body element below the surface.
+
+    ## Action space
+    ``Box(-1, 1, (15,))`` for ``action_mode="cpg_residual"`` (default), ``Box(-1, 1, (14,))`` for
+    ``"direct"``. Out-of-range actions are clipped to [-1, 1]; NaN or infinite actions raise.
+
+    | index | actuator (position servo, target angle) | joint range (rad) |
+    |-------|------------------------------------------|-------------------|
+    | 0-3   | right hind: hip adduction, hip flexion (protraction), knee extension, ankle dorsiflexion | see ``model.builder.JOINT_RANGE`` |
+    | 4-7   | left hind, same order | |
+    | 8-10  | right fore: shoulder adduction, shoulder flexion, elbow | |
+    | 11-13 | left fore, same order | |
+    | 14    | (cpg_residual only) oscillator frequency: f = cpg_frequency_Hz * (1 + cpg_frequency_range * a) | |
+
+    ``direct``: target = centre + a * half-range of each joint. ``cpg_residual``: target =
+    diagonal-gait oscillator reference (``envs.cpg``) + residual_scale * a * half-range, clipped to
+    the joint range. Servo gains and torque limits are scaled to an 11 g animal (max hip torque
+    0.02 N m); the ankle servo stiffness is the paper's running ankle stiffness 0.012 N m/rad.
+
+    ## Observation space
+    ``Box(-inf, inf, (55,), float64)``:
+
+    | index | observation | unit |
+    |-------|-------------|------|
+    | 0 | trunk height (z of the trunk frame) | m |
+    | 1-4 | trunk orientation quaternion (w, x, y, z) | - |
+    | 5-22 | hinge angles: per hind limb (R, L) hip_add, hip_flex, knee, ankle, mp, pp; per fore limb shoulder_add, shoulder_flex, elbow | rad |
+    | 23-25 | trunk linear velocity (world frame) | m/s |
+    | 26-28 | trunk angular velocity (trunk frame) | rad/s |
+    | 29-46 | hinge angular velocities (order of 5-22) | rad/s |
+    | 47-48 | foot tendon stretch R, L (0 when slack) | m |
+    | 49-50 | vertical ground force on the hind foot R, L / body weight | - |
+    | 51-52 | depth of the lowest hind-foot element R, L below the surface (negative above) | m |
+    | 53-54 | sin, cos of the oscillator phase | - |
+
+    ## Rewards
+    ``reward = reward_forward + reward_work + reward_lateral + reward_action + reward_alive``
+    (each term is in ``info``; their sum equals the reward exactly):
+    * ``reward_forward``: ``forward_reward_weight * v_x / 1.1 m/s`` (``reward_mode="efficiency"``
+      or ``"forward"``), or ``forward_reward_weight * (1 - |v_x - v_t| / v_t)`` for ``"target_speed"``;
+      v_x is the whole-body CoM forward speed over the control step.
+    * ``reward_work``: ``-work_cost_weight * P+ / (m g 1.1 m/s)`` with P+ the positive mechanical
+      power of all actuators (a cost of transport); 0 in ``"forward"`` mode.
+    * ``reward_lateral``: ``-lateral_cost_weight * (v_y / 1.1 m/s)^2`` (run straight).
+    * ``reward_action``: ``-action_cost_weight * |a|^2``; ``reward_alive``: ``alive_reward`` (default 0).
+
+    ## Episode end
+    Terminates when the trunk flips (trunk z-axis' vertical component < ``flip_cos_threshold``,
+    ``info["flipped"]``) or the simulation becomes unstable (non-finite state, MuJoCo bad-qacc
+    warning, or a joint faster than ``max_joint_speed_rad_per_s``; ``info["sim_unstable"]``; the
+    observation is then the last finite one). Registered ids truncate after 1000 steps (5 s).
+
+    ## Starting state
+    The reference pose (straight feet, knees at 90 deg) with the lowest foot point 0.5 mm above the
+    surface, joint angles perturbed by U(-reset_noise_scale, reset_noise_scale) rad, forward speed
+    ``init_forward_speed_m_per_s`` (+-10% noise), a uniformly random oscillator phase; with
+    ``randomize_morphology`` a new individual is drawn from Table 1 (mean +- sd, clipped) each reset.
+
+    ## Info
+    Per control step: CoM position and velocity, muscle work (positive, negative, per actuator, J),
+    tendon stretch (m), elastic energy (J) and work (elastic and hysteretic loss, J), work of the
+    granular bed (total and per hind foot) and of rigid contacts (J), CoM kinetic and potential
+    energy and total mechanical energy (J), hind-foot vertical force (N), the reward terms.
+
+    ## Arguments
+    ``gym.make("terrainrun/LizardGranular-v0", alpha=3.5e5, ...)``; every keyword of ``__init__``
+    is listed in ``ENV_SCHEMA`` with its allowed values. Headless rendering: set
+    ``MUJOCO_GL=egl`` (or ``osmesa``) and ``render_mode="rgb_array"``.
+
+    ## Version history
+    * v0: first release.
+    """
+
+    metadata = {"render_modes": ["rgb_array", "depth_array"], "render_fps": 50}
+
+    def __init__(self, terrain: str = "solid", alpha: float = 3.5e5, granular_horizontal: bool = True,
+                 morphology: Morphology | dict | None = None, randomize_morphology: bool = False,
+                 morphology_clip_sd: float = 2.0, timestep_s: float = 5e-4, frame_skip: int = 10,
+                 action_mode: str = "cpg_residual", cpg_frequency_Hz: float = 7.5,
+                 cpg_frequency_range: float = 0.3, cpg_duty_factor: float = 0.45,
+                 residual_scale: float = 0.5, reward_mode: str = "efficiency",
+                 forward_reward_weight: float = 1.0, work_cost_weight: float = 1.0,
+                 lateral_cost_weight: float = 0.5, action_cost_weight: float = 0.0,
+                 alive_reward: float = 0.0, target_speed_m_per_s: float = 1.1,
+                 init_forward_speed_m_per_s: float = 0.3, reset_noise_scale: float = 0.02,
+                 flip_cos_threshold: float = 0.3, max_joint_speed_rad_per_s: float = 5000.0,
+                 render_mode: str | None = None, width: int = 480, height: int = 360,
+                 camera_name: str = "side", **unknown):
+        kwargs = dict(locals())
+        kwargs.pop("self")
+        kwargs.pop("__class__", None)
+        kwargs.pop("unknown")
+        check_settings({**kwargs, **unknown}, ENV_SCHEMA, "LizardEnv")  # unknown keys raise here
+        EzPickle.__init__(self, **kwargs)
+        self.terrain = terrain
+        self.alpha = float(alpha)
+        self.granular_horizontal = granular_horizontal
+        try:
+            self.base_morphology = (Morphology.from_dict(morphology) if isinstance(morphology, dict)
+                                    else morphology or Morphology())
+        except MorphologyError as err:
+            raise ConfigError(f"LizardEnv: key 'morphology': {err}") from err
+        self.randomize_morphology = randomize_morphology
+        self.morphology_clip_sd = morphology_clip_sd
+        self.timestep_s = float(timestep_s)
+        self.frame_skip = int(frame_skip)
+        self.action_mode = action_mode
+        self.cpg_frequency_Hz = float(cpg_frequency_Hz)
+        self.cpg_frequency_range = float(cpg_frequency_range)
+        self.cpg_duty_factor = float(cpg_duty_factor)
+        self.residual_scale = float(residual_scale)
+        self.reward_mode = reward_mode
+        self.w = dict(forward=forward_reward_weight, work=work_cost_weight, lateral=lateral_cost_weight,
+                      action=action_cost_weight, alive=alive_reward)
+        if reward_mode == "forward":
+            self.w["work"] = 0.0
+        self.target_speed = float(target_speed_m_per_s)
+        self.init_speed = float(init_forward_speed_m_per_s)
+        self.reset_noise_scale = float(reset_noise_scale)
+        self.flip_cos_threshold = float(flip_cos_threshold)
+        self.max_joint_speed = float(max_joint_speed_rad_per_s)
+        self.render_mode = render_mode
+        self.width, self.height, self.camera_name = width, height, camera_name
+        self._renderer = None
+        self.sim: LizardSim | None = None
+        self._build(self.base_morphology)
+        self.dt = self.timestep_s * self.frame_skip
+        self.metadata = dict(self.metadata, render_fps=int(round(1.0 / self.dt)))
+        n_act = self.sim.model.nu
+        n_action = n_act + (1 if action_mode == "cpg_residual" else 0)
+        self.action_space = spaces.Box(-1.0, 1.0, (n_action,), np.float32)
+        self.observation_space = spaces.Box(-np.inf, np.inf, (55,), np.float64)
+        self.phase = 0.0
+        self._last_obs = np.zeros(55)
+
+    # ------------------------------------------------------------------ model
+    def _build(self, morph: Morphology) -> None:
+        self.sim = LizardSim(morph, self.terrain, self.timestep_s,
+                             GranularParams(alpha_N_per_m3=self.alpha, horizontal=self.granular_horizontal))
+        m = self.sim.model
+        self.morphology = morph
+        self._hinge_qpos = np.array([m.jnt_qposadr[j] for j in range(m.njnt)
+                                     if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE])
+        self._hinge_dof = np.array([m.jnt_dofadr[j] for j in range(m.njnt)
+                                    if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE])
+        self._act_joint_names = [m.joint(m.actuator_trnid[i, 0]).name for i in range(m.nu)]
+        lo, hi = m.actuator_ctrlrange[:, 0].copy(), m.actuator_ctrlrange[:, 1].copy()
+        self._ctrl_lo, self._ctrl_hi = lo, hi
+        self._ctrl_mid, self._ctrl_half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        self._weight_N = float(m.body_mass.sum()) * R.G_M_PER_S2
+        self._hind_el = [np.where(self.sim.el_hind_side == s)[0] for s in (0, 1)]
+        self._init_qpos = standing_qpos(self.sim)
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # ------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        if self.randomize_morphology:
+            self._build(sample_morphology(self.np_random, self.morphology_clip_sd))
+        m = self.sim.model
+        qpos = self._init_qpos.copy()
+        noise = self.reset_noise_scale
+        qpos[self._hinge_qpos] += self.np_random.uniform(-noise, noise, len(self._hinge_qpos))
+        qvel = np.zeros(m.nv)
+        qvel[0] = self.init_speed * (1.0 + 0.1 * self.np_random.uniform(-1, 1))
+        qvel[self._hinge_dof] += self.np_random.uniform(-noise, noise, len(self._hinge_dof))
+        self.sim.reset_state(qpos, qvel)
+        self.phase = float(self.np_random.uniform(0.0, 2 * math.pi))
+        self.time_s = 0.0
+        self._refresh()
+        obs = self._get_obs()
+        self._last_obs = obs
+        return obs, self._info_base()
+
+    def _targets(self, a: np.ndarray) -> np.ndarray:
+        if self.action_mode == "direct":
+            return self._ctrl_mid + a * self._ctrl_half
+        freq = self.cpg_frequency_Hz * (1.0 + self.cpg_frequency_range * float(a[-1]))
+        self.phase = (self.phase + 2 * math.pi * freq * self.dt) % (2 * math.pi)
+        ref = cpg.reference_vector(self.phase, self._act_joint_names, self.cpg_duty_factor)
+        return np.clip(ref + self.residual_scale * a[:-1] * self._ctrl_half, self._ctrl_lo, self._ctrl_hi)
+
+    def step(self, action):
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"action has shape {a.shape}; allowed: {self.action_space.shape}")
+        if not np.all(np.isfinite(a)):
+            bad = np.where(~np.isfinite(a))[0].tolist()
+            raise ValueError(f"action contains NaN or infinite values at indices {bad}: {a.tolist()};"
+                             " allowed: finite numbers (clipped to [-1, 1]). Check the policy or"
+                             " the observation normalization that produced it.")
+        a = np.clip(a, -1.0, 1.0)
+        sim, d = self.sim, self.sim.data
+        d.ctrl[:] = self._targets(a)
+        com0 = sim.com()
+        led = sim.ledger
+        before = led.snapshot()
+        warn0 = int(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number)
+        unstable = False
+        for _ in range(self.frame_skip):
+            sim.substep()
+            if not (np.isfinite(d.qvel).all() and np.isfinite(d.qpos).all()):
+                unstable = True
+                break
+        if int(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number) > warn0:
+            unstable = True
+        if not unstable and np.abs(d.qvel[6:]).max() > self.max_joint_speed:
+            unstable = True
+        self.time_s += self.dt
+        if unstable:
+            info = self._info_base()
+            terms = {k: 0.0 for k in ("reward_forward", "reward_work", "reward_lateral",
+                                      "reward_action", "reward_alive")}
+            info.update(terms, sim_unstable=True, flipped=False)
+            return self._last_obs.copy(), 0.0, True, False, info
+        self._refresh()
+        com1 = sim.com()
+        vel = (com1 - com0) / self.dt
+        after = led.snapshot()
+        work_pos = after["actuator_positive_J"] - before["actuator_positive_J"]
+        mass = float(sim.model.body_mass.sum())
+        if self.reward_mode == "target_speed":
+            r_fwd = R.reward_target_speed(vel[0], self.w["forward"], self.target_speed)
+        else:
+            r_fwd = R.reward_forward(vel[0], self.w["forward"])
+        terms = {
+            "reward_forward": float(r_fwd),
+            "reward_work": float(R.cost_muscle_work(work_pos.sum(), self.dt, mass, self.w["work"])),
+            "reward_lateral": float(R.cost_lateral(vel[1], self.w["lateral"])),
+            "reward_action": float(R.cost_action(float(np.dot(a, a)), self.w["action"])),
+            "reward_alive": float(R.reward_alive(self.w["alive"])),
+        }
+        reward = sum(terms.values())
+        up_z = d.xmat[sim.trunk_id][8]
+        flipped = bool(up_z < self.flip_cos_threshold)
+        obs = self._get_obs()
+        self._last_obs = obs
+        info = self._info_base()
+        info.update(terms)
+        info.update({
+            "x_velocity": float(vel[0]), "y_velocity": float(vel[1]), "z_velocity": float(vel[2]),
+            "com_velocity_m_per_s": vel,
+            "work_muscle_positive_J": float(work_pos.sum()),
+            "work_muscle_negative_J": float((after["actuator_negative_J"] - before["actuator_negative_J"]).sum()),
+            "work_muscle_positive_per_actuator_J": work_pos,
+            "work_muscle_negative_per_actuator_J": after["actuator_negative_J"] - before["actuator_negative_J"],
+            "work_substrate_J": after["substrate_J"] - before["substrate_J"],
+            "work_substrate_hind_J": after["hind_substrate_J"] - before["hind_substrate_J"],
+            "work_contact_J": after["contact_J"] - before["contact_J"],
+            "work_tendon_elastic_J": after["tendon_elastic_J"] - before["tendon_elastic_J"],
+            "work_tendon_loss_J": after["tendon_loss_J"] - before["tendon_loss_J"],
+            "work_tendon_positive_J": after["tendon_positive_J"] - before["tendon_positive_J"],
+            "work_damping_J": after["damping_J"] - before["damping_J"],
+            "sim_unstable": False, "flipped": flipped,
+        })
+        return obs, float(reward), flipped, False, info
+
+    # ------------------------------------------------------------------ helpers
+    def _refresh(self) -> None:
+        """Bring position/velocity-derived quantities up to date with qpos/qvel (no collision)."""
+        m, d = self.sim.model, self.sim.data
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_comVel(m, d)
+        mujoco.mj_subtreeVel(m, d)
+        mujoco.mj_tendon(m, d)
+        mujoco.mj_energyPos(m, d)
+        mujoco.mj_energyVel(m, d)
+
+    def _hind_depths(self) -> np.ndarray:
+        pos, _, _ = self.sim.element_kinematics()
+        depth = self.sim.granular.surface_z_m - pos[:, 2]
+        return np.array([depth[idx].max() for idx in self._hind_el])
+
+    def _get_obs(self) -> np.ndarray:
+        d = self.sim.data
+        return np.concatenate([
+            d.qpos[2:7], d.qpos[self._hinge_qpos], d.qvel[0:6], d.qvel[self._hinge_dof],
+            np.maximum(self.sim.tendon_stretch_m(), 0.0),
+            self.sim.hind_foot_forces_N() / self._weight_N,
+            self._hind_depths(),
+            [math.sin(self.phase), math.cos(self.phase)],
+        ])
+
+    def _info_base(self) -> dict:
+        sim, d = self.sim, self.sim.data
+        com = d.subtree_com[sim.trunk_id].copy()
+        v_com = d.subtree_linvel[sim.trunk_id].copy()
+        mass = float(sim.model.body_mass.sum())
+        stretch = sim.tendon_stretch_m()
+        return {
+            "time_s": self.time_s, "x_position": float(com[0]), "y_position": float(com[1]),
+            "com_position_m": com,
+            "com_kinetic_energy_J": 0.5 * mass * float(np.dot(v_com, v_com)),
+            "com_potential_energy_J": mass * R.G_M_PER_S2 * float(com[2]),
+            "mechanical_energy_J": float(d.energy[0] + d.energy[1]),
+            "tendon_stretch_m": np.maximum(stretch, 0.0),
+            "tendon_elastic_energy_J": sim.tendon_energy_J(),
+            "hind_foot_force_N": sim.hind_foot_forces_N(),
+            "cpg_phase_rad": self.phase,
+            "mass_kg": mass,
+        }
+
+    # ------------------------------------------------------------------ rendering
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called with render_mode=None; pass render_mode='rgb_array'")
+            return None
+        if self._renderer is None:
+            from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
+            self._renderer = MujocoRenderer(self.sim.model, self.sim.data, None, self.width,
+                                            self.height, camera_name=self.camera_name)
+        return self._renderer.render(self.render_mode)
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

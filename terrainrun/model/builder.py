@@ -1,0 +1,341 @@
+"""Generate the lizard's MJCF from a :class:`Morphology` (morphology is data, the XML is derived).
+
+Geometry (SI, metres): +x forward, +y left, +z up. Each limb lies in a "leg plane" that
+contains the forward axis and is tilted from the vertical by the sprawl angle; every joint
+distal to the hip rotates about that plane's normal, so the hind limb is the paper's
+two-dimensional strut-spring model (Fig. 7B) set at 40 deg sprawl. All in-plane joint
+axes are local -y, so a positive angle turns the distal segment "counter-clockwise" in the
+plane: protraction at the hip and shoulder, extension at the knee, dorsiflexion at the
+ankle and hyperextension at MP and PP (the directions that stretch the ventral tendon).
+
+The elastic foot tendon is a MuJoCo *fixed* tendon whose length is sum_i r_i theta_i over
+K, A, MP and PP (the paper's Appendix formula dl = sum r_i dtheta_i, exactly), with a
+spring dead band so it resists stretch only; see ``terrainrun.physics.tendon``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from terrainrun.model import constants as C
+from terrainrun.model.morphology import Morphology
+
+# Mass shares of the body (sum to 1; assumed, lizard-like: trunk heavy, slender limbs).
+MASS_SHARE = {
+    "trunk": 0.56, "head": 0.10, "tail": 0.10,
+    "thigh": 0.035, "shank": 0.022, "metatarsus": 0.007, "phalanx": 0.004, "toe": 0.002,
+    "upperarm": 0.025, "forearm": 0.025,
+}
+# Reference (touchdown-like) directions of the segments in the leg plane, rad, measured
+# from +x toward +z. Knee interior angle 90 deg, foot 12 deg below the ground line
+# (Table 2 touchdown foot angle 12 deg on solid), the straight foot defines the tendon's rest length.
+FEMUR_DIR_RAD = math.radians(315.0)
+TIBIA_DIR_RAD = math.radians(225.0)
+FOOT_DIR_RAD = math.radians(348.0)
+HUMERUS_DIR_RAD = math.radians(255.0)
+FOREARM_DIR_RAD = math.radians(285.0)
+FORE_SPRAWL_RAD = math.radians(30.0)
+HUMERUS_SVL_RATIO = 0.20     # forelimb segments (not in Table 1; assumed from lizard proportions)
+FOREARM_SVL_RATIO = 0.18
+FORE_FOOT_LENGTH_M = 0.006
+
+# Joint ranges, rad (lower, upper).
+JOINT_RANGE = {
+    "hip_add": (-0.6, 0.6), "hip_flex": (-1.2, 1.2), "knee": (-1.0, 1.2),
+    "ankle": (-1.2, 0.9), "mp": (-1.0, 0.9), "pp": (-1.0, 0.9),
+    "shoulder_add": (-0.6, 0.6), "shoulder_flex": (-1.2, 1.2), "elbow": (-1.0, 1.0),
+}
+# Muscle-like position servos at 11 g: kp (Nm/rad), force limit (Nm). The ankle gain is
+# the paper's running ankle torsional stiffness (0.012 Nm/rad, Appendix): the lower-leg
+# muscle strut. Limits give ~6 body weights of hind-foot force at a 3 cm moment arm.
+ACTUATOR_GAINS = {
+    "hip_add": (0.04, 0.02), "hip_flex": (0.04, 0.02), "knee": (0.03, 0.015),
+    "ankle": (0.012, 0.008),
+    "shoulder_add": (0.02, 0.008), "shoulder_flex": (0.02, 0.008), "elbow": (0.015, 0.006),
+}
+SERVO_TIME_CONSTANT_S = 0.002   # kv = kp * tau: servo velocity gain (~0.3 of critical at the hip), s
+TOE_ARMATURE_KG_M2 = 2e-9       # rotor-like inertia on the small foot joints: keeps the
+JOINT_ARMATURE_KG_M2 = 1e-8     # stiff tendon (k r^2 ~ 1e-3 Nm/rad) well resolved at dt
+FOOT_JOINT_DAMPING_NMS = 2e-6   # passive foot-joint damping, Nms/rad (small vs the tendon loss)
+GROUND_FRICTION = (1.0, 0.005, 0.0001)   # sandpaper board: high traction
+CONTACT_SOLREF = (0.002, 1.0)   # contact time constant 2 ms (< 45 ms stance), critically damped
+BED_DEPTH_M = 0.12              # granular bed depth (paper: 12 cm)
+
+
+@dataclass
+class GranularElement:
+    """A flat element that feels the granular force law: a plate of ``area_m2`` centred at
+    ``pos_local_m`` on ``body``, with unit normal ``normal_local`` (body frame)."""
+    name: str
+    body: str
+    pos_local_m: np.ndarray
+    normal_local: np.ndarray
+    area_m2: float
+
+
+@dataclass
+class LizardSpec:
+    """Everything the environment needs to know about one generated lizard."""
+    xml: str
+    morphology: Morphology
+    terrain: str
+    elements: list[GranularElement] = field(default_factory=list)
+
+
+def _v(*xs: float) -> str:
+    return " ".join(f"{x:.7g}" for x in xs)
+
+
+def _dir(angle_rad: float) -> np.ndarray:
+    """Unit vector in the leg plane's local x-z."""
+    return np.array([math.cos(angle_rad), 0.0, math.sin(angle_rad)])
+
+
+def _up_in_plane_frame(tilt_rad: float) -> np.ndarray:
+    """World +z expressed in a leg-plane frame rotated by ``tilt_rad`` about x."""
+    return np.array([0.0, math.sin(tilt_rad), math.cos(tilt_rad)])
+
+
+def _plate_normal(segment_dir: np.ndarray, up_local: np.ndarray) -> np.ndarray:
+    """Normal of a foot plate lying along ``segment_dir``: the part of 'up' orthogonal to it."""
+    n = up_local - np.dot(up_local, segment_dir) * segment_dir
+    return n / np.linalg.norm(n)
+
+
+def build_lizard(morph: Morphology, terrain: str = "solid", timestep_s: float = 5e-4) -> LizardSpec:
+    """Return the MJCF text and granular elements of ``morph`` on ``terrain``."""
+    if terrain not in ("solid", "granular"):
+        raise ValueError(f"terrain has value {terrain!r}; allowed: 'solid', 'granular'")
+    m = morph
+    M = m.mass_kg
+    L = m.trunk_length_m
+    W = m.pelvic_width_m
+    trunk_hw = 0.55 * W          # trunk half-width, m
+    trunk_hh = 0.35 * W          # trunk half-height, m (dorso-ventrally flattened)
+    neck_len = 0.003
+    head_len = max(m.svl_m - L - 2 * neck_len, 0.005)
+    elements: list[GranularElement] = []
+    body_xml: list[str] = []
+    mass = {k: v * M for k, v in MASS_SHARE.items()}
+    elem_args = []
+
+    def add_elem(name, body, pos, normal, area):
+        elements.append(GranularElement(name, body, np.asarray(pos, float),
+                                        np.asarray(normal, float) / np.linalg.norm(normal), float(area)))
+        elem_args.append(name)
+
+    # ---- trunk, head, tail ---------------------------------------------------------
+    tail_pitch = math.radians(15.0)
+    tail_start = np.array([-L / 2 - neck_len, 0.0, 0.0])
+    tail_end = tail_start + m.tail_length_m * np.array([-math.cos(tail_pitch), 0, math.sin(tail_pitch)])
+    head_start = np.array([L / 2 + neck_len, 0, 0.1 * trunk_hh])
+    head_end = head_start + np.array([head_len, 0, 0])
+    tail_r = 0.25 * W
+    head_r = 0.35 * W
+    trunk_geoms = f"""
+      <geom name="trunk_geom" type="ellipsoid" size="{_v(L / 2 + neck_len, trunk_hw, trunk_hh)}" mass="{mass['trunk']:.7g}" rgba="0.76 0.70 0.55 1"/>
+      <geom name="head_geom" type="capsule" fromto="{_v(*head_start, *head_end)}" size="{head_r:.7g}" mass="{mass['head']:.7g}" rgba="0.72 0.66 0.52 1"/>
+      <geom name="tail_geom" type="capsule" fromto="{_v(*tail_start, *tail_end)}" size="{tail_r:.7g}" mass="{mass['tail']:.7g}" rgba="0.80 0.74 0.60 1"/>
+      <site name="N" pos="{_v(L / 2 + neck_len, 0, trunk_hh)}" size="0.001"/>
+      <site name="CoM" pos="{_v(0, 0, trunk_hh)}" size="0.001"/>
+      <site name="P" pos="{_v(-L / 2, 0, trunk_hh)}" size="0.001"/>"""
+    # belly, head and tail also meet the grains if they sink (horizontal plates)
+    for i, x in enumerate(np.linspace(-L / 2, L / 2, 4)):
+        add_elem(f"belly_{i}", C.TRUNK_BODY, [x, 0, -trunk_hh], [0, 0, 1], L * 2 * trunk_hw / 4)
+    add_elem("head", C.TRUNK_BODY, (head_start + head_end) / 2 - [0, 0, head_r], [0, 0, 1], head_len * 2 * head_r)
+    for i, f in enumerate((0.25, 0.75)):
+        p = tail_start + f * (tail_end - tail_start) - [0, 0, tail_r]
+        add_elem(f"tail_{i}", C.TRUNK_BODY, p, [0, 0, 1], m.tail_length_m * 2 * tail_r / 2)
+
+    # ---- hind limbs ---------------------------------------------------------------
+    l_pp = m.proximal_phalanx_fraction * m.fourth_toe_length_m
+    l_toe = m.fourth_toe_length_m - l_pp
+    seg_r = {"thigh": 0.0015, "shank": 0.00125, "metatarsus": 0.00110, "phalanx": 0.00075, "toe": 0.0005}
+    for side, sgn in (("R", -1.0), ("L", 1.0)):
+        tilt = -m.sprawl_angle_rad if side == "R" else m.sprawl_angle_rad
+        up = _up_in_plane_frame(tilt)
+        knee = m.femur_length_m * _dir(FEMUR_DIR_RAD)
+        ankle_rel = m.tibia_length_m * _dir(TIBIA_DIR_RAD)
+        foot = _dir(FOOT_DIR_RAD)
+        mp_rel = m.tarsals_metatarsals_length_m * foot
+        pp_rel = l_pp * foot
+        tip_rel = l_toe * foot
+        n_foot = _plate_normal(foot, up)
+        add_axis = "1 0 0" if side == "R" else "-1 0 0"
+        jr = {k: JOINT_RANGE[k] for k in C.HIND_JOINTS}
+        A = m.hind_foot_area_m2
+        # foot area split along the foot: metatarsus 35%, proximal phalanx 25%, distal toe 40%
+        add_elem(f"hindfoot_{side}_0", f"metatarsus_{side}", mp_rel / 2, n_foot, 0.35 * A)
+        add_elem(f"hindfoot_{side}_1", f"phalanx_{side}", pp_rel / 2, n_foot, 0.25 * A)
+        add_elem(f"hindfoot_{side}_2", f"toe_{side}", tip_rel * 0.25, n_foot, 0.20 * A)
+        add_elem(f"hindfoot_{side}_3", f"toe_{side}", tip_rel * 0.75, n_foot, 0.20 * A)
+        n_thigh = _plate_normal(_dir(FEMUR_DIR_RAD), up)
+        n_shank = _plate_normal(_dir(TIBIA_DIR_RAD), up)
+        add_elem(f"thigh_{side}", f"thigh_{side}", knee / 2, n_thigh, m.femur_length_m * 2 * seg_r["thigh"])
+        add_elem(f"shank_{side}", f"shank_{side}", ankle_rel / 2, n_shank, m.tibia_length_m * 2 * seg_r["shank"])
+
+        def j(name, axis="0 -1 0", armature=JOINT_ARMATURE_KG_M2, damping=0.0):
+            lo, hi = jr[name]
+            return (f'<joint name="{name}_{side}" type="hinge" axis="{axis}" range="{lo:.5g} {hi:.5g}"'
+                    f' armature="{armature:.3g}" damping="{damping:.3g}"/>')
+
+        body_xml.append(f"""
+      <body name="thigh_{side}" pos="{_v(-L / 2, sgn * W / 2, 0)}" euler="{_v(tilt, 0, 0)}">
+        {j("hip_add", add_axis)}
+        {j("hip_flex")}
+        <site name="H_{side}" pos="0 0 0" size="0.001"/>
+        <geom name="thigh_{side}_geom" type="capsule" fromto="{_v(0, 0, 0, *knee)}" size="{seg_r['thigh']}" mass="{mass['thigh']:.7g}"/>
+        <body name="shank_{side}" pos="{_v(*knee)}">
+          {j("knee")}
+          <site name="K_{side}" pos="0 0 0" size="0.001"/>
+          <geom name="shank_{side}_geom" type="capsule" fromto="{_v(0, 0, 0, *ankle_rel)}" size="{seg_r['shank']}" mass="{mass['shank']:.7g}"/>
+          <body name="metatarsus_{side}" pos="{_v(*ankle_rel)}">
+            {j("ankle", armature=TOE_ARMATURE_KG_M2, damping=FOOT_JOINT_DAMPING_NMS)}
+            <site name="A_{side}" pos="0 0 0" size="0.001"/>
+            <geom name="metatarsus_{side}_geom" type="capsule" fromto="{_v(0, 0, 0, *mp_rel)}" size="{seg_r['metatarsus']}" mass="{mass['metatarsus']:.7g}" rgba="0.55 0.45 0.35 1"/>
+            <body name="phalanx_{side}" pos="{_v(*mp_rel)}">
+              {j("mp", armature=TOE_ARMATURE_KG_M2, damping=FOOT_JOINT_DAMPING_NMS)}
+              <site name="MP_{side}" pos="0 0 0" size="0.001"/>
+              <geom name="phalanx_{side}_geom" type="capsule" fromto="{_v(0, 0, 0, *pp_rel)}" size="{seg_r['phalanx']}" mass="{mass['phalanx']:.7g}" rgba="0.55 0.45 0.35 1"/>
+              <body name="toe_{side}" pos="{_v(*pp_rel)}">
+                {j("pp", armature=TOE_ARMATURE_KG_M2, damping=FOOT_JOINT_DAMPING_NMS)}
+                <site name="PP_{side}" pos="0 0 0" size="0.001"/>
+                <geom name="toe_{side}_geom" type="capsule" fromto="{_v(0, 0, 0, *tip_rel)}" size="{seg_r['toe']}" mass="{mass['toe']:.7g}" rgba="0.55 0.45 0.35 1"/>
+                <site name="T_{side}" pos="{_v(*tip_rel)}" size="0.001"/>
+              </body>
+            </body>
+          </body>
+        </body>
+      </body>""")
+
+    # ---- fore limbs ---------------------------------------------------------------
+    l_hum = HUMERUS_SVL_RATIO * m.svl_m
+    l_fa = FOREARM_SVL_RATIO * m.svl_m
+    for side, sgn in (("R", -1.0), ("L", 1.0)):
+        tilt = -FORE_SPRAWL_RAD if side == "R" else FORE_SPRAWL_RAD
+        up = _up_in_plane_frame(tilt)
+        elbow = l_hum * _dir(HUMERUS_DIR_RAD)
+        wrist = l_fa * _dir(FOREARM_DIR_RAD)
+        ff = FORE_FOOT_LENGTH_M * _dir(0.0)
+        add_axis = "1 0 0" if side == "R" else "-1 0 0"
+        add_elem(f"forefoot_{side}", f"forearm_{side}", wrist + ff / 2, _plate_normal(_dir(0.0), up), m.fore_foot_area_m2)
+
+        def jf(name, axis="0 -1 0"):
+            lo, hi = JOINT_RANGE[name]
+            return (f'<joint name="{name}_{side}" type="hinge" axis="{axis}" range="{lo:.5g} {hi:.5g}"'
+                    f' armature="{JOINT_ARMATURE_KG_M2:.3g}"/>')
+
+        body_xml.append(f"""
+      <body name="upperarm_{side}" pos="{_v(L / 2, sgn * 0.85 * trunk_hw, 0)}" euler="{_v(tilt, 0, 0)}">
+        {jf("shoulder_add", add_axis)}
+        {jf("shoulder_flex")}
+        <geom name="upperarm_{side}_geom" type="capsule" fromto="{_v(0, 0, 0, *elbow)}" size="0.0012" mass="{mass['upperarm']:.7g}"/>
+        <body name="forearm_{side}" pos="{_v(*elbow)}">
+          {jf("elbow")}
+          <geom name="forearm_{side}_geom" type="capsule" fromto="{_v(0, 0, 0, *wrist)}" size="0.001" mass="{0.8 * mass['forearm']:.7g}"/>
+          <geom name="forefoot_{side}_geom" type="capsule" fromto="{_v(*wrist, *(wrist + ff))}" size="0.0008" mass="{0.2 * mass['forearm']:.7g}" rgba="0.55 0.45 0.35 1"/>
+          <site name="forefoot_{side}" pos="{_v(*(wrist + ff / 2))}" size="0.001"/>
+        </body>
+      </body>""")
+
+    # ---- tendons: the strut-spring foot tendon (stretch only) and the weaker flexion spring
+    r = m.joint_radii_m
+    k_ext = m.tendon_stiffness_N_per_m
+    k_flex = 700.0  # N/m, foot stiffness in flexion (paper: 0.7e3 N/m), acts on MP and PP
+    tendons = []
+    for side in C.SIDES:
+        tendons.append(f"""
+    <fixed name="{C.tendon(side)}" stiffness="{k_ext:.7g}" springlength="-1 0">
+      <joint joint="knee_{side}" coef="{r['knee']:.7g}"/>
+      <joint joint="ankle_{side}" coef="{r['ankle']:.7g}"/>
+      <joint joint="mp_{side}" coef="{r['mp']:.7g}"/>
+      <joint joint="pp_{side}" coef="{r['pp']:.7g}"/>
+    </fixed>
+    <fixed name="foot_flexion_{side}" stiffness="{k_flex:.7g}" springlength="0 1">
+      <joint joint="mp_{side}" coef="{r['mp']:.7g}"/>
+      <joint joint="pp_{side}" coef="{r['pp']:.7g}"/>
+    </fixed>""")
+
+    # ---- actuators ------------------------------------------------------------------
+    scale = (M / Morphology().mass_kg)   # muscle force ~ mass (isometric-ish scaling)
+    acts = []
+    for side in C.SIDES:
+        for name in C.HIND_ACTUATED + C.FORE_ACTUATED:
+            kp, fmax = ACTUATOR_GAINS[name]
+            kp *= scale
+            fmax *= scale
+            lo, hi = JOINT_RANGE[name]
+            acts.append(
+                f'<position name="{C.actuator(name, side)}" joint="{name}_{side}" kp="{kp:.6g}"'
+                f' kv="{kp * SERVO_TIME_CONSTANT_S:.6g}" ctrlrange="{lo:.5g} {hi:.5g}"'
+                f' forcerange="{-fmax:.6g} {fmax:.6g}" forcelimited="true"/>')
+    # order actuators as constants.ACTUATORS
+    acts_by_name = {a.split('"')[1]: a for a in acts}
+    acts = [acts_by_name[n] for n in C.ACTUATORS]
+
+    if terrain == "solid":
+        floor = (f'<geom name="{C.FLOOR_GEOM}" type="plane" size="0 0 0.05" pos="0 0 0" material="board"'
+                 f' contype="0" conaffinity="1" friction="{_v(*GROUND_FRICTION)}"/>')
+    else:
+        floor = (f'<geom name="{C.FLOOR_GEOM}" type="plane" size="0 0 0.05" pos="0 0 0" material="sand"'
+                 ' contype="0" conaffinity="0"/>\n'
+                 f'    <geom name="{C.BED_BOTTOM_GEOM}" type="plane" size="0 0 0.05" pos="0 0 {-BED_DEPTH_M}"'
+                 f' contype="0" conaffinity="1" friction="{_v(*GROUND_FRICTION)}" rgba="0 0 0 0"/>')
+
+    xml = f"""<mujoco model="zebra_tailed_lizard">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="{timestep_s:.6g}" integrator="implicitfast" gravity="0 0 -9.81">
+    <flag energy="enable"/>
+  </option>
+  <size memory="4M"/>
+  <visual>
+    <global offwidth="640" offheight="480"/>
+    <map znear="0.01" zfar="50"/>
+    <scale framelength="0.01" framewidth="0.001" contactwidth="0.002" contactheight="0.001" forcewidth="0.001"/>
+  </visual>
+  <default>
+    <geom contype="1" conaffinity="0" condim="3" friction="{_v(*GROUND_FRICTION)}" solref="{_v(*CONTACT_SOLREF)}" rgba="0.70 0.63 0.50 1"/>
+    <site rgba="1 0 0 1" group="4"/>
+  </default>
+  <asset>
+    <texture name="grid" type="2d" builtin="checker" rgb1="0.45 0.40 0.35" rgb2="0.40 0.35 0.30" width="256" height="256"/>
+    <texture name="sandtex" type="2d" builtin="flat" rgb1="0.86 0.78 0.60" rgb2="0.82 0.74 0.56" mark="random" random="0.2" markrgb="0.7 0.6 0.45" width="256" height="256"/>
+    <material name="board" texture="grid" texrepeat="40 40" reflectance="0"/>
+    <material name="sand" texture="sandtex" texrepeat="40 40" reflectance="0"/>
+  </asset>
+  <worldbody>
+    <light name="sun" pos="0 0 1" dir="0 0 -1" directional="true"/>
+    {floor}
+    <body name="{C.TRUNK_BODY}" pos="0 0 0.03">
+      <freejoint name="{C.ROOT_JOINT}"/>
+      <camera name="side" pos="0 -0.35 0.06" xyaxes="1 0 0 0 0.17 1" mode="trackcom"/>
+      {trunk_geoms}
+      {''.join(body_xml)}
+    </body>
+  </worldbody>
+  <tendon>{''.join(tendons)}
+  </tendon>
+  <actuator>
+    {chr(10).join('    ' + a for a in acts)}
+  </actuator>
+</mujoco>
+"""
+    return LizardSpec(xml=xml, morphology=m, terrain=terrain, elements=elements)
+
+
+def compile_lizard(spec: LizardSpec) -> mujoco.MjModel:
+    """Compile the MJCF and move the CoM marker site over the model's true centre of mass."""
+    model = mujoco.MjModel.from_xml_string(spec.xml)
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_comPos(model, data)
+    trunk = model.body(C.TRUNK_BODY).id
+    com_world = data.subtree_com[trunk].copy()
+    site = model.site("CoM").id
+    com_local = data.xmat[trunk].reshape(3, 3).T @ (com_world - data.xpos[trunk])
+    model.site_pos[site][0] = com_local[0]
+    model.site_pos[site][1] = 0.0
+    return model

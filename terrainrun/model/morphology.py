@@ -1,0 +1,169 @@
+"""Lizard morphology as data: Table 1 of Li, Hsieh & Goldman (2012) plus the anatomy
+of the hind limb (foot areas, joint radii, tendon stiffness).
+
+All fields are SI (metres, kilograms, N/m); the field name carries the unit.
+``Morphology()`` is the paper's mean animal; ``sample_individuals`` draws animals
+from the Table 1 mean +- sd (normal, clipped at +-2 sd) with a seed, as the paper
+measured seven individuals.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from terrainrun.reference import load_li2012
+
+_CM = 1e-2
+_MM = 1e-3
+_G = 1e-3
+
+# Table 1 field -> (reference key, unit factor to SI)
+_TABLE1_FIELDS = {
+    "svl_m": ("svl_cm", _CM),
+    "mass_kg": ("mass_g", _G),
+    "trunk_length_m": ("trunk_length_cm", _CM),
+    "pelvic_width_m": ("pelvic_width_cm", _CM),
+    "femur_length_m": ("femur_length_cm", _CM),
+    "tibia_length_m": ("tibia_length_cm", _CM),
+    "tarsals_metatarsals_length_m": ("tarsals_metatarsals_length_cm", _CM),
+    "fourth_toe_length_m": ("fourth_toe_length_cm", _CM),
+}
+
+_REF = load_li2012()
+_T1 = _REF["morphology_table1"]
+_AN = _REF["anatomy"]
+_TEN = _REF["tendon_model"]
+
+
+class MorphologyError(ValueError):
+    """A morphology value is missing, unknown or non-physical."""
+
+
+def _t1_mean(key: str) -> float:
+    ref_key, factor = _TABLE1_FIELDS[key]
+    return float(_T1[ref_key][0]) * factor
+
+
+@dataclass(frozen=True)
+class Morphology:
+    """Body dimensions of one lizard (SI units throughout).
+
+    Table 1 fields default to the paper's means; the anatomy fields to the paper's
+    dissection values (Results, "Hind limb anatomy"; Appendix).
+    """
+
+    svl_m: float = _t1_mean("svl_m")                      # snout-vent length, m
+    mass_kg: float = _t1_mean("mass_kg")                  # body mass, kg
+    trunk_length_m: float = _t1_mean("trunk_length_m")    # shoulder to hip, m
+    pelvic_width_m: float = _t1_mean("pelvic_width_m")    # hip to hip, m
+    femur_length_m: float = _t1_mean("femur_length_m")
+    tibia_length_m: float = _t1_mean("tibia_length_m")
+    tarsals_metatarsals_length_m: float = _t1_mean("tarsals_metatarsals_length_m")
+    fourth_toe_length_m: float = _t1_mean("fourth_toe_length_m")
+    hind_foot_area_m2: float = _AN["hind_foot_area_cm2"] * _CM**2   # toes spread, m^2
+    fore_foot_area_m2: float = _AN["fore_foot_area_cm2"] * _CM**2   # m^2
+    knee_radius_m: float = _AN["joint_radius_mm"]["knee"] * _MM
+    ankle_radius_m: float = _AN["joint_radius_mm"]["ankle"] * _MM
+    mp_radius_m: float = _AN["joint_radius_mm"]["metatarsal_phalangeal"] * _MM
+    pp_radius_m: float = _AN["joint_radius_mm"]["proximal_phalanx"] * _MM
+    tendon_stiffness_N_per_m: float = _TEN["tendon_stiffness_hyperextension_N_per_m"]
+    hind_limb_resilience: float = _TEN["hind_limb_resilience"][0]   # dimensionless, (0, 1]
+    sprawl_angle_rad: float = math.radians(40.0)   # leg plane from the vertical (Table 2: 40 deg)
+    proximal_phalanx_fraction: float = 0.35        # share of the 4th toe proximal to PP (assumed)
+    tail_length_m: float = 1.2 * _t1_mean("svl_m")  # zebra-tailed lizards: tail ~1.2 SVL (assumed)
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise MorphologyError(
+                    f"morphology key {f.name!r} has value {value!r}; allowed: a finite number")
+            if value <= 0:
+                raise MorphologyError(
+                    f"morphology key {f.name!r} has value {value!r}; allowed: a positive number")
+        if not 0.25 <= self.hind_limb_resilience <= 1.0:
+            raise MorphologyError(
+                f"morphology key 'hind_limb_resilience' has value {self.hind_limb_resilience!r};"
+                " allowed: 0.25 <= R <= 1 (the range the tendon's loss model can represent)")
+        if not self.sprawl_angle_rad < math.pi / 2:
+            raise MorphologyError(
+                f"morphology key 'sprawl_angle_rad' has value {self.sprawl_angle_rad!r};"
+                " allowed: 0 < angle < pi/2")
+        if not 0 < self.proximal_phalanx_fraction < 1:
+            raise MorphologyError(
+                "morphology key 'proximal_phalanx_fraction' has value "
+                f"{self.proximal_phalanx_fraction!r}; allowed: 0 < fraction < 1")
+        if self.trunk_length_m >= self.svl_m:
+            raise MorphologyError(
+                f"morphology key 'trunk_length_m' ({self.trunk_length_m!r}) must be shorter than"
+                f" svl_m ({self.svl_m!r})")
+
+    # ---- derived quantities -------------------------------------------------------
+    @property
+    def hind_foot_length_m(self) -> float:
+        """Ankle to digit tip of the fourth toe, m."""
+        return self.tarsals_metatarsals_length_m + self.fourth_toe_length_m
+
+    @property
+    def joint_radii_m(self) -> dict[str, float]:
+        """Tendon moment arms about K, A, MP, PP (m): dl = sum r_i dtheta_i."""
+        return {"knee": self.knee_radius_m, "ankle": self.ankle_radius_m,
+                "mp": self.mp_radius_m, "pp": self.pp_radius_m}
+
+    def replace(self, **changes) -> "Morphology":
+        unknown = set(changes) - {f.name for f in fields(self)}
+        if unknown:
+            raise MorphologyError(
+                f"unknown morphology key(s) {sorted(unknown)}; allowed: {sorted(f.name for f in fields(self))}")
+        return dataclasses.replace(self, **changes)
+
+    @classmethod
+    def from_dict(cls, values: dict) -> "Morphology":
+        """Build from a mapping (e.g. YAML); unknown keys are an error, never ignored."""
+        if not isinstance(values, dict):
+            raise MorphologyError(f"morphology must be a mapping of field -> value, got {values!r}")
+        return cls().replace(**values)
+
+    def to_dict(self) -> dict[str, float]:
+        return {f.name: float(getattr(self, f.name)) for f in fields(self)}
+
+
+def table1_mean_sd() -> dict[str, tuple[float, float]]:
+    """Table 1 mean and sd of each sampled field, in SI."""
+    out = {}
+    for name, (ref_key, factor) in _TABLE1_FIELDS.items():
+        mean, sd = _T1[ref_key]
+        out[name] = (mean * factor, sd * factor)
+    return out
+
+
+def sample_morphology(rng: np.random.Generator, clip_sd: float = 2.0) -> Morphology:
+    """Draw one individual from Table 1: each field normal(mean, sd), clipped to +-clip_sd.
+
+    The tail length follows the sampled SVL (same ratio as the mean animal).
+    """
+    if not clip_sd > 0:
+        raise MorphologyError(f"clip_sd has value {clip_sd!r}; allowed: a positive number")
+    values = {}
+    for name, (mean, sd) in table1_mean_sd().items():
+        z = float(np.clip(rng.standard_normal(), -clip_sd, clip_sd))
+        values[name] = mean + z * sd
+    base = Morphology()
+    values["tail_length_m"] = base.tail_length_m * values["svl_m"] / base.svl_m
+    return base.replace(**values)
+
+
+def sample_individuals(n: int, seed: int, clip_sd: float = 2.0) -> list[Morphology]:
+    """``n`` individuals sampled reproducibly from Table 1 (same seed -> same animals)."""
+    if not isinstance(n, int) or n < 1:
+        raise MorphologyError(f"number of individuals has value {n!r}; allowed: an integer >= 1")
+    rng = np.random.default_rng(seed)
+    return [sample_morphology(rng, clip_sd) for _ in range(n)]
+
+
+MORPHOLOGY_FIELDS = tuple(f.name for f in fields(Morphology))
+__all__ = ["Morphology", "MorphologyError", "sample_individuals", "sample_morphology",
+           "table1_mean_sd", "MORPHOLOGY_FIELDS"]

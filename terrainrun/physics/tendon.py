@@ -1,0 +1,85 @@
+"""The paper's strut-spring foot tendon (Fig. 7B, Appendix) as pure functions. SI units.
+
+Geometry: with the lower-leg muscle strut isometric during stance, the ventral tendon
+from the strut's distal end to the digit tip stretches by dl = sum_i r_i * dtheta_i over the
+knee, ankle, MP and PP joints (r_K = r_A = 1.25 mm, r_MP = 0.75 mm, r_PP = 0.50 mm), with
+dl = 0 for the straight touchdown foot. It resists stretch only (slack when the foot flexes).
+
+Elastic force: T = k * max(dl, 0), k = 4.4e3 N/m.
+
+Loss (rate-independent hysteresis; the paper found resilience independent of loading rate):
+a Coulomb slider in parallel with the spring whose force is bounded by eta * k * dl+
+(a friction proportional to tension, as in "structural damping"). The slider is elasto-
+plastic with stiffness ``slider_stiffness_ratio * k`` (explicit-integration friendly; a
+velocity-switched loss would chatter). Loading then follows k dl (1 + eta), unloading
+k dl (1 - eta) after a short sticking segment; ``eta_for_resilience`` solves for the eta that
+gives the paper's passive work-loop resilience R = 0.44 exactly for this slider. The loss
+force is exactly zero while the tendon is slack (unlike MuJoCo tendon damping, which also
+acts inside a spring dead band).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+SLIDER_STIFFNESS_RATIO = 8.0   # slider stiffness / tendon stiffness (sticking branch); R >= 0.23 reachable
+
+
+def tendon_stretch_m(joint_angles_rad, radii_m) -> np.ndarray:
+    """dl = sum_i r_i theta_i (angles measured from the straight touchdown foot)."""
+    return np.tensordot(np.asarray(joint_angles_rad, float), np.asarray(radii_m, float), axes=([-1], [0]))
+
+
+def resilience_of_slider(eta: float, slider_stiffness_ratio: float = SLIDER_STIFFNESS_RATIO) -> float:
+    """Work returned / work done over a quasi-static load-unload cycle (any amplitude)."""
+    kf = slider_stiffness_ratio
+    if not 0.0 <= eta < kf:
+        raise ValueError(f"eta has value {eta!r}; allowed: 0 <= eta < slider stiffness ratio {kf}")
+    xm = 1.0
+    xs = xm * (kf - eta) / (kf + eta)                    # end of the sticking branch
+    e_in = (1.0 + eta) * xm**2 / 2.0
+    e_out = ((xm**2 - xs**2) / 2.0 + eta * xm * (xm - xs) - kf * (xm - xs) ** 2 / 2.0
+             + (1.0 - eta) * xs**2 / 2.0)
+    return e_out / e_in
+
+
+def eta_for_resilience(resilience: float, slider_stiffness_ratio: float = SLIDER_STIFFNESS_RATIO) -> float:
+    """The slider bound eta (dimensionless) that yields work-loop resilience R in (0, 1]."""
+    from scipy.optimize import brentq
+
+    if not 0.0 < resilience <= 1.0:
+        raise ValueError(f"resilience has value {resilience!r}; allowed: 0 < R <= 1")
+    if resilience == 1.0:
+        return 0.0
+    hi = min(0.999, slider_stiffness_ratio * 0.999)
+    if resilience_of_slider(hi, slider_stiffness_ratio) > resilience:
+        raise ValueError(f"resilience {resilience!r} is below what the slider can dissipate")
+    return brentq(lambda e: resilience_of_slider(e, slider_stiffness_ratio) - resilience, 0.0, hi, xtol=1e-12)
+
+
+def tendon_elastic_force_N(stretch_m, stiffness_N_per_m):
+    return stiffness_N_per_m * np.maximum(np.asarray(stretch_m, float), 0.0)
+
+
+def slider_force_N(stretch_m, anchor_m, stiffness_N_per_m, eta,
+                   slider_stiffness_ratio: float = SLIDER_STIFFNESS_RATIO):
+    """Hysteretic (loss) part of the tension, N, and the slider's new anchor, m.
+
+    Tension adds to the elastic part (positive pulls the tendon shorter). Zero when slack.
+    """
+    x = np.asarray(stretch_m, float)
+    kf = slider_stiffness_ratio * stiffness_N_per_m
+    bound = eta * tendon_elastic_force_N(x, stiffness_N_per_m)
+    trial = kf * (x - np.asarray(anchor_m, float))
+    force = np.clip(trial, -bound, bound)
+    new_anchor = x - force / kf
+    return force, new_anchor
+
+
+def tendon_elastic_energy_J(stretch_m, stiffness_N_per_m):
+    s = np.maximum(np.asarray(stretch_m, float), 0.0)
+    return 0.5 * stiffness_N_per_m * s * s
+
+
+def midstance_tension_N(ground_force_N: float, ankle_to_tip_m: float, ankle_radius_m: float) -> float:
+    """Torque balance at the ankle at mid-stance: T r_A = F dx_AT (Appendix)."""
+    return ground_force_N * ankle_to_tip_m / ankle_radius_m

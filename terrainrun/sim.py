@@ -1,0 +1,281 @@
+"""The lizard simulation: MuJoCo model + granular force law + tendon loss, stepped per substep,
+with exact per-substep energy bookkeeping. The Gymnasium env and the validation experiments
+both use this class, so they run the same physics.
+
+Each substep: ``mj_step1`` (positions, velocities), then the force law and the tendon loss are
+evaluated on the fresh kinematics and written to ``xfrc_applied`` / ``qfrc_applied``, then
+``mj_step2`` (actuation, constraints, integration). Power terms are evaluated on the state at
+the start of the substep (the one the forces were computed from) and integrated with dt.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from terrainrun.model import constants as C
+from terrainrun.model.builder import LizardSpec, build_lizard, compile_lizard
+from terrainrun.model.morphology import Morphology
+from terrainrun.physics import granular as G
+from terrainrun.physics import tendon as T
+
+
+@dataclass
+class WorkLedger:
+    """Energy flows (J) accumulated since the last ``reset``; positive = work done on the lizard."""
+    n_act: int
+    actuator_positive_J: np.ndarray = None
+    actuator_negative_J: np.ndarray = None
+    substrate_J: float = 0.0          # granular bed forces (<= 0 in practice: lost to the sand)
+    contact_J: float = 0.0            # rigid-contact (constraint) forces incl. joint limits
+    tendon_elastic_J: float = 0.0     # work of the tendon springs (= -change of their energy)
+    tendon_loss_J: float = 0.0        # hysteretic tendon loss (<= 0)
+    damping_J: float = 0.0            # passive joint damping (<= 0)
+    hind_substrate_J: np.ndarray = None   # granular work on each hind foot (R, L)
+
+    def __post_init__(self):
+        self.reset()
+
+    def reset(self):
+        self.actuator_positive_J = np.zeros(self.n_act)
+        self.actuator_negative_J = np.zeros(self.n_act)
+        self.hind_substrate_J = np.zeros(2)
+        self.substrate_J = self.contact_J = self.tendon_elastic_J = 0.0
+        self.tendon_loss_J = self.damping_J = 0.0
+
+    def snapshot(self) -> dict:
+        return {"actuator_positive_J": self.actuator_positive_J.copy(),
+                "actuator_negative_J": self.actuator_negative_J.copy(),
+                "substrate_J": self.substrate_J, "contact_J": self.contact_J,
+                "tendon_elastic_J": self.tendon_elastic_J, "tendon_loss_J": self.tendon_loss_J,
+                "damping_J": self.damping_J, "hind_substrate_J": self.hind_substrate_J.copy()}
+
+
+@dataclass
+class GranularParams:
+    alpha_N_per_m3: float = G.ALPHA_GLASS_BEADS_N_PER_M3
+    horizontal: bool = True            # RFT horizontal component
+    surface_z_m: float = 0.0
+
+
+class LizardSim:
+    """One lizard on one terrain. ``terrain`` is "solid" or "granular"."""
+
+    def __init__(self, morphology: Morphology | None = None, terrain: str = "solid",
+                 timestep_s: float = 5e-4, granular: GranularParams | None = None,
+                 tendon_loss: bool = True):
+        self.morphology = morphology or Morphology()
+        self.terrain = terrain
+        self.granular = granular or GranularParams()
+        self.tendon_loss = tendon_loss
+        self.spec: LizardSpec = build_lizard(self.morphology, terrain, timestep_s)
+        self.model = compile_lizard(self.spec)
+        self.data = mujoco.MjData(self.model)
+        self.dt = float(self.model.opt.timestep)
+        m = self.model
+        self.trunk_id = m.body(C.TRUNK_BODY).id
+        # granular elements (all body parts); foot elements flagged for per-foot bookkeeping
+        els = self.spec.elements
+        self.el_body = np.array([m.body(e.body).id for e in els])
+        self.el_pos = np.array([e.pos_local_m for e in els])
+        self.el_normal = np.array([e.normal_local for e in els])
+        self.el_area = np.array([e.area_m2 for e in els])
+        self.el_names = [e.name for e in els]
+        self.el_hind_side = np.array([0 if e.name.startswith("hindfoot_R") else
+                                      1 if e.name.startswith("hindfoot_L") else -1 for e in els])
+        self.el_root_com_body = m.body_rootid[self.el_body]
+        self.frontier = np.zeros(len(els))          # m, deepest depth since entering the bed
+        self.anchor = np.full((len(els), 2), np.nan)  # m, horizontal frictional anchors
+        self.el_force = np.zeros((len(els), 3))
+        self.el_world_pos = np.zeros((len(els), 3))
+        # tendons: the hysteretic loss is applied through the fixed tendon's joint coefficients
+        self.tendon_ids = np.array([m.tendon(C.tendon(s)).id for s in C.SIDES])
+        self.tendon_dofs = []
+        self.tendon_coefs = []
+        for s in C.SIDES:
+            dofs, coefs = [], []
+            for jn, rad in zip(C.TENDON_JOINTS, self.morphology.joint_radii_m.values()):
+                dofs.append(m.jnt_dofadr[m.joint(C.joint(jn, s)).id])
+                coefs.append(rad)
+            self.tendon_dofs.append(np.array(dofs))
+            self.tendon_coefs.append(np.array(coefs))
+        self.k_tendon = self.morphology.tendon_stiffness_N_per_m
+        self.resilience = self.morphology.hind_limb_resilience
+        self.eta = T.eta_for_resilience(self.resilience)
+        self.slider_anchor = np.zeros(2)             # m, tendon slider state
+        self.ledger = WorkLedger(m.nu)
+        self.hind_foot_geoms = [set(m.geom(g).id for g in C.hind_foot_geoms(s)) for s in C.SIDES]
+        self.floor_ids = {m.geom(C.FLOOR_GEOM).id}
+        if terrain == "granular":
+            self.floor_ids.add(m.geom(C.BED_BOTTOM_GEOM).id)
+        # joint actuators (gear 1): dof index and velocity gain, for the work bookkeeping
+        if not np.all(m.actuator_trntype == mujoco.mjtTrn.mjTRN_JOINT):
+            raise ValueError("every actuator must drive a joint")
+        self.act_dof = m.jnt_dofadr[m.actuator_trnid[:, 0]]
+        self.act_kv = -m.actuator_biasprm[:, 2].copy()
+        self._prev_f_loss = np.zeros(2)
+        self._prev_f_el = np.zeros(2)
+
+    def reset_state(self, qpos: np.ndarray, qvel: np.ndarray) -> None:
+        """Set the state, clear all internal memories (grain holes, anchors, slider) and the ledger."""
+        d = self.data
+        mujoco.mj_resetData(self.model, d)
+        d.qpos[:] = qpos
+        d.qvel[:] = qvel
+        mujoco.mj_forward(self.model, d)
+        self.frontier[:] = 0.0
+        self.anchor[:] = np.nan
+        self.slider_anchor = self.data.ten_length[self.tendon_ids].copy() * 0.0
+        self.el_force = np.zeros_like(self.el_force)
+        self._prev_f_loss = np.zeros(2)
+        self._prev_f_el = np.zeros(2)
+        self.ledger.reset()
+
+    # ------------------------------------------------------------------ kinematics
+    def element_kinematics(self):
+        """World position (n,3), normal (n,3) and velocity (n,3) of every granular element."""
+        d = self.data
+        R = d.xmat[self.el_body].reshape(-1, 3, 3)
+        pos = d.xpos[self.el_body] + np.einsum("nij,nj->ni", R, self.el_pos)
+        nrm = np.einsum("nij,nj->ni", R, self.el_normal)
+        cvel = d.cvel[self.el_body]         # [omega, v at subtree_com of the root body]
+        lever = pos - d.subtree_com[self.el_root_com_body]
+        vel = cvel[:, 3:] + np.cross(cvel[:, :3], lever)
+        return pos, nrm, vel
+
+    # ------------------------------------------------------------------ stepping
+    def substep(self) -> None:
+        """One physics step with the bed and tendon-loss forces, and exact work bookkeeping.
+
+        Work of a force over a step of the semi-implicit integrator is F . v_mid dt with
+        v_mid the mean of the velocities before and after the step; for the servo and joint
+        damping, which MuJoCo integrates implicitly, the effective force F0 - kv (v1 - v0) is
+        used. Python-applied forces (bed, tendon slider) are constant over the step; their
+        power is F . (v(t_k) + v(t_k+1)) / 2, the second half booked at the next substep.
+        """
+        m, d, led = self.model, self.data, self.ledger
+        mujoco.mj_step1(m, d)
+        dt = self.dt
+        half = 0.5 * dt
+        v0 = d.qvel.copy()
+        d.qfrc_applied[:] = 0.0
+        x = d.ten_length[self.tendon_ids]
+        xd = d.ten_velocity[self.tendon_ids]
+        # tendon: elastic (MuJoCo's spring) and the hysteretic slider (applied here)
+        f_el = T.tendon_elastic_force_N(x, self.k_tendon)
+        if self.tendon_loss:
+            f_loss, self.slider_anchor = T.slider_force_N(x, self.slider_anchor, self.k_tendon, self.eta)
+            for i in range(2):
+                if f_loss[i] != 0.0:
+                    d.qfrc_applied[self.tendon_dofs[i]] -= self.tendon_coefs[i] * f_loss[i]
+        else:
+            f_loss = np.zeros(2)
+        led.tendon_loss_J -= half * float(np.dot(self._prev_f_loss + f_loss, xd))
+        led.tendon_elastic_J -= half * float(np.dot(self._prev_f_el + f_el, xd))
+        self._prev_f_loss, self._prev_f_el = f_loss, f_el
+        # granular bed
+        if self.terrain == "granular":
+            pos, nrm, vel = self.element_kinematics()
+            gp = self.granular
+            p_prev = np.einsum("ij,ij->i", self.el_force, vel)    # previous force, current velocity
+            force, self.frontier, self.anchor = G.granular_forces(
+                pos, nrm, vel, self.el_area, gp.alpha_N_per_m3, self.frontier, self.anchor,
+                surface_z_m=gp.surface_z_m, horizontal=gp.horizontal)
+            p_now = np.einsum("ij,ij->i", force, vel)
+            p_el = half * (p_prev + p_now)
+            led.substrate_J += float(p_el.sum())
+            led.hind_substrate_J[0] += float(p_el[self.el_hind_side == 0].sum())
+            led.hind_substrate_J[1] += float(p_el[self.el_hind_side == 1].sum())
+            self.el_force = force
+            self.el_world_pos = pos
+            xfrc = d.xfrc_applied
+            xfrc[:] = 0.0
+            torque = np.cross(pos - d.xipos[self.el_body], force)
+            np.add.at(xfrc[:, :3], self.el_body, force)
+            np.add.at(xfrc[:, 3:], self.el_body, torque)
+        mujoco.mj_step2(m, d)
+        v1 = d.qvel
+        v_mid = 0.5 * (v0 + v1)
+        dv_act = v1[self.act_dof] - v0[self.act_dof]
+        f_act = d.actuator_force - self.act_kv * dv_act
+        p_act = f_act * v_mid[self.act_dof] * dt
+        led.actuator_positive_J += np.maximum(p_act, 0.0)
+        led.actuator_negative_J += np.minimum(p_act, 0.0)
+        led.contact_J += float(np.dot(d.qfrc_constraint, v_mid)) * dt
+        led.damping_J += float(np.dot(d.qfrc_damper - m.dof_damping * (v1 - v0), v_mid)) * dt
+
+    # ------------------------------------------------------------------ observables
+    def mechanical_energy_J(self) -> float:
+        """Kinetic + gravitational + spring potential energy of the whole model (MuJoCo's)."""
+        mujoco.mj_energyPos(self.model, self.data)
+        mujoco.mj_energyVel(self.model, self.data)
+        return float(self.data.energy[0] + self.data.energy[1])
+
+    def tendon_stretch_m(self) -> np.ndarray:
+        return self.data.ten_length[self.tendon_ids].copy()
+
+    def tendon_energy_J(self) -> np.ndarray:
+        return T.tendon_elastic_energy_J(self.tendon_stretch_m(), self.k_tendon)
+
+    def com(self) -> np.ndarray:
+        return self.data.subtree_com[self.trunk_id].copy()
+
+    def com_velocity(self) -> np.ndarray:
+        """Whole-body CoM velocity, m/s (mass-weighted body velocities)."""
+        m, d = self.model, self.data
+        v = np.zeros(3)
+        for b in range(1, m.nbody):
+            res = np.zeros(6)
+            mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, b, res, 0)
+            v += m.body_mass[b] * res[3:]
+        return v / m.body_mass[1:].sum()
+
+    def hind_foot_forces_N(self) -> np.ndarray:
+        """Vertical ground force (N) on each hind foot (R, L): contact on solid, bed on granular."""
+        out = np.zeros(2)
+        if self.terrain == "granular":
+            for s in (0, 1):
+                out[s] = self.el_force[self.el_hind_side == s, 2].sum()
+            return out
+        m, d = self.model, self.data
+        f6 = np.zeros(6)
+        for i in range(d.ncon):
+            con = d.contact[i]
+            g1, g2 = con.geom1, con.geom2
+            for s in (0, 1):
+                if (g1 in self.hind_foot_geoms[s] and g2 in self.floor_ids) or (
+                        g2 in self.hind_foot_geoms[s] and g1 in self.floor_ids):
+                    mujoco.mj_contactForce(m, d, i, f6)
+                    # contact frame: first axis is the normal
+                    normal = con.frame[:3]
+                    out[s] += abs(f6[0] * normal[2])
+        return out
+
+    def element_depths_m(self) -> np.ndarray:
+        pos, _, _ = self.element_kinematics()
+        return self.granular.surface_z_m - pos[:, 2]
+
+
+def standing_qpos(sim: LizardSim, clearance_m: float = 0.0005) -> np.ndarray:
+    """The reference pose (all joints 0), root lifted so the lowest foot point clears the
+    surface by ``clearance_m`` (solid floor or granular free surface, both at z = 0)."""
+    m = sim.model
+    d = mujoco.MjData(m)
+    d.qpos[:] = m.qpos0
+    mujoco.mj_kinematics(m, d)
+    lowest = np.inf
+    for g in range(m.ngeom):
+        if m.geom_bodyid[g] == 0:
+            continue
+        r = m.geom_size[g][0]
+        if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE:
+            half = m.geom_size[g][1]
+            axis = d.geom_xmat[g].reshape(3, 3)[:, 2]
+            z = min(d.geom_xpos[g][2] + half * axis[2], d.geom_xpos[g][2] - half * axis[2]) - r
+        else:
+            z = d.geom_xpos[g][2] - m.geom_rbound[g]
+        lowest = min(lowest, z)
+    qpos = m.qpos0.copy()
+    qpos[2] += clearance_m - lowest
+    return qpos

@@ -1,0 +1,50 @@
+"""Energy bookkeeping: the change of the model's mechanical energy (kinetic + gravitational +
+spring potential, MuJoCo's own) equals the work of every non-conservative force, as reported
+in ``info`` step by step."""
+import gymnasium as gym
+import numpy as np
+import pytest
+
+WORK_KEYS = ("work_muscle_positive_J", "work_muscle_negative_J", "work_substrate_J",
+             "work_contact_J", "work_tendon_loss_J", "work_damping_J")
+TOLERANCE = 0.01   # of the gross work: the integrator's O(dt) error is ~1e-3 here
+
+
+@pytest.mark.parametrize("terrain", ["Solid", "Granular"])
+def test_mechanical_energy_change_equals_work_of_all_forces(terrain):
+    env = gym.make(f"terrainrun/Lizard{terrain}-v0", max_episode_steps=None,
+                   flip_cos_threshold=-1.0).unwrapped
+    _, info = env.reset(seed=0)
+    e0 = info["mechanical_energy_J"]
+    rng = np.random.default_rng(0)
+    phases = rng.uniform(0, 2 * np.pi, env.action_space.shape)
+    total = dict.fromkeys(WORK_KEYS, 0.0)
+    for k in range(300):   # 1.5 s, smooth actions
+        _, _, term, _, info = env.step(0.8 * np.sin(2 * np.pi * 6.0 * k * env.dt + phases))
+        assert not term
+        for key in WORK_KEYS:
+            total[key] += info[key]
+    d_e = info["mechanical_energy_J"] - e0
+    work = sum(total.values())
+    gross = sum(abs(v) for v in total.values())
+    assert gross > 10 * abs(d_e) or gross > 1e-3        # the check is not vacuous
+    assert abs(d_e - work) < TOLERANCE * gross, (d_e, work, total)
+    if terrain == "Granular":
+        assert total["work_substrate_J"] < 0.0          # the sand dissipates
+    else:
+        assert total["work_substrate_J"] == 0.0
+    assert total["work_tendon_loss_J"] <= 0.0
+
+
+def test_tendon_elastic_work_is_minus_change_of_its_energy():
+    env = gym.make("terrainrun/LizardSolid-v0", max_episode_steps=None).unwrapped
+    _, info = env.reset(seed=1)
+    e0 = info["tendon_elastic_energy_J"].sum()
+    rng = np.random.default_rng(2)
+    w = 0.0
+    for _ in range(200):
+        _, _, _, _, info = env.step(rng.uniform(-1, 1, env.action_space.shape))
+        w += info["work_tendon_elastic_J"]
+    d_e = info["tendon_elastic_energy_J"].sum() - e0
+    assert w != 0.0
+    assert w == pytest.approx(-d_e, rel=1e-9, abs=1e-15)

@@ -1,0 +1,115 @@
+"""Strut-spring tendon (pure functions and the MuJoCo model) and the generated lizard model."""
+import mujoco
+import numpy as np
+import pytest
+
+from terrainrun.model import constants as C
+from terrainrun.model.builder import build_lizard, compile_lizard
+from terrainrun.model.morphology import Morphology, MorphologyError, sample_individuals, table1_mean_sd
+from terrainrun.physics import tendon as T
+from terrainrun.sim import LizardSim
+
+
+def test_stretch_equals_sum_r_dtheta_for_prescribed_joint_angles():
+    morph = Morphology()
+    model = compile_lizard(build_lizard(morph, "solid"))
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(0)
+    radii = np.array(list(morph.joint_radii_m.values()))
+    for _ in range(20):
+        angles = rng.uniform(-0.8, 0.8, 4)
+        data.qpos[:] = model.qpos0
+        for side in C.SIDES:
+            for jn, a in zip(C.TENDON_JOINTS, angles):
+                data.qpos[model.jnt_qposadr[model.joint(C.joint(jn, side)).id]] = a
+        mujoco.mj_forward(model, data)
+        for side in C.SIDES:
+            dl = data.ten_length[model.tendon(C.tendon(side)).id]
+            assert dl == pytest.approx(T.tendon_stretch_m(angles, radii), abs=1e-12)
+            assert dl == pytest.approx(float(np.dot(angles, radii)), abs=1e-12)
+
+
+def test_tendon_force_zero_when_slack_and_k_dl_when_stretched():
+    morph = Morphology()
+    model = compile_lizard(build_lizard(morph, "solid"))
+    data = mujoco.MjData(model)
+    knee = model.jnt_qposadr[model.joint("knee_R").id]
+    dof = model.jnt_dofadr[model.joint("knee_R").id]
+    for angle, expect_slack in ((-0.3, True), (0.3, False)):
+        data.qpos[:] = model.qpos0
+        data.qpos[knee] = angle
+        mujoco.mj_forward(model, data)
+        tendon_torque = data.qfrc_spring[dof]
+        if expect_slack:
+            assert tendon_torque == 0.0
+        else:
+            tension = morph.tendon_stiffness_N_per_m * morph.knee_radius_m * angle
+            assert tendon_torque == pytest.approx(-tension * morph.knee_radius_m, rel=1e-9)
+    assert T.slider_force_N(-1e-4, 0.0, 4400.0, 0.6)[0] == 0.0
+
+
+@pytest.mark.parametrize("resilience", [0.3, 0.44, 0.8, 1.0])
+def test_slider_resilience_closed_form_and_numeric_loop(resilience):
+    eta = T.eta_for_resilience(resilience)
+    assert T.resilience_of_slider(eta) == pytest.approx(resilience, abs=1e-9)
+    # integrate a quasi-static load-unload cycle numerically with the slider kernel
+    k = 4400.0
+    x = np.concatenate([np.linspace(0, 8e-4, 4001), np.linspace(8e-4, 0, 4001)[1:]])
+    anchor, tension = 0.0, []
+    for xi in x:
+        f, anchor = T.slider_force_N(xi, anchor, k, eta)
+        tension.append(T.tendon_elastic_force_N(xi, k) + f)
+    tension = np.array(tension)
+    w_in = np.trapezoid(tension[:4001], x[:4001])
+    w_out = -np.trapezoid(tension[4000:], x[4000:])
+    assert w_out / w_in == pytest.approx(resilience, abs=2e-3)
+
+
+def test_paper_midstance_tension():
+    assert T.midstance_tension_N(0.3, 0.014, 1.25e-3) == pytest.approx(3.36, abs=0.01)
+
+
+def test_model_mass_sites_and_names():
+    morph = Morphology()
+    model = compile_lizard(build_lizard(morph, "granular"))
+    assert model.body_mass.sum() == pytest.approx(morph.mass_kg, rel=1e-9)
+    for marker in C.PAPER_MARKERS:
+        for side in C.SIDES:
+            model.site(C.marker_site(marker, side))  # raises KeyError if missing
+    for kind, count in ((mujoco.mjtObj.mjOBJ_BODY, model.nbody), (mujoco.mjtObj.mjOBJ_JOINT, model.njnt),
+                        (mujoco.mjtObj.mjOBJ_GEOM, model.ngeom), (mujoco.mjtObj.mjOBJ_SITE, model.nsite),
+                        (mujoco.mjtObj.mjOBJ_ACTUATOR, model.nu), (mujoco.mjtObj.mjOBJ_TENDON, model.ntendon)):
+        for i in range(1 if kind == mujoco.mjtObj.mjOBJ_BODY else 0, count):
+            assert mujoco.mj_id2name(model, kind, i), f"unnamed {kind} {i}"
+    assert [model.actuator(i).name for i in range(model.nu)] == list(C.ACTUATORS)
+
+
+def test_segment_lengths_follow_table1():
+    morph = Morphology()
+    sim = LizardSim(morph, "solid")
+    d = sim.data
+    mujoco.mj_forward(sim.model, d)
+    s = lambda n: d.site(n).xpos
+    assert np.linalg.norm(s("K_R") - s("H_R")) == pytest.approx(morph.femur_length_m)
+    assert np.linalg.norm(s("A_R") - s("K_R")) == pytest.approx(morph.tibia_length_m)
+    assert np.linalg.norm(s("MP_R") - s("A_R")) == pytest.approx(morph.tarsals_metatarsals_length_m)
+    assert np.linalg.norm(s("T_R") - s("MP_R")) == pytest.approx(morph.fourth_toe_length_m)
+    assert np.linalg.norm(s("H_R") - s("H_L")) == pytest.approx(morph.pelvic_width_m)
+    foot_area = sim.el_area[sim.el_hind_side == 0].sum()
+    assert foot_area == pytest.approx(morph.hind_foot_area_m2)
+
+
+def test_individuals_are_reproducible_and_within_table1():
+    a = sample_individuals(7, seed=3)
+    b = sample_individuals(7, seed=3)
+    assert a == b and a != sample_individuals(7, seed=4)
+    for name, (mean, sd) in table1_mean_sd().items():
+        vals = np.array([getattr(m, name) for m in a])
+        assert np.all(np.abs(vals - mean) <= 2 * sd + 1e-15)
+
+
+@pytest.mark.parametrize("changes, key", [({"mass_kg": -1.0}, "mass_kg"), ({"svl": 0.07}, "svl"),
+                                          ({"hind_limb_resilience": 1.5}, "hind_limb_resilience")])
+def test_bad_morphology_names_key_and_value(changes, key):
+    with pytest.raises(MorphologyError, match=key):
+        Morphology.from_dict(changes)
