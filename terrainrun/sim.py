@@ -30,6 +30,7 @@ class WorkLedger:
     substrate_J: float = 0.0          # granular bed forces (<= 0 in practice: lost to the sand)
     contact_J: float = 0.0            # rigid-contact (constraint) forces incl. joint limits
     tendon_elastic_J: float = 0.0     # work of the tendon springs (= -change of their energy)
+    tendon_positive_J: np.ndarray = None  # positive work of each tendon's tension (recoil), (R, L)
     tendon_loss_J: float = 0.0        # hysteretic tendon loss (<= 0)
     damping_J: float = 0.0            # passive joint damping (<= 0)
     hind_substrate_J: np.ndarray = None   # granular work on each hind foot (R, L)
@@ -41,6 +42,7 @@ class WorkLedger:
         self.actuator_positive_J = np.zeros(self.n_act)
         self.actuator_negative_J = np.zeros(self.n_act)
         self.hind_substrate_J = np.zeros(2)
+        self.tendon_positive_J = np.zeros(2)
         self.substrate_J = self.contact_J = self.tendon_elastic_J = 0.0
         self.tendon_loss_J = self.damping_J = 0.0
 
@@ -49,7 +51,8 @@ class WorkLedger:
                 "actuator_negative_J": self.actuator_negative_J.copy(),
                 "substrate_J": self.substrate_J, "contact_J": self.contact_J,
                 "tendon_elastic_J": self.tendon_elastic_J, "tendon_loss_J": self.tendon_loss_J,
-                "damping_J": self.damping_J, "hind_substrate_J": self.hind_substrate_J.copy()}
+                "damping_J": self.damping_J, "hind_substrate_J": self.hind_substrate_J.copy(),
+                "tendon_positive_J": self.tendon_positive_J.copy()}
 
 
 @dataclass
@@ -87,7 +90,8 @@ class LizardSim:
         self.el_root_com_body = m.body_rootid[self.el_body]
         self.frontier = np.zeros(len(els))          # m, deepest depth since entering the bed
         self.anchor = np.full((len(els), 2), np.nan)  # m, horizontal frictional anchors
-        self.el_force = np.zeros((len(els), 3))
+        self.el_force = np.zeros((len(els), 3))       # N, bed force on each element (last substep)
+        self._pend_el_force = np.zeros((len(els), 3))  # N, force whose 2nd half-step work is pending
         self.el_world_pos = np.zeros((len(els), 3))
         # tendons: the hysteretic loss is applied through the fixed tendon's joint coefficients
         self.tendon_ids = np.array([m.tendon(C.tendon(s)).id for s in C.SIDES])
@@ -115,7 +119,7 @@ class LizardSim:
         self.act_dof = m.jnt_dofadr[m.actuator_trnid[:, 0]]
         self.act_kv = -m.actuator_biasprm[:, 2].copy()
         self._prev_f_loss = np.zeros(2)
-        self._prev_f_el = np.zeros(2)
+        self._prev_e_el = np.zeros(2)
 
     def reset_state(self, qpos: np.ndarray, qvel: np.ndarray) -> None:
         """Set the state, clear all internal memories (grain holes, anchors, slider) and the ledger."""
@@ -128,8 +132,9 @@ class LizardSim:
         self.anchor[:] = np.nan
         self.slider_anchor = self.data.ten_length[self.tendon_ids].copy() * 0.0
         self.el_force = np.zeros_like(self.el_force)
+        self._pend_el_force = np.zeros_like(self.el_force)
         self._prev_f_loss = np.zeros(2)
-        self._prev_f_el = np.zeros(2)
+        self._prev_e_el = T.tendon_elastic_energy_J(self.data.ten_length[self.tendon_ids], self.k_tendon)
         self.ledger.reset()
 
     # ------------------------------------------------------------------ kinematics
@@ -163,7 +168,6 @@ class LizardSim:
         x = d.ten_length[self.tendon_ids]
         xd = d.ten_velocity[self.tendon_ids]
         # tendon: elastic (MuJoCo's spring) and the hysteretic slider (applied here)
-        f_el = T.tendon_elastic_force_N(x, self.k_tendon)
         if self.tendon_loss:
             f_loss, self.slider_anchor = T.slider_force_N(x, self.slider_anchor, self.k_tendon, self.eta)
             for i in range(2):
@@ -171,14 +175,20 @@ class LizardSim:
                     d.qfrc_applied[self.tendon_dofs[i]] -= self.tendon_coefs[i] * f_loss[i]
         else:
             f_loss = np.zeros(2)
-        led.tendon_loss_J -= half * float(np.dot(self._prev_f_loss + f_loss, xd))
-        led.tendon_elastic_J -= half * float(np.dot(self._prev_f_el + f_el, xd))
-        self._prev_f_loss, self._prev_f_el = f_loss, f_el
+        # work over the previous substep: slider F (v_prev + v_now)/2 (half booked last time),
+        # elastic spring exactly -(E(x_now) - E(x_prev)) per tendon
+        w_loss = -half * (self._prev_f_loss + f_loss) * xd
+        e_el = T.tendon_elastic_energy_J(x, self.k_tendon)
+        w_el = self._prev_e_el - e_el
+        led.tendon_loss_J += float(w_loss.sum())
+        led.tendon_elastic_J += float(w_el.sum())
+        led.tendon_positive_J += np.maximum(w_el + w_loss, 0.0)
+        self._prev_f_loss, self._prev_e_el = f_loss, e_el
         # granular bed
         if self.terrain == "granular":
             pos, nrm, vel = self.element_kinematics()
             gp = self.granular
-            p_prev = np.einsum("ij,ij->i", self.el_force, vel)    # previous force, current velocity
+            p_prev = np.einsum("ij,ij->i", self._pend_el_force, vel)  # previous force, current velocity
             force, self.frontier, self.anchor = G.granular_forces(
                 pos, nrm, vel, self.el_area, gp.alpha_N_per_m3, self.frontier, self.anchor,
                 surface_z_m=gp.surface_z_m, horizontal=gp.horizontal)
@@ -188,6 +198,7 @@ class LizardSim:
             led.hind_substrate_J[0] += float(p_el[self.el_hind_side == 0].sum())
             led.hind_substrate_J[1] += float(p_el[self.el_hind_side == 1].sum())
             self.el_force = force
+            self._pend_el_force = force
             self.el_world_pos = pos
             xfrc = d.xfrc_applied
             xfrc[:] = 0.0
@@ -204,6 +215,29 @@ class LizardSim:
         led.actuator_negative_J += np.minimum(p_act, 0.0)
         led.contact_J += float(np.dot(d.qfrc_constraint, v_mid)) * dt
         led.damping_J += float(np.dot(d.qfrc_damper - m.dof_damping * (v1 - v0), v_mid)) * dt
+
+    def settle(self) -> None:
+        """Book the pending second half-step of work with the current state, so that the ledger
+        is exact at this instant (call after positions/velocities are brought up to date,
+        e.g. at the end of a control step). Idempotent until the next substep."""
+        d, led, half = self.data, self.ledger, 0.5 * self.dt
+        x = d.ten_length[self.tendon_ids]
+        xd = np.array([np.dot(self.tendon_coefs[i], d.qvel[self.tendon_dofs[i]]) for i in range(2)])
+        w_loss = -half * self._prev_f_loss * xd
+        e_el = T.tendon_elastic_energy_J(x, self.k_tendon)
+        w_el = self._prev_e_el - e_el
+        led.tendon_loss_J += float(w_loss.sum())
+        led.tendon_elastic_J += float(w_el.sum())
+        led.tendon_positive_J += np.maximum(w_el + w_loss, 0.0)
+        self._prev_f_loss = np.zeros(2)
+        self._prev_e_el = e_el
+        if self.terrain == "granular" and np.any(self._pend_el_force):
+            _, _, vel = self.element_kinematics()
+            p_el = half * np.einsum("ij,ij->i", self._pend_el_force, vel)
+            led.substrate_J += float(p_el.sum())
+            led.hind_substrate_J[0] += float(p_el[self.el_hind_side == 0].sum())
+            led.hind_substrate_J[1] += float(p_el[self.el_hind_side == 1].sum())
+            self._pend_el_force = np.zeros_like(self._pend_el_force)
 
     # ------------------------------------------------------------------ observables
     def mechanical_energy_J(self) -> float:

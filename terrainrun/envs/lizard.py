@@ -277,6 +277,7 @@ class LizardEnv(gym.Env, EzPickle):
             info.update(terms, sim_unstable=True, flipped=False)
             return self._last_obs.copy(), 0.0, True, False, info
         self._refresh()
+        sim.settle()
         com1 = sim.com()
         vel = (com1 - com0) / self.dt
         after = led.snapshot()

@@ -1,0 +1,31 @@
+"""``terrainrun`` command line: one subcommand per job."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from terrainrun.cli import rollout as rollout_cmd
+
+SUBCOMMANDS = {"rollout": rollout_cmd}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="terrainrun", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    for name, module in SUBCOMMANDS.items():
+        module.add_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except (ValueError, FileNotFoundError) as err:
+        print(f"terrainrun {args.command}: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
