@@ -18,33 +18,35 @@ from terrainrun.model import constants as C
 from terrainrun.model.builder import LizardSpec, build_lizard, compile_lizard
 from terrainrun.model.morphology import Morphology
 from terrainrun.physics import granular as G
+from terrainrun.physics import kernels as K
 from terrainrun.physics import tendon as T
 
 
-@dataclass
 class WorkLedger:
-    """Energy flows (J) accumulated since the last ``reset``; positive = work done on the lizard."""
-    n_act: int
-    actuator_positive_J: np.ndarray = None
-    actuator_negative_J: np.ndarray = None
-    substrate_J: float = 0.0          # granular bed forces (<= 0 in practice: lost to the sand)
-    contact_J: float = 0.0            # rigid-contact (constraint) forces incl. joint limits
-    tendon_elastic_J: float = 0.0     # work of the tendon springs (= -change of their energy)
-    tendon_positive_J: np.ndarray = None  # positive work of each tendon's tension (recoil), (R, L)
-    tendon_loss_J: float = 0.0        # hysteretic tendon loss (<= 0)
-    damping_J: float = 0.0            # passive joint damping (<= 0)
-    hind_substrate_J: np.ndarray = None   # granular work on each hind foot (R, L)
+    """Energy flows (J) accumulated since the last ``reset``; positive = work done on the lizard.
 
-    def __post_init__(self):
-        self.reset()
+    Stored in a few flat arrays so the compiled kernels can accumulate into them in place.
+    """
 
-    def reset(self):
-        self.actuator_positive_J = np.zeros(self.n_act)
-        self.actuator_negative_J = np.zeros(self.n_act)
-        self.hind_substrate_J = np.zeros(2)
-        self.tendon_positive_J = np.zeros(2)
-        self.substrate_J = self.contact_J = self.tendon_elastic_J = 0.0
-        self.tendon_loss_J = self.damping_J = 0.0
+    def __init__(self, n_act: int):
+        self.actuator_positive_J = np.zeros(n_act)   # per actuator
+        self.actuator_negative_J = np.zeros(n_act)
+        self.tendon = np.zeros(4)        # [slider loss, elastic, positive R, positive L]
+        self.substrate = np.zeros(3)     # [granular bed total, hind foot R, hind foot L]
+        self.generalized = np.zeros(2)   # [rigid contacts + joint limits, passive joint damping]
+
+    def reset(self) -> None:
+        for arr in (self.actuator_positive_J, self.actuator_negative_J, self.tendon,
+                    self.substrate, self.generalized):
+            arr[:] = 0.0
+
+    tendon_loss_J = property(lambda self: float(self.tendon[0]), doc="hysteretic tendon loss (<= 0)")
+    tendon_elastic_J = property(lambda self: float(self.tendon[1]), doc="work of the tendon springs")
+    tendon_positive_J = property(lambda self: self.tendon[2:4], doc="positive work of each tendon (recoil)")
+    substrate_J = property(lambda self: float(self.substrate[0]), doc="work of the granular bed (<= 0)")
+    hind_substrate_J = property(lambda self: self.substrate[1:3], doc="bed work on each hind foot")
+    contact_J = property(lambda self: float(self.generalized[0]), doc="work of rigid contacts and limits")
+    damping_J = property(lambda self: float(self.generalized[1]), doc="passive joint damping work")
 
     def snapshot(self) -> dict:
         return {"actuator_positive_J": self.actuator_positive_J.copy(),
@@ -67,11 +69,14 @@ class LizardSim:
 
     def __init__(self, morphology: Morphology | None = None, terrain: str = "solid",
                  timestep_s: float = 5e-4, granular: GranularParams | None = None,
-                 tendon_loss: bool = True):
+                 tendon_loss: bool = True, backend: str = "numba"):
         self.morphology = morphology or Morphology()
         self.terrain = terrain
         self.granular = granular or GranularParams()
         self.tendon_loss = tendon_loss
+        if backend not in ("numba", "numpy"):
+            raise ValueError(f"backend has value {backend!r}; allowed: 'numba', 'numpy'")
+        self.backend = backend
         self.spec: LizardSpec = build_lizard(self.morphology, terrain, timestep_s)
         self.model = compile_lizard(self.spec)
         self.data = mujoco.MjData(self.model)
@@ -102,8 +107,10 @@ class LizardSim:
             for jn, rad in zip(C.TENDON_JOINTS, self.morphology.joint_radii_m.values()):
                 dofs.append(m.jnt_dofadr[m.joint(C.joint(jn, s)).id])
                 coefs.append(rad)
-            self.tendon_dofs.append(np.array(dofs))
-            self.tendon_coefs.append(np.array(coefs))
+            self.tendon_dofs.append(dofs)
+            self.tendon_coefs.append(coefs)
+        self.tendon_dofs = np.array(self.tendon_dofs, dtype=np.int64)     # (2, 4)
+        self.tendon_coefs = np.array(self.tendon_coefs, dtype=np.float64)  # (2, 4), m
         self.k_tendon = self.morphology.tendon_stiffness_N_per_m
         self.resilience = self.morphology.hind_limb_resilience
         self.eta = T.eta_for_resilience(self.resilience)
@@ -120,6 +127,9 @@ class LizardSim:
         self.act_kv = -m.actuator_biasprm[:, 2].copy()
         self._prev_f_loss = np.zeros(2)
         self._prev_e_el = np.zeros(2)
+        self.is_granular = terrain == "granular"
+        self._el_force_buf = np.zeros((len(els), 3))
+        self._bind_views()
 
     def reset_state(self, qpos: np.ndarray, qvel: np.ndarray) -> None:
         """Set the state, clear all internal memories (grain holes, anchors, slider) and the ledger."""
@@ -133,6 +143,7 @@ class LizardSim:
         self.slider_anchor = self.data.ten_length[self.tendon_ids].copy() * 0.0
         self.el_force = np.zeros_like(self.el_force)
         self._pend_el_force = np.zeros_like(self.el_force)
+        self._el_force_buf = np.zeros_like(self.el_force)
         self._prev_f_loss = np.zeros(2)
         self._prev_e_el = T.tendon_elastic_energy_J(self.data.ten_length[self.tendon_ids], self.k_tendon)
         self.ledger.reset()
@@ -151,6 +162,56 @@ class LizardSim:
 
     # ------------------------------------------------------------------ stepping
     def substep(self) -> None:
+        """One physics step with the bed and tendon-loss forces, and exact work bookkeeping."""
+        if self.backend == "numba":
+            self._substep_numba()
+        else:
+            self._substep_numpy()
+
+    def _bind_views(self) -> None:
+        """Cache numpy views of MjData arrays (each attribute access makes a new array object)."""
+        d = self.data
+        self._v = dict(qvel=d.qvel, xpos=d.xpos, xmat=d.xmat, xipos=d.xipos, cvel=d.cvel,
+                       subtree_com=d.subtree_com, xfrc=d.xfrc_applied, qfrc_applied=d.qfrc_applied,
+                       ten_length=d.ten_length, ten_velocity=d.ten_velocity,
+                       actuator_force=d.actuator_force, qfrc_constraint=d.qfrc_constraint,
+                       qfrc_damper=d.qfrc_damper)
+        self._v0 = np.zeros(self.model.nv)
+        self._el_side = self.el_hind_side.astype(np.int64)
+        self._el_body64 = self.el_body.astype(np.int64)
+        self._el_root64 = self.el_root_com_body.astype(np.int64)
+        self._tendon_ids64 = self.tendon_ids.astype(np.int64)
+        self._act_dof64 = self.act_dof.astype(np.int64)
+
+    def _substep_numba(self) -> None:
+        """Same physics and bookkeeping as ``_substep_numpy``, in compiled kernels."""
+        m, d, led, v = self.model, self.data, self.ledger, self._v
+        mujoco.mj_step1(m, d)
+        half = 0.5 * self.dt
+        v0 = self._v0
+        v0[:] = v["qvel"]
+        K.tendon_substep(v["ten_length"], v["ten_velocity"], self._tendon_ids64, self.tendon_dofs,
+                         self.tendon_coefs, self.k_tendon, self.eta, T.SLIDER_STIFFNESS_RATIO,
+                         self.slider_anchor, self._prev_f_loss, self._prev_e_el, half,
+                         self.tendon_loss, v["qfrc_applied"], led.tendon)
+        if self.is_granular:
+            gp = self.granular
+            K.granular_substep(v["xpos"], v["xmat"], v["xipos"], v["cvel"], v["subtree_com"],
+                               self._el_body64, self._el_root64, self.el_pos, self.el_normal,
+                               self.el_area, self._el_side, gp.alpha_N_per_m3, gp.surface_z_m,
+                               gp.horizontal, self.frontier, self.anchor, self._pend_el_force, half,
+                               self._el_force_buf, led.substrate, v["xfrc"])
+            self._pend_el_force, self._el_force_buf = self._el_force_buf, self._pend_el_force
+            self.el_force = self._pend_el_force
+        mujoco.mj_step2(m, d)
+        v1 = v["qvel"]
+        K.actuator_work(v["actuator_force"], self._act_dof64, self.act_kv, v0, v1, self.dt,
+                        led.actuator_positive_J, led.actuator_negative_J)
+        wc, wd = K.generalized_work(v["qfrc_constraint"], v["qfrc_damper"], m.dof_damping, v0, v1, self.dt)
+        led.generalized[0] += wc
+        led.generalized[1] += wd
+
+    def _substep_numpy(self) -> None:
         """One physics step with the bed and tendon-loss forces, and exact work bookkeeping.
 
         Work of a force over a step of the semi-implicit integrator is F . v_mid dt with
@@ -180,9 +241,9 @@ class LizardSim:
         w_loss = -half * (self._prev_f_loss + f_loss) * xd
         e_el = T.tendon_elastic_energy_J(x, self.k_tendon)
         w_el = self._prev_e_el - e_el
-        led.tendon_loss_J += float(w_loss.sum())
-        led.tendon_elastic_J += float(w_el.sum())
-        led.tendon_positive_J += np.maximum(w_el + w_loss, 0.0)
+        led.tendon[0] += float(w_loss.sum())
+        led.tendon[1] += float(w_el.sum())
+        led.tendon[2:4] += np.maximum(w_el + w_loss, 0.0)
         self._prev_f_loss, self._prev_e_el = f_loss, e_el
         # granular bed
         if self.terrain == "granular":
@@ -194,9 +255,9 @@ class LizardSim:
                 surface_z_m=gp.surface_z_m, horizontal=gp.horizontal)
             p_now = np.einsum("ij,ij->i", force, vel)
             p_el = half * (p_prev + p_now)
-            led.substrate_J += float(p_el.sum())
-            led.hind_substrate_J[0] += float(p_el[self.el_hind_side == 0].sum())
-            led.hind_substrate_J[1] += float(p_el[self.el_hind_side == 1].sum())
+            led.substrate[0] += float(p_el.sum())
+            led.substrate[1] += float(p_el[self.el_hind_side == 0].sum())
+            led.substrate[2] += float(p_el[self.el_hind_side == 1].sum())
             self.el_force = force
             self._pend_el_force = force
             self.el_world_pos = pos
@@ -213,8 +274,8 @@ class LizardSim:
         p_act = f_act * v_mid[self.act_dof] * dt
         led.actuator_positive_J += np.maximum(p_act, 0.0)
         led.actuator_negative_J += np.minimum(p_act, 0.0)
-        led.contact_J += float(np.dot(d.qfrc_constraint, v_mid)) * dt
-        led.damping_J += float(np.dot(d.qfrc_damper - m.dof_damping * (v1 - v0), v_mid)) * dt
+        led.generalized[0] += float(np.dot(d.qfrc_constraint, v_mid)) * dt
+        led.generalized[1] += float(np.dot(d.qfrc_damper - m.dof_damping * (v1 - v0), v_mid)) * dt
 
     def settle(self) -> None:
         """Book the pending second half-step of work with the current state, so that the ledger
@@ -226,17 +287,17 @@ class LizardSim:
         w_loss = -half * self._prev_f_loss * xd
         e_el = T.tendon_elastic_energy_J(x, self.k_tendon)
         w_el = self._prev_e_el - e_el
-        led.tendon_loss_J += float(w_loss.sum())
-        led.tendon_elastic_J += float(w_el.sum())
-        led.tendon_positive_J += np.maximum(w_el + w_loss, 0.0)
+        led.tendon[0] += float(w_loss.sum())
+        led.tendon[1] += float(w_el.sum())
+        led.tendon[2:4] += np.maximum(w_el + w_loss, 0.0)
         self._prev_f_loss = np.zeros(2)
         self._prev_e_el = e_el
         if self.terrain == "granular" and np.any(self._pend_el_force):
             _, _, vel = self.element_kinematics()
             p_el = half * np.einsum("ij,ij->i", self._pend_el_force, vel)
-            led.substrate_J += float(p_el.sum())
-            led.hind_substrate_J[0] += float(p_el[self.el_hind_side == 0].sum())
-            led.hind_substrate_J[1] += float(p_el[self.el_hind_side == 1].sum())
+            led.substrate[0] += float(p_el.sum())
+            led.substrate[1] += float(p_el[self.el_hind_side == 0].sum())
+            led.substrate[2] += float(p_el[self.el_hind_side == 1].sum())
             self._pend_el_force = np.zeros_like(self._pend_el_force)
 
     # ------------------------------------------------------------------ observables

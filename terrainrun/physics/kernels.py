@@ -1,0 +1,169 @@
+"""Compiled (numba) per-substep kernels: the same laws as ``granular.py`` and ``tendon.py``.
+
+The pure NumPy functions in those modules are the reference implementation; tests compare these
+kernels with them to 1e-9. The kernels exist only for speed: each substep of the environment calls
+them once, on views of MjData's own arrays, so that Python does no per-element arithmetic.
+Compiled on first use and cached on disk (``cache=True``).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from terrainrun.physics.granular import ELASTIC_DEPTH_M, ELASTIC_SLIP_M, RFT_COEFFS
+
+_C01, _C11, _C_11, _D10 = (RFT_COEFFS[k] for k in ("C01", "C11", "C_11", "D10"))
+
+
+@njit(cache=True, fastmath=False)
+def granular_substep(xpos, xmat, xipos, cvel, subtree_com, el_body, el_root, el_pos, el_normal,
+                     el_area, el_side, alpha, surface_z, horizontal, frontier, anchor, pend_force,
+                     half_dt, force_out, acc, xfrc):
+    """Bed forces on every element at the current state, written into ``xfrc`` (zeroed first).
+
+    Updates ``frontier``/``anchor`` in place, writes each element's force (N) to ``force_out``
+    and adds its work (J) over the previous half-step (pending force) plus this half-step to
+    acc[0] (all elements) and acc[1 + side] (hind-foot elements, ``el_side`` 0 = R, 1 = L,
+    -1 = other). Same mathematics as ``granular.granular_forces``.
+    """
+    xfrc[:, :] = 0.0
+    n = el_body.shape[0]
+    for i in range(n):
+        b = el_body[i]
+        p = np.empty(3)
+        nr = np.empty(3)
+        for r in range(3):
+            p[r] = xpos[b, r] + xmat[b, 3 * r] * el_pos[i, 0] + xmat[b, 3 * r + 1] * el_pos[i, 1] + xmat[b, 3 * r + 2] * el_pos[i, 2]
+            nr[r] = xmat[b, 3 * r] * el_normal[i, 0] + xmat[b, 3 * r + 1] * el_normal[i, 1] + xmat[b, 3 * r + 2] * el_normal[i, 2]
+        root = el_root[i]
+        lx = p[0] - subtree_com[root, 0]
+        ly = p[1] - subtree_com[root, 1]
+        lz = p[2] - subtree_com[root, 2]
+        wx, wy, wz = cvel[b, 0], cvel[b, 1], cvel[b, 2]
+        vx = cvel[b, 3] + wy * lz - wz * ly
+        vy = cvel[b, 4] + wz * lx - wx * lz
+        vz = cvel[b, 5] + wx * ly - wy * lx
+        work = half_dt * (pend_force[i, 0] * vx + pend_force[i, 1] * vy + pend_force[i, 2] * vz)
+        fx = fy = fz = 0.0
+        depth = surface_z - p[2]
+        if depth > 0.0:
+            front = max(frontier[i], depth)
+            frontier[i] = front
+            unload = 1.0 - (front - depth) / ELASTIC_DEPTH_M
+            unload = min(max(unload, 0.0), 1.0)
+            fz = alpha * depth * el_area[i] * abs(nr[2]) * unload
+            if horizontal:
+                if math.isnan(anchor[i, 0]):
+                    anchor[i, 0] = p[0]
+                    anchor[i, 1] = p[1]
+                speed_h = math.hypot(vx, vy)
+                nh = math.hypot(nr[0], nr[1])
+                if speed_h > 1e-9:
+                    ex, ey = vx / speed_h, vy / speed_h
+                elif nh > 1e-9:
+                    ex, ey = nr[0] / nh, nr[1] / nh
+                else:
+                    ex, ey = 1.0, 0.0
+                v_r = vx * ex + vy * ey
+                n_r = nr[0] * ex + nr[1] * ey
+                t_r, t_up = nr[2], -n_r
+                if t_r < 0.0:
+                    t_r, t_up = -t_r, -t_up
+                beta = math.atan2(t_up, t_r)
+                gamma = math.atan2(-vz, v_r)
+                ax = (_C01 * math.cos(gamma) + _C11 * math.cos(2 * beta + gamma)
+                      + _C_11 * math.cos(-2 * beta + gamma) + _D10 * math.sin(2 * beta))
+                f_max = abs(ax) * alpha * depth * el_area[i]
+                sx = p[0] - anchor[i, 0]
+                sy = p[1] - anchor[i, 1]
+                slip_len = math.hypot(sx, sy)
+                k = f_max / ELASTIC_SLIP_M
+                if k * slip_len > f_max:
+                    scale = ELASTIC_SLIP_M / max(slip_len, 1e-300)
+                    sx *= scale
+                    sy *= scale
+                anchor[i, 0] = p[0] - sx
+                anchor[i, 1] = p[1] - sy
+                fx = -k * sx
+                fy = -k * sy
+        else:
+            frontier[i] = 0.0
+            anchor[i, 0] = np.nan
+            anchor[i, 1] = np.nan
+        force_out[i, 0] = fx
+        force_out[i, 1] = fy
+        force_out[i, 2] = fz
+        work += half_dt * (fx * vx + fy * vy + fz * vz)
+        acc[0] += work
+        if el_side[i] >= 0:
+            acc[1 + el_side[i]] += work
+        # wrench at the body's centre of mass
+        rx = p[0] - xipos[b, 0]
+        ry = p[1] - xipos[b, 1]
+        rz = p[2] - xipos[b, 2]
+        xfrc[b, 0] += fx
+        xfrc[b, 1] += fy
+        xfrc[b, 2] += fz
+        xfrc[b, 3] += ry * fz - rz * fy
+        xfrc[b, 4] += rz * fx - rx * fz
+        xfrc[b, 5] += rx * fy - ry * fx
+
+
+@njit(cache=True)
+def tendon_substep(ten_length, ten_velocity, tendon_ids, dofs, coefs, k, eta, slider_ratio,
+                   slider_anchor, prev_f_loss, prev_e_el, half_dt, apply_loss, qfrc_applied, out):
+    """Tendon slider force into ``qfrc_applied`` (zeroed first) and its work bookkeeping.
+
+    out[0] += slider (loss) work, out[1] += elastic work, out[2:4] += positive work per tendon.
+    ``dofs``/``coefs`` are (2, 4). Same mathematics as ``tendon.slider_force_N``.
+    """
+    qfrc_applied[:] = 0.0
+    kf = slider_ratio * k
+    for s in range(2):
+        x = ten_length[tendon_ids[s]]
+        xd = ten_velocity[tendon_ids[s]]
+        xpos = max(x, 0.0)
+        f = 0.0
+        if apply_loss:
+            bound = eta * k * xpos
+            trial = kf * (x - slider_anchor[s])
+            f = min(max(trial, -bound), bound)
+            slider_anchor[s] = x - f / kf
+            if f != 0.0:
+                for j in range(dofs.shape[1]):
+                    qfrc_applied[dofs[s, j]] -= coefs[s, j] * f
+        w_loss = -half_dt * (prev_f_loss[s] + f) * xd
+        e_el = 0.5 * k * xpos * xpos
+        w_el = prev_e_el[s] - e_el
+        out[0] += w_loss
+        out[1] += w_el
+        out[2 + s] += max(w_el + w_loss, 0.0)
+        prev_f_loss[s] = f
+        prev_e_el[s] = e_el
+
+
+@njit(cache=True)
+def actuator_work(actuator_force, act_dof, act_kv, v0, v1, dt, pos_out, neg_out):
+    """Positive and negative work of each actuator over the step (implicit-damping corrected)."""
+    for a in range(act_dof.shape[0]):
+        j = act_dof[a]
+        f = actuator_force[a] - act_kv[a] * (v1[j] - v0[j])
+        w = f * 0.5 * (v0[j] + v1[j]) * dt
+        if w > 0.0:
+            pos_out[a] += w
+        else:
+            neg_out[a] += w
+
+
+@njit(cache=True)
+def generalized_work(qfrc_constraint, qfrc_damper, dof_damping, v0, v1, dt):
+    """(constraint work, damping work) over the step, J."""
+    wc = 0.0
+    wd = 0.0
+    for j in range(v0.shape[0]):
+        vm = 0.5 * (v0[j] + v1[j])
+        wc += qfrc_constraint[j] * vm
+        wd += (qfrc_damper[j] - dof_damping[j] * (v1[j] - v0[j])) * vm
+    return wc * dt, wd * dt

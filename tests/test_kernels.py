@@ -1,0 +1,67 @@
+"""The compiled kernels reproduce the pure NumPy reference implementation (to 1e-9)."""
+import mujoco
+import numpy as np
+import pytest
+
+from terrainrun.sim import LizardSim, standing_qpos
+
+
+def _pair(terrain):
+    sims = [LizardSim(terrain=terrain, backend=b) for b in ("numpy", "numba")]
+    q0 = standing_qpos(sims[0])
+    v0 = np.zeros(sims[0].model.nv)
+    v0[0] = 0.4
+    for s in sims:
+        s.reset_state(q0, v0)
+    return sims
+
+
+def _drive(sims, steps, seed=0):
+    rng = np.random.default_rng(seed)
+    phases = rng.uniform(0, 2 * np.pi, sims[0].model.nu)
+    lo, hi = sims[0].model.actuator_ctrlrange.T
+    for k in range(steps):
+        ctrl = 0.5 * (lo + hi) + 0.35 * (hi - lo) * np.sin(2 * np.pi * 7.0 * k * 5e-4 + phases)
+        for s in sims:
+            s.data.ctrl[:] = ctrl
+            s.substep()
+
+
+@pytest.mark.parametrize("terrain", ["solid", "granular"])
+def test_one_substep_from_many_states_matches_reference(terrain):
+    """From identical states, one substep gives the same forces, state and work to 1e-9."""
+    a, b = _pair(terrain)
+    _drive([a], 400)
+    for k in range(40):
+        _drive([a], 10, seed=k)
+        # copy a's full state (incl. the law's memories) into b, then step both once
+        b.data.qpos[:], b.data.qvel[:], b.data.ctrl[:] = a.data.qpos, a.data.qvel, a.data.ctrl
+        b.data.qacc_warmstart[:] = a.data.qacc_warmstart
+        b.data.time = a.data.time
+        b.frontier, b.anchor = a.frontier.copy(), a.anchor.copy()
+        b.slider_anchor, b._prev_f_loss, b._prev_e_el = (a.slider_anchor.copy(), a._prev_f_loss.copy(),
+                                                          a._prev_e_el.copy())
+        b._pend_el_force = a._pend_el_force.copy()
+        la0, lb0 = a.ledger.snapshot(), b.ledger.snapshot()
+        a.substep()
+        b.substep()
+        np.testing.assert_allclose(b.data.qpos, a.data.qpos, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(b.data.qvel, a.data.qvel, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(b.data.qfrc_applied, a.data.qfrc_applied, rtol=1e-9, atol=1e-15)
+        np.testing.assert_allclose(b.data.xfrc_applied, a.data.xfrc_applied, rtol=1e-9, atol=1e-15)
+        np.testing.assert_allclose(b.el_force, a.el_force, rtol=1e-9, atol=1e-15)
+        np.testing.assert_allclose(b.frontier, a.frontier, rtol=0, atol=1e-15)
+        la, lb = a.ledger.snapshot(), b.ledger.snapshot()
+        for key in la:
+            np.testing.assert_allclose(np.asarray(lb[key]) - np.asarray(lb0[key]),
+                                       np.asarray(la[key]) - np.asarray(la0[key]),
+                                       rtol=1e-9, atol=1e-15, err_msg=key)
+    if terrain == "granular":
+        assert a.ledger.substrate_J < 0 and np.any(a.el_force[:, 2] > 0)
+
+
+@pytest.mark.parametrize("terrain", ["solid", "granular"])
+def test_short_trajectories_agree(terrain):
+    a, b = _pair(terrain)
+    _drive([a, b], 300)
+
