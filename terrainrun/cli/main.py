@@ -5,8 +5,9 @@ import argparse
 import sys
 
 from terrainrun.cli import rollout as rollout_cmd
+from terrainrun.cli import train as train_cmd
 
-SUBCOMMANDS = {"rollout": rollout_cmd}
+SUBCOMMANDS = {"rollout": rollout_cmd, "train": train_cmd}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -22,7 +23,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (ValueError, FileNotFoundError) as err:
+    except (ValueError, FileNotFoundError, RuntimeError) as err:  # ConfigError, CheckpointError
         print(f"terrainrun {args.command}: error: {err}", file=sys.stderr)
         return 2
 
