@@ -75,7 +75,7 @@ def test_pickle_round_trip(env_id):
 
 
 @pytest.mark.parametrize("env_id", IDS)
-@pytest.mark.parametrize("mode", ["efficiency", "forward", "target_speed"])
+@pytest.mark.parametrize("mode", ["efficiency", "additive", "forward", "target_speed"])
 def test_reward_equals_sum_of_terms_and_info_speed_matches_com(env_id, mode):
     env = gym.make(env_id, reward_mode=mode, action_cost_weight=0.01, alive_reward=0.1)
     _, info = env.reset(seed=0)
@@ -104,6 +104,12 @@ def test_standing_still_is_not_rewarded():
     from terrainrun.envs import rewards as R
     assert R.reward_forward(0.0, 1.0) == 0.0
     assert R.cost_muscle_work(0.0, 0.005, 0.011, 1.0) == 0.0
+    # efficiency form: zero at standstill whatever the work; monotone in speed and in work
+    assert R.cost_muscle_work_efficiency(0.0, 5.0, 0.5) == 0.0
+    tot = lambda f, c: f + R.cost_muscle_work_efficiency(f, c, 0.5)
+    assert tot(1.0, 0.1) > tot(1.0, 0.2) > 0.0
+    assert tot(1.0, 0.2) > tot(0.5, 0.2)
+    assert tot(-0.5, 0.2) < tot(-0.5, 0.1) < 0.0
 
 
 @pytest.mark.parametrize("env_id", IDS)

@@ -5,9 +5,10 @@ import argparse
 import sys
 
 from terrainrun.cli import rollout as rollout_cmd
+from terrainrun.cli import play as play_cmd
 from terrainrun.cli import train as train_cmd
 
-SUBCOMMANDS = {"rollout": rollout_cmd, "train": train_cmd}
+SUBCOMMANDS = {"rollout": rollout_cmd, "train": train_cmd, "play": play_cmd}
 
 
 def build_parser() -> argparse.ArgumentParser:

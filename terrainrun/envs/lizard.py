@@ -34,6 +34,7 @@ ENV_SCHEMA: dict[str, Setting] = {
     "reward_mode": one_of(*R.REWARD_MODES),
     "forward_reward_weight": non_negative(),
     "work_cost_weight": non_negative(),
+    "work_baseline_cot": positive(),
     "lateral_cost_weight": non_negative(),
     "action_cost_weight": non_negative(),
     "alive_reward": non_negative(),
@@ -97,11 +98,15 @@ class LizardEnv(gym.Env, EzPickle):
     ## Rewards
     ``reward = reward_forward + reward_work + reward_lateral + reward_action + reward_alive``
     (each term is in ``info``; their sum equals the reward exactly):
-    * ``reward_forward``: ``forward_reward_weight * v_x / 1.1 m/s`` (``reward_mode="efficiency"``
-      or ``"forward"``), or ``forward_reward_weight * (1 - |v_x - v_t| / v_t)`` for ``"target_speed"``;
-      v_x is the whole-body CoM forward speed over the control step.
-    * ``reward_work``: ``-work_cost_weight * P+ / (m g 1.1 m/s)`` with P+ the positive mechanical
-      power of all actuators (a cost of transport); 0 in ``"forward"`` mode.
+    * ``reward_forward``: ``f = forward_reward_weight * v_x / 1.1 m/s`` (modes ``"efficiency"``,
+      ``"additive"``, ``"forward"``) or ``forward_reward_weight * (1 - |v_x - v_t| / v_t)``
+      (``"target_speed"``); v_x is the whole-body CoM forward speed over the control step.
+    * ``reward_work`` with P+ the positive mechanical power of all actuators and
+      c = P+ / (m g 1.1 m/s) its cost of transport:
+      ``"efficiency"`` (default, speed per unit work with a baseline): ``f / (1 + c / work_baseline_cot) - f``
+      (``f * (1 + c / work_baseline_cot) - f`` when f < 0), so the reward is ``f / (1 + c / c0)``:
+      0 when standing still, >= 0 when moving forward, always better with less work;
+      ``"additive"``: ``-work_cost_weight * c``; 0 in ``"forward"`` and ``"target_speed"``.
     * ``reward_lateral``: ``-lateral_cost_weight * (v_y / 1.1 m/s)^2`` (run straight).
     * ``reward_action``: ``-action_cost_weight * |a|^2``; ``reward_alive``: ``alive_reward`` (default 0).
 
@@ -140,7 +145,8 @@ class LizardEnv(gym.Env, EzPickle):
                  action_mode: str = "cpg_residual", cpg_frequency_Hz: float = 7.5,
                  cpg_frequency_range: float = 0.3, cpg_duty_factor: float = 0.45,
                  residual_scale: float = 0.5, reward_mode: str = "efficiency",
-                 forward_reward_weight: float = 1.0, work_cost_weight: float = 1.0,
+                 forward_reward_weight: float = 1.0, work_cost_weight: float = 0.25,
+                 work_baseline_cot: float = 0.5,
                  lateral_cost_weight: float = 0.5, action_cost_weight: float = 0.0,
                  alive_reward: float = 0.0, target_speed_m_per_s: float = 1.1,
                  init_forward_speed_m_per_s: float = 0.3, reset_noise_scale: float = 0.02,
@@ -173,8 +179,9 @@ class LizardEnv(gym.Env, EzPickle):
         self.reward_mode = reward_mode
         self.w = dict(forward=forward_reward_weight, work=work_cost_weight, lateral=lateral_cost_weight,
                       action=action_cost_weight, alive=alive_reward)
-        if reward_mode == "forward":
+        if reward_mode in ("forward", "target_speed"):
             self.w["work"] = 0.0
+        self.work_baseline_cot = float(work_baseline_cot)
         self.target_speed = float(target_speed_m_per_s)
         self.init_speed = float(init_forward_speed_m_per_s)
         self.reset_noise_scale = float(reset_noise_scale)
@@ -289,7 +296,7 @@ class LizardEnv(gym.Env, EzPickle):
             r_fwd = R.reward_forward(vel[0], self.w["forward"])
         terms = {
             "reward_forward": float(r_fwd),
-            "reward_work": float(R.cost_muscle_work(work_pos.sum(), self.dt, mass, self.w["work"])),
+            "reward_work": float(self._work_term(r_fwd, work_pos.sum(), mass)),
             "reward_lateral": float(R.cost_lateral(vel[1], self.w["lateral"])),
             "reward_action": float(R.cost_action(float(np.dot(a, a)), self.w["action"])),
             "reward_alive": float(R.reward_alive(self.w["alive"])),
@@ -320,6 +327,12 @@ class LizardEnv(gym.Env, EzPickle):
         return obs, float(reward), flipped, False, info
 
     # ------------------------------------------------------------------ helpers
+    def _work_term(self, forward_term: float, positive_work_J: float, mass_kg: float) -> float:
+        if self.reward_mode == "efficiency":
+            ratio = R.muscle_power_ratio(positive_work_J, self.dt, mass_kg)
+            return R.cost_muscle_work_efficiency(forward_term, ratio, self.work_baseline_cot)
+        return R.cost_muscle_work(positive_work_J, self.dt, mass_kg, self.w["work"])
+
     def _refresh(self) -> None:
         """Bring position/velocity-derived quantities up to date with qpos/qvel (no collision)."""
         m, d = self.sim.model, self.sim.data

@@ -1,15 +1,25 @@
 """Reward terms, each a small named function of dimensionless quantities.
 
-Speed is measured in units of the paper's running speed ``v_ref`` (1.1 m/s) and muscle power
-in units of ``m g v_ref``, the power needed to lift the body weight at ``v_ref``: the work
-term is then a cost of transport (positive muscle work per body weight per distance at v_ref).
-The default ``efficiency`` reward is additive, ``v/v_ref - w_work * P+/(m g v_ref)``, which makes
-faster running and less muscle work both better without the blow-up of a plain ratio v/W at
-small W; standing still earns exactly 0 minus its muscle cost, so it is never rewarded.
+Speed is measured in units of the paper's running speed ``v_ref`` (1.1 m/s) and positive muscle
+power P+ in units of ``m g v_ref`` (the power to lift the body weight at v_ref), which makes the
+work term a cost of transport.
+
+``efficiency`` (default) is speed per unit muscle work with a baseline, well posed at zero work:
+
+    r = (v / v_ref) / (1 + P+ / P0),   P0 = work_baseline_cot * m g v_ref   (for v >= 0)
+    r = (v / v_ref) * (1 + P+ / P0)                                          (for v < 0)
+
+so that at a given speed less work is always better, at a given work more speed is better,
+standing still earns exactly 0 (never rewarded) and, as rewards are >= 0 while moving forward,
+falling (episode end) only loses reward. Reported as reward_forward = v/v_ref and
+reward_work = r - v/v_ref (<= 0), so the reward is their sum exactly.
+
+``additive``: r = v/v_ref - w * P+/(m g v_ref). ``forward``: r = v/v_ref. ``target_speed``:
+r = 1 - |v - v_t| / v_t.
 """
 from __future__ import annotations
 
-REWARD_MODES = ("efficiency", "forward", "target_speed")
+REWARD_MODES = ("efficiency", "additive", "forward", "target_speed")
 V_REF_M_PER_S = 1.1          # paper's mean running speed (Table 2), m/s
 G_M_PER_S2 = 9.81
 
@@ -24,10 +34,24 @@ def reward_target_speed(v_x_m_per_s: float, weight: float, target_m_per_s: float
     return weight * (1.0 - abs(v_x_m_per_s - target_m_per_s) / target_m_per_s)
 
 
+def muscle_power_ratio(positive_work_J: float, duration_s: float, mass_kg: float,
+                       v_ref: float = V_REF_M_PER_S) -> float:
+    """P+ / (m g v_ref): positive muscle power as a dimensionless cost of transport at v_ref."""
+    return positive_work_J / duration_s / (mass_kg * G_M_PER_S2 * v_ref)
+
+
 def cost_muscle_work(positive_work_J: float, duration_s: float, mass_kg: float, weight: float,
                      v_ref: float = V_REF_M_PER_S) -> float:
-    """-w * P+ / (m g v_ref): positive muscle power as a cost of transport at v_ref."""
-    return -weight * positive_work_J / duration_s / (mass_kg * G_M_PER_S2 * v_ref)
+    """Additive form: -w * P+ / (m g v_ref)."""
+    return -weight * muscle_power_ratio(positive_work_J, duration_s, mass_kg, v_ref)
+
+
+def cost_muscle_work_efficiency(forward_term: float, power_ratio: float, baseline_cot: float) -> float:
+    """The work term of the efficiency reward: (speed term divided, or for v < 0 multiplied, by
+    1 + P+/P0) minus the speed term itself. Always <= 0; 0 at zero work or zero speed."""
+    factor = 1.0 + power_ratio / baseline_cot
+    total = forward_term / factor if forward_term >= 0 else forward_term * factor
+    return total - forward_term
 
 
 def cost_lateral(v_y_m_per_s: float, weight: float, v_ref: float = V_REF_M_PER_S) -> float:
