@@ -190,6 +190,7 @@ class LizardEnv(gym.Env, EzPickle):
         self.render_mode = render_mode
         self.width, self.height, self.camera_name = width, height, camera_name
         self._renderer = None
+        self.substep_hook = None    # optional callable(env) run after every physics substep (recording)
         self.sim: LizardSim | None = None
         self._build(self.base_morphology)
         self.dt = self.timestep_s * self.frame_skip
@@ -267,11 +268,14 @@ class LizardEnv(gym.Env, EzPickle):
         before = led.snapshot()
         warn0 = int(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number)
         unstable = False
+        hook = self.substep_hook
         for _ in range(self.frame_skip):
             sim.substep()
-            if not (np.isfinite(d.qvel).all() and np.isfinite(d.qpos).all()):
-                unstable = True
-                break
+            if hook is not None:
+                hook(self)
+        # NaN propagates through the remaining substeps, so one check per control step suffices
+        if not (np.isfinite(d.qvel).all() and np.isfinite(d.qpos).all()):
+            unstable = True
         if int(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number) > warn0:
             unstable = True
         if not unstable and np.abs(d.qvel[6:]).max() > self.max_joint_speed:
