@@ -151,6 +151,12 @@ class LizardSim:
     # ------------------------------------------------------------------ kinematics
     def element_kinematics(self):
         """World position (n,3), normal (n,3) and velocity (n,3) of every granular element."""
+        if self.backend == "numba":
+            v, n = self._v, len(self.el_body)
+            pos, nrm, vel = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
+            K.element_state(v["xpos"], v["xmat"], v["cvel"], v["subtree_com"], self._el_body64,
+                            self._el_root64, self.el_pos, self.el_normal, pos, nrm, vel)
+            return pos, nrm, vel
         d = self.data
         R = d.xmat[self.el_body].reshape(-1, 3, 3)
         pos = d.xpos[self.el_body] + np.einsum("nij,nj->ni", R, self.el_pos)
@@ -210,6 +216,31 @@ class LizardSim:
         wc, wd = K.generalized_work(v["qfrc_constraint"], v["qfrc_damper"], m.dof_damping, v0, v1, self.dt)
         led.generalized[0] += wc
         led.generalized[1] += wd
+
+    def control_step(self, nsub: int) -> int:
+        """``nsub`` substeps; with the numba backend all of them run in one compiled call.
+        Returns the number of substeps run (fewer if the state became non-finite)."""
+        if self.backend != "numba":
+            for _ in range(nsub):
+                self._substep_numpy()
+            return nsub
+        m, d, led, v = self.model, self.data, self.ledger, self._v
+        gp = self.granular
+        done, swapped = K.fused_control_step(
+            m._address, d._address, nsub, self.dt, self.is_granular, self.tendon_loss,
+            v["qvel"], v["xpos"], v["xmat"], v["xipos"], v["cvel"], v["subtree_com"], v["xfrc"],
+            v["qfrc_applied"], v["ten_length"], v["ten_velocity"], v["actuator_force"],
+            v["qfrc_constraint"], v["qfrc_damper"], m.dof_damping, self._tendon_ids64,
+            self.tendon_dofs, self.tendon_coefs, self.k_tendon, self.eta, T.SLIDER_STIFFNESS_RATIO,
+            self._act_dof64, self.act_kv, self._el_body64, self._el_root64, self.el_pos,
+            self.el_normal, self.el_area, self._el_side, gp.alpha_N_per_m3, gp.surface_z_m,
+            gp.horizontal, self.slider_anchor, self._prev_f_loss, self._prev_e_el, self.frontier,
+            self.anchor, self._pend_el_force, self._el_force_buf, led.tendon, led.substrate,
+            led.generalized, led.actuator_positive_J, led.actuator_negative_J, self._v0)
+        if swapped:
+            self._pend_el_force, self._el_force_buf = self._el_force_buf, self._pend_el_force
+        self.el_force = self._pend_el_force
+        return done
 
     def _substep_numpy(self) -> None:
         """One physics step with the bed and tendon-loss forces, and exact work bookkeeping.
@@ -292,8 +323,9 @@ class LizardSim:
         led.tendon[2:4] += np.maximum(w_el + w_loss, 0.0)
         self._prev_f_loss = np.zeros(2)
         self._prev_e_el = e_el
+        pos, _, vel = self.element_kinematics()
+        self.el_world_pos = pos                       # current element positions (observations)
         if self.terrain == "granular" and np.any(self._pend_el_force):
-            _, _, vel = self.element_kinematics()
             p_el = half * np.einsum("ij,ij->i", self._pend_el_force, vel)
             led.substrate[0] += float(p_el.sum())
             led.substrate[1] += float(p_el[self.el_hind_side == 0].sum())

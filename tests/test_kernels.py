@@ -65,3 +65,24 @@ def test_short_trajectories_agree(terrain):
     a, b = _pair(terrain)
     _drive([a, b], 300)
 
+
+
+@pytest.mark.parametrize("terrain", ["solid", "granular"])
+def test_fused_control_step_equals_substeps(terrain):
+    """The one-call control step (MuJoCo called from compiled code) is the same computation."""
+    a, b = (LizardSim(terrain=terrain, backend="numba") for _ in range(2))
+    q0 = standing_qpos(a)
+    for s in (a, b):
+        s.reset_state(q0, np.zeros(a.model.nv))
+    rng = np.random.default_rng(1)
+    lo, hi = a.model.actuator_ctrlrange.T
+    for k in range(30):
+        ctrl = rng.uniform(lo, hi) * 0.5
+        a.data.ctrl[:] = b.data.ctrl[:] = ctrl
+        for _ in range(7):
+            a.substep()
+        assert b.control_step(7) == 7
+    np.testing.assert_array_equal(a.data.qpos, b.data.qpos)
+    for key, val in a.ledger.snapshot().items():
+        np.testing.assert_array_equal(b.ledger.snapshot()[key], val, err_msg=key)
+    np.testing.assert_array_equal(a.el_force, b.el_force)

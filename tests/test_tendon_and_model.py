@@ -113,3 +113,11 @@ def test_individuals_are_reproducible_and_within_table1():
 def test_bad_morphology_names_key_and_value(changes, key):
     with pytest.raises(MorphologyError, match=key):
         Morphology.from_dict(changes)
+
+
+def test_vectorized_reference_gait_equals_scalar_definition():
+    from terrainrun.envs import cpg
+    names = [f"{j}_{s}" for s in C.SIDES for j in C.HIND_ACTUATED] + [f"{j}_{s}" for s in C.SIDES for j in C.FORE_ACTUATED]
+    gait = cpg.ReferenceGait(names)
+    for phase in np.linspace(0, 4 * np.pi, 37):
+        np.testing.assert_allclose(gait(phase, 0.45), cpg.reference_vector(phase, names, 0.45), atol=1e-12)

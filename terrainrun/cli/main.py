@@ -5,10 +5,11 @@ import argparse
 import sys
 
 from terrainrun.cli import rollout as rollout_cmd
+from terrainrun.cli import bench as bench_cmd
 from terrainrun.cli import play as play_cmd
 from terrainrun.cli import train as train_cmd
 
-SUBCOMMANDS = {"rollout": rollout_cmd, "train": train_cmd, "play": play_cmd}
+SUBCOMMANDS = {"rollout": rollout_cmd, "train": train_cmd, "play": play_cmd, "bench": bench_cmd}
 
 
 def build_parser() -> argparse.ArgumentParser:

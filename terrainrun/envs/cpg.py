@@ -62,3 +62,34 @@ def reference_targets(phase_rad: float, duty_factor: float = 0.45) -> dict[str, 
 def reference_vector(phase_rad: float, actuator_joints: list[str], duty_factor: float = 0.45) -> np.ndarray:
     ref = reference_targets(phase_rad, duty_factor)
     return np.array([ref[j] for j in actuator_joints])
+
+
+class ReferenceGait:
+    """Vectorized ``reference_vector`` for a fixed actuator order (built once per env)."""
+
+    _LIMBS = list(LIMB_PHASE_OFFSET_RAD.items())
+
+    def __init__(self, actuator_joints: list[str]):
+        # per actuator: limb index, and coefficients on (hip=cos psi, swing, push*psi/pi)
+        self.limb = np.zeros(len(actuator_joints), dtype=int)
+        self.coef = np.zeros((len(actuator_joints), 3))
+        for i, name in enumerate(actuator_joints):
+            joint, side = name.rsplit("_", 1)
+            for li, ((limb, s), _) in enumerate(self._LIMBS):
+                if s == side and (joint in C.HIND_ACTUATED) == (limb == "hind"):
+                    self.limb[i] = li
+            self.coef[i] = {
+                "hip_flex": (HIND_HIP_SWING_RAD, 0, 0), "hip_add": (0, -HIND_LIFT_RAD, 0),
+                "knee": (0, -HIND_KNEE_SWING_RAD, HIND_KNEE_PUSH_RAD), "ankle": (0, 0, HIND_ANKLE_PUSH_RAD),
+                "shoulder_flex": (FORE_SHOULDER_SWING_RAD, 0, 0), "shoulder_add": (0, -FORE_LIFT_RAD, 0),
+                "elbow": (0, -FORE_ELBOW_SWING_RAD, 0)}[joint]
+        self.offsets = np.array([off for _, off in self._LIMBS])
+
+    def __call__(self, phase_rad: float, duty_factor: float = 0.45) -> np.ndarray:
+        p = ((phase_rad + self.offsets) % (2 * math.pi)) / (2 * math.pi)
+        stance = p < duty_factor
+        psi = np.where(stance, math.pi * p / duty_factor,
+                       math.pi + math.pi * (p - duty_factor) / (1.0 - duty_factor))
+        s = np.sin(psi)
+        feats = np.stack([np.cos(psi), np.maximum(0.0, -s), np.maximum(0.0, s) * (psi / math.pi)], axis=1)
+        return np.einsum("ij,ij->i", self.coef, feats[self.limb])

@@ -213,6 +213,7 @@ class LizardEnv(gym.Env, EzPickle):
         self._hinge_dof = np.array([m.jnt_dofadr[j] for j in range(m.njnt)
                                     if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE])
         self._act_joint_names = [m.joint(m.actuator_trnid[i, 0]).name for i in range(m.nu)]
+        self._reference_gait = cpg.ReferenceGait(self._act_joint_names)
         lo, hi = m.actuator_ctrlrange[:, 0].copy(), m.actuator_ctrlrange[:, 1].copy()
         self._ctrl_lo, self._ctrl_hi = lo, hi
         self._ctrl_mid, self._ctrl_half = 0.5 * (lo + hi), 0.5 * (hi - lo)
@@ -239,6 +240,7 @@ class LizardEnv(gym.Env, EzPickle):
         self.phase = float(self.np_random.uniform(0.0, 2 * math.pi))
         self.time_s = 0.0
         self._refresh()
+        self.sim.settle()
         obs = self._get_obs()
         self._last_obs = obs
         return obs, self._info_base()
@@ -248,7 +250,7 @@ class LizardEnv(gym.Env, EzPickle):
             return self._ctrl_mid + a * self._ctrl_half
         freq = self.cpg_frequency_Hz * (1.0 + self.cpg_frequency_range * float(a[-1]))
         self.phase = (self.phase + 2 * math.pi * freq * self.dt) % (2 * math.pi)
-        ref = cpg.reference_vector(self.phase, self._act_joint_names, self.cpg_duty_factor)
+        ref = self._reference_gait(self.phase, self.cpg_duty_factor)
         return np.clip(ref + self.residual_scale * a[:-1] * self._ctrl_half, self._ctrl_lo, self._ctrl_hi)
 
     def step(self, action):
@@ -269,9 +271,11 @@ class LizardEnv(gym.Env, EzPickle):
         warn0 = int(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number)
         unstable = False
         hook = self.substep_hook
-        for _ in range(self.frame_skip):
-            sim.substep()
-            if hook is not None:
+        if hook is None:
+            sim.control_step(self.frame_skip)      # one compiled call for all substeps
+        else:
+            for _ in range(self.frame_skip):
+                sim.substep()
                 hook(self)
         # NaN propagates through the remaining substeps, so one check per control step suffices
         if not (np.isfinite(d.qvel).all() and np.isfinite(d.qpos).all()):
@@ -349,8 +353,8 @@ class LizardEnv(gym.Env, EzPickle):
         mujoco.mj_energyVel(m, d)
 
     def _hind_depths(self) -> np.ndarray:
-        pos, _, _ = self.sim.element_kinematics()
-        depth = self.sim.granular.surface_z_m - pos[:, 2]
+        """Depth of the lowest hind-foot element (R, L), m; ``sim.settle`` refreshed the positions."""
+        depth = self.sim.granular.surface_z_m - self.sim.el_world_pos[:, 2]
         return np.array([depth[idx].max() for idx in self._hind_el])
 
     def _get_obs(self) -> np.ndarray:

@@ -112,6 +112,27 @@ def granular_substep(xpos, xmat, xipos, cvel, subtree_com, el_body, el_root, el_
 
 
 @njit(cache=True)
+def element_state(xpos, xmat, cvel, subtree_com, el_body, el_root, el_pos, el_normal,
+                  pos_out, nrm_out, vel_out):
+    """World position (m), unit normal and velocity (m/s) of every granular element."""
+    for i in range(el_body.shape[0]):
+        b = el_body[i]
+        for r in range(3):
+            pos_out[i, r] = (xpos[b, r] + xmat[b, 3 * r] * el_pos[i, 0] + xmat[b, 3 * r + 1] * el_pos[i, 1]
+                             + xmat[b, 3 * r + 2] * el_pos[i, 2])
+            nrm_out[i, r] = (xmat[b, 3 * r] * el_normal[i, 0] + xmat[b, 3 * r + 1] * el_normal[i, 1]
+                             + xmat[b, 3 * r + 2] * el_normal[i, 2])
+        root = el_root[i]
+        lx = pos_out[i, 0] - subtree_com[root, 0]
+        ly = pos_out[i, 1] - subtree_com[root, 1]
+        lz = pos_out[i, 2] - subtree_com[root, 2]
+        wx, wy, wz = cvel[b, 0], cvel[b, 1], cvel[b, 2]
+        vel_out[i, 0] = cvel[b, 3] + wy * lz - wz * ly
+        vel_out[i, 1] = cvel[b, 4] + wz * lx - wx * lz
+        vel_out[i, 2] = cvel[b, 5] + wx * ly - wy * lx
+
+
+@njit(cache=True)
 def tendon_substep(ten_length, ten_velocity, tendon_ids, dofs, coefs, k, eta, slider_ratio,
                    slider_anchor, prev_f_loss, prev_e_el, half_dt, apply_loss, qfrc_applied, out):
     """Tendon slider force into ``qfrc_applied`` (zeroed first) and its work bookkeeping.
@@ -167,3 +188,74 @@ def generalized_work(qfrc_constraint, qfrc_damper, dof_damping, v0, v1, dt):
         wc += qfrc_constraint[j] * vm
         wd += (qfrc_damper[j] - dof_damping[j] * (v1[j] - v0[j])) * vm
     return wc * dt, wd * dt
+
+
+# ---------------------------------------------------------------------------------------------
+# Fused control step: frame_skip substeps (mj_step1, tendon, bed, mj_step2, work) in one call.
+# MuJoCo's own C functions are called through ctypes from compiled code, so no Python runs
+# between substeps. Used by the environment when no per-substep Python hook is installed.
+import ctypes as _ctypes
+import glob as _glob
+import os as _os
+
+import mujoco as _mujoco
+
+
+def _load_libmujoco():
+    here = _os.path.dirname(_mujoco.__file__)
+    for pattern in ("libmujoco.so*", "libmujoco*.dylib", "mujoco*.dll"):
+        found = sorted(_glob.glob(_os.path.join(here, pattern)))
+        if found:
+            return _ctypes.CDLL(found[0])
+    raise ImportError(f"libmujoco not found next to {here}")
+
+
+_LIB = _load_libmujoco()
+_mj_step1 = _LIB.mj_step1
+_mj_step1.argtypes = [_ctypes.c_void_p, _ctypes.c_void_p]
+_mj_step1.restype = None
+_mj_step2 = _LIB.mj_step2
+_mj_step2.argtypes = [_ctypes.c_void_p, _ctypes.c_void_p]
+_mj_step2.restype = None
+
+
+@njit(cache=False)
+def fused_control_step(mptr, dptr, nsub, dt, is_granular, apply_loss,
+                       qvel, xpos, xmat, xipos, cvel, subtree_com, xfrc, qfrc_applied,
+                       ten_length, ten_velocity, actuator_force, qfrc_constraint, qfrc_damper,
+                       dof_damping, tendon_ids, tdofs, tcoefs, k_tendon, eta, slider_ratio,
+                       act_dof, act_kv, el_body, el_root, el_pos, el_normal, el_area, el_side,
+                       alpha, surface_z, horizontal, slider_anchor, prev_f_loss, prev_e_el,
+                       frontier, anchor, pend_force, force_buf, led_tendon, led_substrate,
+                       led_generalized, act_pos, act_neg, v0):
+    """Run ``nsub`` substeps exactly as ``LizardSim._substep_numpy``; returns the number run
+    (fewer if the state became non-finite). ``pend_force``/``force_buf`` swap roles each
+    substep; the last bed forces end up in ``pend_force`` (returned flag tells the caller)."""
+    half = 0.5 * dt
+    swapped = False
+    for s in range(nsub):
+        _mj_step1(mptr, dptr)
+        for j in range(qvel.shape[0]):
+            v0[j] = qvel[j]
+        tendon_substep(ten_length, ten_velocity, tendon_ids, tdofs, tcoefs, k_tendon, eta,
+                       slider_ratio, slider_anchor, prev_f_loss, prev_e_el, half, apply_loss,
+                       qfrc_applied, led_tendon)
+        if is_granular:
+            if not swapped:
+                granular_substep(xpos, xmat, xipos, cvel, subtree_com, el_body, el_root, el_pos,
+                                 el_normal, el_area, el_side, alpha, surface_z, horizontal,
+                                 frontier, anchor, pend_force, half, force_buf, led_substrate, xfrc)
+            else:
+                granular_substep(xpos, xmat, xipos, cvel, subtree_com, el_body, el_root, el_pos,
+                                 el_normal, el_area, el_side, alpha, surface_z, horizontal,
+                                 frontier, anchor, force_buf, half, pend_force, led_substrate, xfrc)
+            swapped = not swapped
+        _mj_step2(mptr, dptr)
+        actuator_work(actuator_force, act_dof, act_kv, v0, qvel, dt, act_pos, act_neg)
+        wc, wd = generalized_work(qfrc_constraint, qfrc_damper, dof_damping, v0, qvel, dt)
+        led_generalized[0] += wc
+        led_generalized[1] += wd
+        for j in range(qvel.shape[0]):
+            if not math.isfinite(qvel[j]):
+                return s + 1, swapped
+    return nsub, swapped

@@ -1,0 +1,148 @@
+"""The passive work-loop rig of Fig. 2A on the real ``LizardSim`` model: an anesthetized
+(zero-activation) hind limb whose foot, kept in the vertical plane, is pushed down onto a rigid
+sandpaper force plate and lifted off again.
+
+Rig (SI units):
+* ``LizardSim(terrain="solid")``, stepped with its own ``substep`` (MuJoCo + the tendon's
+  hysteretic slider, exactly as in the environment); all actuator gains and biases are zeroed.
+* Clamp: every degree of freedom except the right ankle, MP and PP joints is prescribed
+  (its qpos and qvel overwritten before each substep) and given a huge armature (1e3), so the
+  held limb acts as a rigid arm and the foot alone responds. The trunk is rolled by the sprawl
+  angle so that the right leg plane (and foot) is vertical, as in the experiment.
+* Only the right hind-foot geoms touch the plate (the floor); friction of plate and foot is
+  ``friction`` (MuJoCo takes the larger of the two; the builder's sandpaper value is 1.0).
+* Gravity is off: the relaxed foot must be straight before touchdown (Fig. 2A, dashed) and the
+  model's ankle has no passive stiffness while the tendon is slack, so under gravity it would
+  droop to its joint limit; the foot's weight (1.4e-3 N) is < 5% of the smallest loads here.
+* Passive foot-joint damping: the builder's ``FOOT_JOINT_DAMPING_NMS`` unless overridden
+  (an option, to separate the tendon's loss from the joints').
+* Motion: the clamped limb starts with the lowest foot point ``clearance_m`` above the plate,
+  moves straight down at ``speed_m_per_s`` until it is ``press_depth_m`` below first contact,
+  and straight back up at the same speed.
+* Measured each substep (state at the start of the substep, the one the contact forces belong
+  to): torque of the plate's contact forces about the ankle axis (mj_contactForce; positive
+  dorsiflexes, i.e. stretches the tendon), and the foot's angular displacement
+  dtheta = theta_0 - theta, theta the angle at A between the tibia (A->K) and the foot (A->T).
+"""
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from terrainrun.model import constants as C
+from terrainrun.model.builder import FOOT_JOINT_DAMPING_NMS, GROUND_FRICTION
+from terrainrun.model.morphology import Morphology
+from terrainrun.sim import LizardSim
+
+CLAMP_ARMATURE_KG_M2 = 1e3
+FREE_JOINTS = ("ankle", "mp", "pp")
+
+
+class PassiveFootRig:
+    """A clamped, passive right hind limb over a rigid plate (see module docstring)."""
+
+    def __init__(self, morphology: Morphology | None = None, friction: float = GROUND_FRICTION[0],
+                 clearance_m: float = 2e-4, timestep_s: float = 5e-4,
+                 foot_joint_damping_Nms_per_rad: float = FOOT_JOINT_DAMPING_NMS):
+        self.sim = sim = LizardSim(morphology, terrain="solid", timestep_s=timestep_s)
+        m = self.model = sim.model
+        self.data = sim.data
+        m.actuator_gainprm[:] = 0.0
+        m.actuator_biasprm[:] = 0.0
+        sim.act_kv[:] = 0.0
+        m.opt.gravity[:] = 0.0
+        self.foot_geoms = {m.geom(g).id for g in C.hind_foot_geoms("R")}
+        self.floor = m.geom(C.FLOOR_GEOM).id
+        for g in range(m.ngeom):
+            if m.geom_bodyid[g] != 0 and g not in self.foot_geoms:
+                m.geom_contype[g] = 0
+        for g in list(self.foot_geoms) + [self.floor]:
+            m.geom_friction[g, 0] = friction
+        free = [m.joint(C.joint(j, "R")).id for j in FREE_JOINTS]
+        self.ankle_joint = free[0]
+        free_dofs = {int(m.jnt_dofadr[j]) for j in free}
+        m.dof_damping[sorted(free_dofs)] = foot_joint_damping_Nms_per_rad   # the model's value by default
+        free_q = {int(m.jnt_qposadr[j]) for j in free}
+        self.clamp_dofs = np.array([i for i in range(m.nv) if i not in free_dofs])
+        self.clamp_q = np.array([i for i in range(m.nq) if i not in free_q])
+        m.dof_armature[self.clamp_dofs] = CLAMP_ARMATURE_KG_M2
+        roll = sim.morphology.sprawl_angle_rad
+        q = m.qpos0.copy()
+        q[3:7] = [math.cos(roll / 2), math.sin(roll / 2), 0.0, 0.0]
+        d = self.data
+        d.qpos[:] = q
+        mujoco.mj_kinematics(m, d)
+        q[2] += clearance_m - self._lowest_foot_z()
+        self.q0 = q
+        self.clearance_m = clearance_m
+        d.qpos[:] = q
+        mujoco.mj_kinematics(m, d)
+        self.site = {n: m.site(C.marker_site(n)).id for n in ("K", "A", "T")}
+        self.theta0 = self._foot_angle()
+        g = m.geom(C.hind_foot_geoms("R")[0]).id
+        # press depth at which the ankle end of the metatarsus would reach the plate
+        self.max_press_m = float(d.site_xpos[self.site["A"], 2] - m.geom_size[g][0] - clearance_m)
+
+    def _lowest_foot_z(self) -> float:
+        m, d = self.model, self.data
+        z = np.inf
+        for g in self.foot_geoms:
+            axis_z = d.geom_xmat[g].reshape(3, 3)[2, 2]
+            z = min(z, d.geom_xpos[g][2] - m.geom_size[g][1] * abs(axis_z) - m.geom_size[g][0])
+        return float(z)
+
+    def _foot_angle(self) -> float:
+        p = self.data.site_xpos
+        u = p[self.site["K"]] - p[self.site["A"]]
+        v = p[self.site["T"]] - p[self.site["A"]]
+        return float(math.acos(np.clip(np.dot(u, v) / np.linalg.norm(u) / np.linalg.norm(v), -1, 1)))
+
+    def _contact_load(self):
+        """(torque about the ankle axis Nm, vertical force N) of the plate on the foot."""
+        m, d = self.model, self.data
+        pa = d.site_xpos[self.site["A"]]
+        axis = d.xaxis[self.ankle_joint]
+        f6 = np.zeros(6)
+        tau = fz = 0.0
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if c.geom1 not in self.foot_geoms and c.geom2 not in self.foot_geoms:
+                continue
+            mujoco.mj_contactForce(m, d, i, f6)
+            f = c.frame.reshape(3, 3).T @ f6[:3]      # on geom2, world frame
+            if c.geom1 in self.foot_geoms:
+                f = -f
+            tau += float(np.dot(np.cross(c.pos - pa, f), axis))
+            fz += float(f[2])
+        return tau, fz
+
+    def press(self, press_depth_m: float, speed_m_per_s: float) -> dict:
+        """One load-unload trial; returns the time series (arrays, SI)."""
+        sim, m, d = self.sim, self.model, self.data
+        sim.reset_state(self.q0, np.zeros(m.nv))
+        t_turn = (self.clearance_m + press_depth_m) / speed_m_per_s
+        n = int(math.ceil(2 * t_turn / sim.dt)) + 1
+        z0 = self.q0[2]
+        cols = {k: np.empty(n) for k in ("t_s", "lift_m", "torque_Nm", "F_z_N", "dtheta_rad",
+                                          "tendon_stretch_m", "tendon_tension_N")}
+        for k in range(n):
+            t = k * sim.dt
+            d.qpos[self.clamp_q] = self.q0[self.clamp_q]
+            lift = -speed_m_per_s * min(t, 2 * t_turn - t)
+            d.qpos[2] = z0 + lift
+            d.qvel[self.clamp_dofs] = 0.0
+            d.qvel[2] = -speed_m_per_s if t < t_turn else speed_m_per_s
+            sim.substep()
+            tau, fz = self._contact_load()
+            x = float(d.ten_length[sim.tendon_ids[0]])
+            cols["t_s"][k] = t
+            cols["lift_m"][k] = lift
+            cols["torque_Nm"][k] = tau
+            cols["F_z_N"][k] = fz
+            cols["dtheta_rad"][k] = self.theta0 - self._foot_angle()
+            cols["tendon_stretch_m"][k] = x
+            # elastic part + the slider (loss) force the substep just applied
+            cols["tendon_tension_N"][k] = sim.k_tendon * max(x, 0.0) + float(sim._prev_f_loss[0])
+        return cols
