@@ -32,6 +32,7 @@ def test_one_substep_from_many_states_matches_reference(terrain):
     """From identical states, one substep gives the same forces, state and work to 1e-9."""
     a, b = _pair(terrain)
     _drive([a], 400)
+    bed_pushed = False
     for k in range(40):
         _drive([a], 10, seed=k)
         # copy a's full state (incl. the law's memories) into b, then step both once
@@ -51,13 +52,14 @@ def test_one_substep_from_many_states_matches_reference(terrain):
         np.testing.assert_allclose(b.data.xfrc_applied, a.data.xfrc_applied, rtol=1e-9, atol=1e-15)
         np.testing.assert_allclose(b.el_force, a.el_force, rtol=1e-9, atol=1e-15)
         np.testing.assert_allclose(b.frontier, a.frontier, rtol=0, atol=1e-15)
+        bed_pushed |= bool(np.any(a.el_force[:, 2] > 0))
         la, lb = a.ledger.snapshot(), b.ledger.snapshot()
         for key in la:
             np.testing.assert_allclose(np.asarray(lb[key]) - np.asarray(lb0[key]),
                                        np.asarray(la[key]) - np.asarray(la0[key]),
                                        rtol=1e-9, atol=1e-15, err_msg=key)
     if terrain == "granular":
-        assert a.ledger.substrate_J < 0 and np.any(a.el_force[:, 2] > 0)
+        assert a.ledger.substrate_J < 0 and bed_pushed
 
 
 @pytest.mark.parametrize("terrain", ["solid", "granular"])

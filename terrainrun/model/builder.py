@@ -3,10 +3,12 @@
 Geometry (SI, metres): +x forward, +y left, +z up. Each limb lies in a "leg plane" that
 contains the forward axis and is tilted from the vertical by the sprawl angle; every joint
 distal to the hip rotates about that plane's normal, so the hind limb is the paper's
-two-dimensional strut-spring model (Fig. 7B) set at 40 deg sprawl. All in-plane joint
-axes are local -y, so a positive angle turns the distal segment "counter-clockwise" in the
-plane: protraction at the hip and shoulder, extension at the knee, dorsiflexion at the
-ankle and hyperextension at MP and PP (the directions that stretch the ventral tendon).
+two-dimensional strut-spring model (Fig. 7B) set at 40 deg sprawl. The hip and shoulder have
+two axes, as in sprawling lizards: protraction/retraction about the vertical (positive = foot
+forward on both sides) and adduction about the forward axis (positive = foot down, under the
+body). All in-plane joint axes are local -y, so a positive angle turns the distal segment
+"counter-clockwise" in the plane: extension at the knee, dorsiflexion at the ankle and
+hyperextension at MP and PP (the directions that stretch the ventral tendon).
 
 The elastic foot tendon is a MuJoCo *fixed* tendon whose length is sum_i r_i theta_i over
 K, A, MP and PP (the paper's Appendix formula dl = sum r_i dtheta_i, exactly), with a
@@ -50,11 +52,12 @@ JOINT_RANGE = {
 }
 # Muscle-like position servos at 11 g: kp (Nm/rad), force limit (Nm). The ankle gain is
 # the paper's running ankle torsional stiffness (0.012 Nm/rad, Appendix): the lower-leg
-# muscle strut. Limits give ~6 body weights of hind-foot force at a 3 cm moment arm.
+# muscle strut. Hip limit 0.01 Nm ~ 3 body weights of foot force at a 3 cm moment arm (the
+# paper's granular stance model needs a peak of 1.75 body weights per hind foot).
 ACTUATOR_GAINS = {
-    "hip_add": (0.04, 0.02), "hip_flex": (0.04, 0.02), "knee": (0.03, 0.015),
-    "ankle": (0.012, 0.008),
-    "shoulder_add": (0.02, 0.008), "shoulder_flex": (0.02, 0.008), "elbow": (0.015, 0.006),
+    "hip_add": (0.025, 0.010), "hip_flex": (0.025, 0.010), "knee": (0.02, 0.008),
+    "ankle": (0.012, 0.006),
+    "shoulder_add": (0.012, 0.005), "shoulder_flex": (0.012, 0.005), "elbow": (0.01, 0.004),
 }
 SERVO_TIME_CONSTANT_S = 0.002   # kv = kp * tau: servo velocity gain (~0.3 of critical at the hip), s
 TOE_ARMATURE_KG_M2 = 2e-9       # rotor-like inertia on the small foot joints: keeps the
@@ -185,7 +188,7 @@ def build_lizard(morph: Morphology, terrain: str = "solid", timestep_s: float = 
         body_xml.append(f"""
       <body name="thigh_{side}" pos="{_v(-L / 2, sgn * W / 2, 0)}" euler="{_v(tilt, 0, 0)}">
         {j("hip_add", add_axis)}
-        {j("hip_flex")}
+        {j("hip_flex", _v(*(up if side == "R" else -up)))}
         <site name="H_{side}" pos="0 0 0" size="0.001"/>
         <geom name="thigh_{side}_geom" type="capsule" fromto="{_v(0, 0, 0, *knee)}" size="{seg_r['thigh']}" mass="{mass['thigh']:.7g}"/>
         <body name="shank_{side}" pos="{_v(*knee)}">
@@ -231,7 +234,7 @@ def build_lizard(morph: Morphology, terrain: str = "solid", timestep_s: float = 
         body_xml.append(f"""
       <body name="upperarm_{side}" pos="{_v(L / 2, sgn * 0.85 * trunk_hw, 0)}" euler="{_v(tilt, 0, 0)}">
         {jf("shoulder_add", add_axis)}
-        {jf("shoulder_flex")}
+        {jf("shoulder_flex", _v(*(up if side == "R" else -up)))}
         <geom name="upperarm_{side}_geom" type="capsule" fromto="{_v(0, 0, 0, *elbow)}" size="0.0012" mass="{mass['upperarm']:.7g}"/>
         <body name="forearm_{side}" pos="{_v(*elbow)}">
           {jf("elbow")}
