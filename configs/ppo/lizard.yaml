@@ -1,6 +1,6 @@
 # PPO hyperparameters, one block per env id (RL Zoo convention). Environment knobs go in env_kwargs.
 terrainrun/LizardSolid-v0:
-  n_timesteps: 1.0e6
+  n_timesteps: 1000000
   n_envs: 2
   normalize: {gamma: 0.98}
   policy: MlpPolicy
@@ -14,7 +14,7 @@ terrainrun/LizardSolid-v0:
   checkpoint_freq: 50000
 
 terrainrun/LizardGranular-v0:
-  n_timesteps: 1.0e6
+  n_timesteps: 1000000
   n_envs: 2
   normalize: {gamma: 0.98}
   policy: MlpPolicy

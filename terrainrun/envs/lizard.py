@@ -268,7 +268,7 @@ class LizardEnv(gym.Env, EzPickle):
         com0 = sim.com()
         led = sim.ledger
         before = led.snapshot()
-        warn0 = int(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number)
+        warn0 = self._divergence_warnings(d)
         unstable = False
         hook = self.substep_hook
         if hook is None:
@@ -280,7 +280,7 @@ class LizardEnv(gym.Env, EzPickle):
         # NaN propagates through the remaining substeps, so one check per control step suffices
         if not (np.isfinite(d.qvel).all() and np.isfinite(d.qpos).all()):
             unstable = True
-        if int(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number) > warn0:
+        if self._divergence_warnings(d) > warn0:   # MuJoCo reset the state after a blow-up
             unstable = True
         if not unstable and np.abs(d.qvel[6:]).max() > self.max_joint_speed:
             unstable = True
@@ -335,6 +335,11 @@ class LizardEnv(gym.Env, EzPickle):
         return obs, float(reward), flipped, False, info
 
     # ------------------------------------------------------------------ helpers
+    @staticmethod
+    def _divergence_warnings(d) -> int:
+        w = mujoco.mjtWarning
+        return sum(int(d.warning[k].number) for k in (w.mjWARN_BADQPOS, w.mjWARN_BADQVEL, w.mjWARN_BADQACC))
+
     def _work_term(self, forward_term: float, positive_work_J: float, mass_kg: float) -> float:
         if self.reward_mode == "efficiency":
             ratio = R.muscle_power_ratio(positive_work_J, self.dt, mass_kg)

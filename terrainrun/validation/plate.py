@@ -54,7 +54,7 @@ def push_pull(length_m: float, width_m: float, thickness_m: float, speed_m_per_s
     step = speed_m_per_s * dt_s
     n_pen = int(round(depth_m / step))
     z_pen = -np.arange(n_pen + 1) * step                    # bottom-face height, m
-    z_ext = -depth_m + np.arange(1, n_pen + 2) * step if extract else np.empty(0)
+    z_ext = z_pen[-1] + np.arange(1, n_pen + 2) * step if extract else np.empty(0)
     z = np.concatenate([z_pen, z_ext])
     phase = np.concatenate([np.ones(len(z_pen)), -np.ones(len(z_ext))])
     frontier = np.zeros(len(area))
@@ -134,7 +134,7 @@ def run_plate(lengths_m=tuple(p[0] for p in PAPER_PLATES_M), width_m: float = PA
     for i, length in enumerate(lengths):
         s = push_pull(length, width_m, thickness_m, speed_m_per_s, depth_m, alpha_N_per_m3, dt_s)
         res = {"plate": f"A{i + 1}", "length_m": length, "width_m": width_m,
-               **analyse_plate(s, length * width_m, thickness_m, depth_m)}
+               **analyse_plate(s, length * width_m, thickness_m, float(s["depth_m"].max()))}
         plates.append(res)
         n = len(s["t_s"])
         cols["plate"] += [res["plate"]] * n

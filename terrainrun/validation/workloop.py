@@ -58,11 +58,17 @@ def analyse_trial(s: dict, press_depth_m: float, speed_m_per_s: float) -> dict:
 
 
 def trend(trials: list[dict], key: str) -> dict:
-    """Linear regression of R on one trial property; delta_R_over_range = slope * range."""
+    """Linear fit of R on one trial property; delta_R_over_range = slope * range of the property
+    (needs >= 2 distinct values; the p-value of a zero slope needs >= 3 trials)."""
     x = np.array([tr[key] for tr in trials])
     y = np.array([tr["resilience"] for tr in trials])
-    if len(x) < 3 or np.ptp(x) == 0:
-        return {"slope": float("nan"), "p_value": float("nan"), "delta_R_over_range": float("nan")}
+    if len(x) < 2 or np.ptp(x) == 0:
+        return {"slope": float("nan"), "p_value": float("nan"), "r": float("nan"),
+                "delta_R_over_range": float("nan")}
+    if len(x) == 2:
+        slope = float((y[1] - y[0]) / (x[1] - x[0]))
+        return {"slope": slope, "p_value": float("nan"), "r": float(np.sign(slope)),
+                "delta_R_over_range": slope * float(np.ptp(x))}
     lr = stats.linregress(x, y)
     return {"slope": float(lr.slope), "p_value": float(lr.pvalue), "r": float(lr.rvalue),
             "delta_R_over_range": float(lr.slope * np.ptp(x))}
@@ -122,7 +128,10 @@ def plot_workloop(result: dict, path) -> None:
     ax.set_title(f"R = {result['resilience_mean']:.2f} +- {result['resilience_sd']:.2f}"
                  f" (n = {result['n_trials']})")
     rate = [tr["loading_rate"] for tr in result["trials"]]
+    from matplotlib.ticker import NullFormatter
+
     ax2.semilogx(rate, [tr["resilience"] for tr in result["trials"]], "o")
+    ax2.xaxis.set_minor_formatter(NullFormatter())
     ax2.axhspan(0.44 - 0.12, 0.44 + 0.12, color="0.9", label="paper 0.44 +- 0.12")
     ax2.axhline(0.44, color="k", lw=0.8)
     ax2.set_xlabel("loading rate (Nm/s)")

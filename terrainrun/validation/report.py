@@ -1,0 +1,194 @@
+"""The ``validate all`` report: one row per check (quantity, paper value, simulated value,
+tolerance, pass/fail), as a console table, markdown and JSON.
+
+Paper values come from ``li2012.json`` or, where the paper states a closed form, from that
+formula evaluated with the run's own parameters (noted in the row). Tolerances are fixed here,
+before looking at any result: 2% for the fitted alpha (the issue's criterion), 5% for the
+other closed forms and point estimates, +-0.05 on resilience and on the change of R across
+each tested range (the issue's criterion; the paper found no dependence), one paper s.d. for
+Table 3's normalized substrate energy, and for the passive ankle stiffness (~1e-3 Nm/rad,
+given only to an order of magnitude) a factor sqrt(12) = 3.46, i.e. closer (in log scale) to
+the paper's anesthetized 1e-3 than to its running 12e-3 Nm/rad.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+from terrainrun.reference import load_li2012
+
+_REF = load_li2012()
+_GM = _REF["granular_medium"]
+_TEN = _REF["tendon_model"]
+
+
+@dataclass(frozen=True)
+class Check:
+    experiment: str
+    check: str
+    unit: str
+    paper: Callable[[dict], float]       # paper value from the experiment's result (or constant)
+    simulated: Callable[[dict], float]
+    kind: str                            # "rel", "abs", "max", "min", "factor"
+    tol: float
+    source: str
+    note: str = ""
+
+    def tolerance_text(self) -> str:
+        return {"rel": f"±{self.tol * 100:g}%", "abs": f"±{self.tol:g}", "max": f"≤ {self.tol:g}",
+                "min": f"≥ {self.tol:g}", "factor": f"×/÷ {self.tol:.3g}"}[self.kind]
+
+    def passes(self, paper: float, sim: float) -> bool:
+        if sim is None or not math.isfinite(sim):
+            return False
+        if self.kind == "rel":
+            return abs(sim - paper) <= self.tol * abs(paper)
+        if self.kind == "abs":
+            return abs(sim - paper) <= self.tol
+        if self.kind == "max":
+            return sim <= self.tol
+        if self.kind == "min":
+            return sim >= self.tol
+        if self.kind == "factor":
+            return paper / self.tol <= sim <= paper * self.tol
+        raise ValueError(f"unknown check kind {self.kind!r}")
+
+
+def _const(v):
+    return lambda r: v
+
+
+def _plate_checks(i: int, name: str) -> list[Check]:
+    p = lambda r: r["plates"][i]  # noqa: E731
+    return [
+        Check("plate", f"plate {name}: fitted alpha (Eqn 1 fit, submerged range)", "N/m^3",
+              _const(_GM["alpha_N_per_m3"]), lambda r: p(r)["fitted_alpha_N_per_m3"], "rel", 0.02,
+              "Eqn 1, Fig. 10"),
+        Check("plate", f"plate {name}: F_z proportional to |z| A (r^2 of fit)", "-",
+              _const(1.0), lambda r: p(r)["r_squared"], "min", 0.99, "Fig. 10",
+              "the paper: F_z proportional to depth and projected area"),
+        Check("plate", f"plate {name}: extraction force / peak penetration force", "-",
+              _const(0.1), lambda r: p(r)["extraction_to_penetration_ratio"], "max", 0.1,
+              "Results, Fig. 10",
+              "largest |F_z| once the law's 0.5 mm elastic unloading is over; the paper's measured"
+              " extraction force points down and is an order of magnitude smaller (Eqn 1 sets it to 0)"),
+    ]
+
+
+def _trend_check(key: str, label: str, p_paper: float) -> Check:
+    return Check("workloop", f"change of R across the tested {label} range", "-",
+                 _const(0.0), lambda r: r["trends"][key]["delta_R_over_range"], "abs", 0.05,
+                 "Fig. 8D-F", f"paper: no dependence (ANOVA P = {p_paper}); slope * range of a linear fit")
+
+
+CHECKS: list[Check] = [
+    *_plate_checks(0, "A1"), *_plate_checks(1, "A2"),
+    Check("workloop", "hind-limb resilience R (mean of trials)", "-",
+          _const(_TEN["hind_limb_resilience"][0]), lambda r: r["resilience_mean"], "abs", 0.05,
+          "Fig. 8, Results", "paper 0.44 ± 0.12 (64 trials); torque about the ankle vs foot angle"),
+    _trend_check("loading_rate", "loading-rate", 0.2934),
+    _trend_check("max_torque_Nm", "maximal-torque", 0.4732),
+    _trend_check("max_angular_displacement_rad", "maximal-displacement", 0.8987),
+    Check("workloop", "passive ankle torsional stiffness (anesthetized)", "Nm/rad",
+          _const(_TEN["ankle_torsional_stiffness_anesthetized_Nm_per_rad"]),
+          lambda r: r["ankle_stiffness_Nm_per_rad"], "factor", math.sqrt(12.0), "Appendix",
+          "paper ~1e-3 (anesthetized) vs 12e-3 (running); model: loading-branch slope tau/dtheta"),
+    Check("foot_rotation", "foot angular velocity omega = pi/(2DT)", "rad/s", _const(35.0),
+          lambda r: r["omega_rad_per_s"], "rel", 0.05, "Appendix", "with the default T = 0.1 s"),
+    Check("foot_rotation", "peak vertical force F_z,max = pi m g/(4D)", "N",
+          lambda r: r["F_z_max_expected_N"], lambda r: r["F_z_max_N"], "rel", 0.05, "Appendix",
+          "= 5 pi m g/9 for D = 0.45"),
+    Check("foot_rotation", "F_z sinusoidal, F_z,max sin(2 omega t) (r^2)", "-", _const(1.0),
+          lambda r: r["sinusoid_r_squared"], "min", 0.99, "Appendix, Fig. 11"),
+    Check("foot_rotation", "maximal foot depth |z|max = 2 F_z,max/(alpha A_foot)", "m",
+          lambda r: r["z_max_expected_m"], lambda r: r["z_max_m"], "rel", 0.05, "Appendix",
+          "the paper prints 1.0 cm; its formula with m = 11 g gives 1.08 cm"),
+    Check("foot_rotation", "E_substrate = (2/3) F_z,max |z|max", "J",
+          lambda r: r["E_substrate_expected_J"], lambda r: r["E_substrate_J"], "rel", 0.05, "Appendix"),
+    Check("foot_rotation", "E_substrate ratio when the foot area doubles (1/(alpha A))", "-",
+          _const(0.5), lambda r: r["E_substrate_ratio_double_area"], "rel", 0.05, "Appendix"),
+    Check("foot_rotation", "E_substrate / E_touchdown", "-",
+          _const(_REF["energetics_table3"]["E_substrate"][1][0]),
+          lambda r: r["E_substrate_over_E_touchdown"], "abs", _REF["energetics_table3"]["E_substrate"][1][1],
+          "Table 3", "E_touchdown = m v^2/2 + m g z_CoM with Table 2 granular means (1.1 m/s, 2.2 cm)"),
+    Check("tendon", "tendon stiffness k = T_max/dl_max (MuJoCo)", "N/m",
+          _const(_TEN["tendon_stiffness_hyperextension_N_per_m"]), lambda r: r["stiffness_N_per_m"],
+          "rel", 0.05, "Appendix"),
+    Check("tendon", "mid-stance tendon tension T_max = F dx_AT / r_A", "N",
+          _const(_TEN["max_tendon_tension_N"]), lambda r: r["max_tension_N"], "rel", 0.05, "Appendix"),
+    Check("tendon", "maximal tendon stretch dl_max (MuJoCo tension = T_max)", "m",
+          _const(_TEN["max_tendon_deformation_mm"] * 1e-3), lambda r: r["max_stretch_m"], "rel", 0.05,
+          "Appendix"),
+    Check("tendon", "maximal tendon stress T_max/(pi r_PP^2)", "Pa",
+          _const(_TEN["max_tendon_stress_MPa"] * 1e6), lambda r: r["max_stress_Pa"], "rel", 0.05,
+          "Appendix"),
+    Check("tendon", "tendon length change vs sum r_i dtheta_i (max error)", "m", _const(0.0),
+          lambda r: r["geometry_max_error_m"], "abs", 1e-9, "Appendix"),
+    Check("hydrostatic", "sand / water vertical force at the same depth", "-",
+          _const(_GM["alpha_N_per_m3"] / _GM["water_rho_g_N_per_m3"]),
+          lambda r: r["sand_to_water_force_ratio"], "rel", 0.05, "Appendix",
+          "water rho g = 1.0e4 N/m^3 vs alpha = 3.5e5 N/m^3"),
+]
+
+
+def build_rows(results: dict[str, dict]) -> list[dict]:
+    """One row per check whose experiment is in ``results`` (experiment name -> result)."""
+    rows = []
+    for c in CHECKS:
+        if c.experiment not in results:
+            continue
+        r = results[c.experiment]
+        paper, sim = float(c.paper(r)), c.simulated(r)
+        sim = float(sim) if sim is not None else float("nan")
+        rows.append({"experiment": c.experiment, "check": c.check, "unit": c.unit, "paper": paper,
+                     "simulated": sim, "tolerance": c.tolerance_text(), "pass": c.passes(paper, sim),
+                     "source": c.source, "note": c.note})
+    return rows
+
+
+def summary(rows: list[dict]) -> dict:
+    n_pass = sum(r["pass"] for r in rows)
+    return {"n_checks": len(rows), "n_passed": n_pass, "all_passed": n_pass == len(rows),
+            "failed": [r["check"] for r in rows if not r["pass"]]}
+
+
+def _fmt(v: float) -> str:
+    return "nan" if not math.isfinite(v) else f"{v:.4g}"
+
+
+def text_table(rows: list[dict]) -> str:
+    w = max(len(r["check"]) for r in rows)
+    lines = [f"{'check':{w}s}  {'paper':>11s}  {'simulated':>11s}  {'unit':7s}  {'tolerance':10s}  result"]
+    for r in rows:
+        lines.append(f"{r['check']:{w}s}  {_fmt(r['paper']):>11s}  {_fmt(r['simulated']):>11s}  "
+                     f"{r['unit']:7s}  {r['tolerance']:10s}  {'pass' if r['pass'] else 'FAIL'}")
+    s = summary(rows)
+    lines.append(f"{s['n_passed']}/{s['n_checks']} checks pass")
+    return "\n".join(lines)
+
+
+def _md(text: str) -> str:
+    return text.replace("|", "\\|")
+
+
+def markdown(rows: list[dict], command: str = "terrainrun validate all --out validation/") -> str:
+    s = summary(rows)
+    out = ["# Validation against Li, Hsieh & Goldman (2012)", "",
+           f"Produced by `{command}`. SI units; paper values from `terrainrun/reference/li2012.json`"
+           " or the paper's closed forms evaluated with the run's parameters.", "",
+           "| check | paper | simulated | unit | tolerance | pass | source |",
+           "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        out.append(f"| {_md(r['check'])} | {_fmt(r['paper'])} | {_fmt(r['simulated'])} | {r['unit']} | "
+                   f"{r['tolerance']} | {'pass' if r['pass'] else '**FAIL**'} | {r['source']} |")
+    out += ["", f"**{s['n_passed']}/{s['n_checks']} checks pass.**", ""]
+    failed = [r for r in rows if not r["pass"]]
+    if failed:
+        out += ["Disagreements with the paper:", ""]
+        out += [f"* {r['check']}: simulated {_fmt(r['simulated'])} {r['unit']}, paper {_fmt(r['paper'])}"
+                f" {r['unit']}, allowed {r['tolerance']}" for r in failed]
+        out.append("")
+    out += ["Notes:", ""]
+    out += [f"* {r['check']}: {r['note']}" for r in rows if r["note"]]
+    return "\n".join(out) + "\n"

@@ -1,0 +1,177 @@
+"""The paper's own experiments on the project's physics (``terrainrun validate``), reduced to
+run in seconds. Expected values come from the paper (li2012.json) or its closed forms."""
+import json
+import math
+from functools import partial
+
+import numpy as np
+import pytest
+
+import terrainrun.validation as V
+from terrainrun.cli.main import main
+from terrainrun.reference import load_li2012
+from terrainrun.validation.foot_rotation import run_foot_rotation
+from terrainrun.validation.hydrostatic import run_hydrostatic
+from terrainrun.validation.plate import run_plate
+from terrainrun.validation.tendon_geometry import run_tendon
+from terrainrun.validation.workloop import run_workloop
+
+REF = load_li2012()
+TEN = REF["tendon_model"]
+G = 9.81
+# reduced work-loop grid: the default grid's extreme depths, two speeds (4x in loading rate)
+WORKLOOP_FAST = dict(press_depths_m=(1.5e-3, 4.5e-3), press_speeds_m_per_s=(0.02, 0.08))
+
+
+@pytest.mark.parametrize("length_m, width_m, alpha", [(0.076, 0.025, 3.5e5), (0.038, 0.025, 1.0e5),
+                                                      (0.02, 0.01, 8.0e5)])
+def test_plate_fit_recovers_alpha_and_extraction_is_negligible(length_m, width_m, alpha):
+    r = run_plate(lengths_m=(length_m,), width_m=width_m, alpha_N_per_m3=alpha, dt_s=5e-3)
+    assert r["fitted_alpha_N_per_m3"] == pytest.approx(alpha, rel=0.02)
+    assert r["area_m2"] == pytest.approx(length_m * width_m)
+    assert r["r_squared"] > 0.99
+    peak = r["max_penetration_force_N"]
+    assert peak == pytest.approx(alpha * 0.076 * length_m * width_m, rel=0.02)   # Eqn 1 at 7.6 cm
+    assert r["max_extraction_force_N"] < 0.05 * peak
+    assert r["max_extraction_force_after_unloading_N"] < 0.05 * peak
+    assert math.isfinite(r["unloading_length_m"]) and r["force_at_extraction_start_N"] > 0
+
+
+def test_plate_default_runs_both_paper_plates():
+    r = run_plate(dt_s=5e-3)
+    assert [p["plate"] for p in r["plates"]] == ["A1", "A2"]
+    assert [p["area_m2"] for p in r["plates"]] == pytest.approx([7.6 * 2.5e-4, 3.8 * 2.5e-4])
+    for key in ("fitted_alpha_N_per_m3", "area_m2", "max_penetration_force_N", "max_extraction_force_N",
+                "r_squared", "unloading_length_m"):
+        assert key in r
+
+
+@pytest.fixture(scope="module")
+def workloop():
+    return run_workloop(**WORKLOOP_FAST)
+
+
+def test_workloop_resilience_is_the_papers_and_rate_independent(workloop):
+    r = workloop
+    assert r["n_trials"] == 4 and len(r["trials"]) == 4
+    for tr in r["trials"]:
+        for key in ("max_torque_Nm", "max_angular_displacement_rad", "loading_rate", "resilience"):
+            assert math.isfinite(tr[key])
+        assert tr["max_torque_Nm"] > 0 and tr["max_angular_displacement_rad"] > 0
+    assert r["resilience_mean"] == pytest.approx(TEN["hind_limb_resilience"][0], abs=0.05)
+    rate = r["trends"]["loading_rate"]
+    assert abs(rate["delta_R_over_range"]) < 0.05 or rate["p_value"] > 0.05
+
+
+def test_workloop_tendon_itself_has_the_calibrated_resilience(workloop):
+    # the tendon's own tension-stretch loop inside the rig (slider calibrated to R = 0.44)
+    assert np.mean([t["tendon_resilience"] for t in workloop["trials"]]) == pytest.approx(0.44, abs=0.05)
+
+
+def _closed_forms(mass_kg, duty, alpha, area):
+    fz_max = math.pi * mass_kg * G / (4 * duty)        # = 5 pi m g / 9 for D = 0.45
+    z_max = 2 * fz_max / (alpha * area)
+    return fz_max, z_max, 2.0 / 3.0 * fz_max * z_max
+
+
+@pytest.mark.parametrize("mass_g, duty, alpha", [(11.0, 0.45, 3.5e5), (8.0, 0.5, 2.0e5)])
+def test_foot_rotation_matches_the_appendix_closed_forms(mass_g, duty, alpha):
+    r = run_foot_rotation(mass_kg=mass_g * 1e-3, duty_factor=duty, alpha_N_per_m3=alpha, n_steps=400)
+    fz_max, z_max, e_sub = _closed_forms(mass_g * 1e-3, duty, alpha, 1e-4)
+    assert r["F_z_max_N"] == pytest.approx(fz_max, rel=0.05)
+    assert r["z_max_m"] == pytest.approx(z_max, rel=0.05)
+    assert r["E_substrate_J"] == pytest.approx(e_sub, rel=0.05)
+    assert r["sinusoid_r_squared"] > 0.99
+    assert r["mean_F_z_over_stride_N"] == pytest.approx(0.5 * mass_g * 1e-3 * G, rel=1e-6)
+
+
+def test_foot_rotation_paper_numbers_and_area_scaling():
+    r = run_foot_rotation(n_steps=400)
+    assert r["F_z_max_N"] == pytest.approx(5 * math.pi * 0.011 * G / 9, rel=0.05)
+    assert r["omega_rad_per_s"] == pytest.approx(35.0, rel=0.05)
+    assert r["z_max_m"] == pytest.approx(0.010, rel=0.1)   # printed 1.0 cm (one decimal)
+    r2 = run_foot_rotation(foot_area_m2=2e-4, n_steps=400)
+    assert r2["E_substrate_J"] / r["E_substrate_J"] == pytest.approx(0.5, rel=0.05)
+    assert r["E_substrate_ratio_double_area"] == pytest.approx(0.5, rel=0.05)
+
+
+def test_tendon_model_reproduces_the_midstance_estimate():
+    r = run_tendon(n_poses=10)
+    assert r["stiffness_N_per_m"] == pytest.approx(TEN["tendon_stiffness_hyperextension_N_per_m"], rel=0.05)
+    assert r["max_tension_N"] == pytest.approx(TEN["max_tendon_tension_N"], rel=0.05)
+    assert r["max_stretch_m"] == pytest.approx(TEN["max_tendon_deformation_mm"] * 1e-3, rel=0.05)
+    assert r["max_stress_Pa"] == pytest.approx(TEN["max_tendon_stress_MPa"] * 1e6, rel=0.05)
+    assert r["geometry_max_error_m"] < 1e-9
+    assert r["slack_max_tension_N"] == 0.0
+
+
+def test_hydrostatic_ratio():
+    r = run_hydrostatic()
+    gm = REF["granular_medium"]
+    assert r["sand_to_water_force_ratio"] == pytest.approx(gm["alpha_N_per_m3"] / gm["water_rho_g_N_per_m3"],
+                                                           rel=0.05)
+
+
+def test_validate_all_json_has_every_key_and_the_checks_pass(monkeypatch, tmp_path, capsys):
+    fast = {"plate": partial(run_plate, dt_s=5e-3), "workloop": partial(run_workloop, **WORKLOOP_FAST),
+            "foot_rotation": partial(run_foot_rotation, n_steps=400), "tendon": partial(run_tendon, n_poses=10),
+            "hydrostatic": run_hydrostatic}
+    for name, fn in fast.items():
+        monkeypatch.setitem(V.EXPERIMENTS, name, (fn, V.EXPERIMENTS[name][1]))
+    assert main(["validate", "all", "--json", "--out", str(tmp_path)]) == 0
+    doc = json.loads(capsys.readouterr().out)   # exactly one JSON object on stdout
+    required = {
+        "plate": ["fitted_alpha_N_per_m3", "area_m2", "max_penetration_force_N", "max_extraction_force_N",
+                  "r_squared"],
+        "workloop": ["resilience_mean", "resilience_sd", "n_trials", "trials"],
+        "foot_rotation": ["F_z_max_N", "F_z_max_expected_N", "z_max_m", "E_substrate_J",
+                          "E_substrate_expected_J", "sinusoid_r_squared"],
+        "tendon": ["stiffness_N_per_m", "max_tension_N", "max_stretch_m", "max_stress_Pa",
+                   "geometry_max_error_m"],
+        "hydrostatic": ["sand_to_water_force_ratio"],
+    }
+    for name, keys in required.items():
+        assert set(keys) <= set(doc["experiments"][name]), name
+        assert "series" not in doc["experiments"][name]
+    for tr in doc["experiments"]["workloop"]["trials"]:
+        assert {"max_torque_Nm", "max_angular_displacement_rad", "loading_rate", "resilience"} <= set(tr)
+    assert doc["n_checks"] == len(doc["rows"]) >= 20
+    for row in doc["rows"]:
+        assert {"check", "paper", "simulated", "tolerance", "pass"} <= set(row)
+    # the checks the issue asks to pass; the other rows (R vs maximal torque / displacement,
+    # passive ankle stiffness) are reported whatever their outcome
+    must_pass = [r for r in doc["rows"] if r["experiment"] in ("plate", "foot_rotation", "tendon", "hydrostatic")
+                 or r["check"].startswith(("hind-limb resilience", "change of R across the tested loading-rate"))]
+    assert len(must_pass) >= 18
+    assert [r["check"] for r in must_pass if not r["pass"]] == []
+    for name in ("validation.md", "validation.json", "plate.csv", "plate.png", "workloop.csv", "workloop.png",
+                 "foot_rotation.png", "tendon.png", "hydrostatic.csv", "hydrostatic.png"):
+        assert (tmp_path / name).stat().st_size > 0, name
+    assert json.loads((tmp_path / "validation.json").read_text())["rows"] == doc["rows"]
+    assert "| check | paper | simulated |" in (tmp_path / "validation.md").read_text()
+
+
+@pytest.mark.parametrize("argv, option, shown", [
+    (["plate", "--width-cm", "0"], "--width-cm", "0.0"),
+    (["plate", "--length-cm", "7.6", "-1"], "--length-cm", "-1.0"),
+    (["workloop", "--press-speed", "-0.01"], "--press-speed", "-0.01"),
+    (["foot-rotation", "--duty-factor", "1.5"], "--duty-factor", "1.5"),
+    (["tendon", "--ground-force", "0"], "--ground-force", "0.0"),
+    (["hydrostatic", "--rho-g=-1e4"], "--rho-g", "-10000.0"),
+])
+def test_bad_option_values_give_a_clear_error(argv, option, shown, capsys):
+    assert main(["validate", *argv]) == 2
+    err = capsys.readouterr().err
+    assert f"{option} has value {shown}; allowed:" in err
+
+
+def test_workloop_rejects_a_press_that_drives_the_ankle_into_the_plate():
+    with pytest.raises(ValueError, match="press_depths_m"):
+        run_workloop(press_depths_m=(0.02,), press_speeds_m_per_s=(0.08,))
+
+
+def test_single_experiment_json_is_one_object(capsys):
+    assert main(["validate", "hydrostatic", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["sand_to_water_force_ratio"] == pytest.approx(35.0, rel=0.05)
+    assert all(row["pass"] for row in doc["checks"])
