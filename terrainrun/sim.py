@@ -117,6 +117,9 @@ class LizardSim:
         self.slider_anchor = np.zeros(2)             # m, tendon slider state
         self.ledger = WorkLedger(m.nu)
         self.hind_foot_geoms = [set(m.geom(g).id for g in C.hind_foot_geoms(s)) for s in C.SIDES]
+        self._geom_hind_side = np.full(m.ngeom, -1, dtype=int)   # geom id -> hind foot 0 (R), 1 (L)
+        for s, ids in enumerate(self.hind_foot_geoms):
+            self._geom_hind_side[list(ids)] = s
         self.floor_ids = {m.geom(C.FLOOR_GEOM).id}
         if terrain == "granular":
             self.floor_ids.add(m.geom(C.BED_BOTTOM_GEOM).id)
@@ -366,17 +369,15 @@ class LizardSim:
                 out[s] = self.el_force[self.el_hind_side == s, 2].sum()
             return out
         m, d = self.model, self.data
+        n = d.ncon
+        if n == 0:
+            return out
+        geoms = d.contact.geom[:n]                   # (n, 2); the floor is always one of them
+        side = self._geom_hind_side[geoms].max(axis=1)
         f6 = np.zeros(6)
-        for i in range(d.ncon):
-            con = d.contact[i]
-            g1, g2 = con.geom1, con.geom2
-            for s in (0, 1):
-                if (g1 in self.hind_foot_geoms[s] and g2 in self.floor_ids) or (
-                        g2 in self.hind_foot_geoms[s] and g1 in self.floor_ids):
-                    mujoco.mj_contactForce(m, d, i, f6)
-                    # contact frame: first axis is the normal
-                    normal = con.frame[:3]
-                    out[s] += abs(f6[0] * normal[2])
+        for i in np.nonzero(side >= 0)[0]:
+            mujoco.mj_contactForce(m, d, int(i), f6)
+            out[side[i]] += abs(f6[0] * d.contact.frame[i, 2])   # normal force, vertical part
         return out
 
     def element_depths_m(self) -> np.ndarray:

@@ -167,7 +167,7 @@ def synthetic_rollout(terrain="granular", n_strides=8):
     cum_tendon_R = k * E_TENDON_MAX + recoil
     s_sub = np.clip((ph - 0.05) / 0.35, 0, 1)
     cum_sub_R = -(k * E_SUB + E_SUB * 0.5 * (1 - np.cos(np.pi * s_sub))) if terrain == "granular" else 0 * t
-    depth = np.where(ph < 0.42, DEPTH_MAX * np.sin(np.pi * ph / 0.42), 0.0) if terrain == "granular" else 0 * t
+    depth = np.where(ph < 0.42, DEPTH_MAX * np.sin(np.pi * ph / 0.42) ** 2, 0.0) if terrain == "granular" else 0 * t
     arrays = {"t_s": t, "com_m": com, "com_velocity_m_per_s": vel,
               "foot_force_N": np.stack([f_rh, f_lh, np.zeros(n), np.zeros(n)], 1),
               "hind_foot_depth_m": np.stack([depth, depth], 1),
@@ -270,11 +270,14 @@ def test_energetics_known_dip_storage_substrate_and_work(granular_run):
         assert r["E_storage_max_stance"] == pytest.approx(E_TENDON_MAX / e_td, rel=5e-3)
         assert r["E_storage_max_stance"] >= r["E_storage"]
         assert r["E_return"] == pytest.approx(R * r["E_storage"])
-        assert r["E_return_measured"] == pytest.approx(E_TENDON_MAX / e_td, rel=1e-6)
-        assert r["E_substrate"] == pytest.approx(E_SUB / e_td, rel=1e-6)
-        assert r["E_substrate_force_based"] == pytest.approx(MASS * G * DEPTH_MAX / e_td, rel=0.03)
-        assert r["W_muscle"] == pytest.approx((W_KNEE + W_HIP) * T_STRIDE / 2 / e_td, rel=1e-9)
-        assert r["W_muscle_joint_knee"] == pytest.approx(W_KNEE * T_STRIDE / 2 / e_td, rel=1e-9)
+        # ledger quantities are exact relative to the measured E_touchdown (checked above to 1e-3)
+        e_m = r["E_touchdown_J"]
+        assert r["E_return_measured"] == pytest.approx(E_TENDON_MAX / e_m, rel=1e-6)
+        assert r["E_substrate"] == pytest.approx(E_SUB / e_m, rel=1e-6)
+        # F = mg while the foot sinks to DEPTH_MAX (phase 0 .. 0.21): integral F d|z| = mg DEPTH_MAX
+        assert r["E_substrate_force_based"] == pytest.approx(MASS * G * DEPTH_MAX / e_td, rel=0.01)
+        assert r["W_muscle"] == pytest.approx((W_KNEE + W_HIP) * T_STRIDE / 2 / e_m, rel=1e-9)
+        assert r["W_muscle_joint_knee"] == pytest.approx(W_KNEE * T_STRIDE / 2 / e_m, rel=1e-9)
 
 
 def test_solid_uses_force_takeoff_and_no_substrate_loss():
@@ -347,6 +350,17 @@ def test_report_end_to_end_on_saved_rollouts(tmp_path, capsys):
     doc1 = json.loads((out1 / "metrics.json").read_text())
     assert doc1["granular"]["duty_factor"]["sim"] is None and "granular" in doc1["granular"]["duty_factor"]["reason"]
     assert "granular" in doc1["missing"]
+    # a policy that falls before a full stride: the report says so instead of NaN means
+    from terrainrun.analysis.recording import load_rollout
+    arrays, meta = load_rollout(paths[0])
+    fallen = save_rollout(tmp_path / "fallen.npz", {k: v[:400] for k, v in arrays.items()}, {**meta, "fell": True})
+    out2 = tmp_path / "rep_fallen"
+    assert main(["report", "--rollout", str(fallen), paths[1], "--out", str(out2)]) == 0
+    doc2 = json.loads((out2 / "metrics.json").read_text())
+    rec = doc2["solid"]["stride_length_m"]
+    assert rec["sim"] is None and "fell" in rec["reason"] and rec["per_individual"] == [None]
+    assert doc2["granular"]["stride_length_m"]["per_individual"] != []   # the other file still analysed
+    assert "fell" in (out2 / "report.md").read_text()
 
 
 def test_report_without_agents_names_the_directory(tmp_path, capsys):

@@ -75,6 +75,8 @@ def stride_energetics(sig: dict, meta: dict, s: Stride) -> tuple[dict, dict]:
         raise ValueError(f"CoM mechanical energy at touchdown t={s.t0:.3f} s is {e_td!r} J (not > 0)")
     st = np.flatnonzero((t >= s.t0) & (t <= s.takeoff))
     stride = np.flatnonzero((t >= s.t0) & (t <= s.t1))
+    i0 = max(int(np.searchsorted(t, s.t0)) - 1, 0)          # include the interval around touchdown
+    around = np.arange(i0, int(np.searchsorted(t, s.t1, side="right")))
     R = float(meta.get("hind_limb_resilience", meta.get("morphology", {}).get("hind_limb_resilience", np.nan)))
     e_mid = at(sig["E"], s.mid_stance) / e_td
     storage = at(sig["tendon_E"], s.mid_stance) / e_td
@@ -84,8 +86,8 @@ def stride_energetics(sig: dict, meta: dict, s: Stride) -> tuple[dict, dict]:
     w_muscle = d_act.sum() / 2.0 / e_td
     sub_stride = -(at(sig["cum_sub_R"], s.t1) - at(sig["cum_sub_R"], s.t0)) / e_td
     sub_stance = -(at(sig["cum_sub_R"], s.takeoff) - at(sig["cum_sub_R"], s.t0)) / e_td
-    if sig["depth_R"] is not None and stride.size > 1:
-        sub_force = substrate_work_force_based_J(sig["force"][stride, 0], sig["depth_R"][stride]) / e_td
+    if sig["depth_R"] is not None and around.size > 1:
+        sub_force = substrate_work_force_based_J(sig["force"][around, 0], sig["depth_R"][around]) / e_td
     else:
         sub_force = float("nan")
     row = {
@@ -135,7 +137,10 @@ def analyse_energetics(arrays: dict, meta: dict, strides: list) -> tuple[list, l
     sig = energy_signals(arrays, meta)
     rows, curves = [], []
     for s in strides:
-        r, c = stride_energetics(sig, meta, s)
+        try:
+            r, c = stride_energetics(sig, meta, s)
+        except ValueError as err:           # non-positive E_touchdown: no normalization possible
+            r, c = {"energetics_note": str(err)}, {}
         rows.append(r)
         curves.append(c)
     return rows, curves

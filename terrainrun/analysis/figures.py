@@ -51,6 +51,11 @@ def _band(ax, results, name, scale=1.0, label_suffix="", ls="-"):
     return drawn
 
 
+def _legend(ax, **kw) -> None:
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(**kw)
+
+
 def _save(fig, path: Path) -> Path:
     fig.tight_layout()
     fig.savefig(path, dpi=90)
@@ -76,7 +81,7 @@ def fig4_gait(results: dict, path: Path) -> Path:
             b.scatter(np.nanmean(v), np.nanmean(d), s=45, color=c)
     a.set(xlabel="stride frequency f (Hz)", ylabel="mean forward speed (m/s)", title="A")
     b.set(xlabel="mean forward speed (m/s)", ylabel="duty factor D", title="B")
-    a.legend(fontsize=8, title="filled: individual mean; open: strides", title_fontsize=7)
+    _legend(a, fontsize=8, title="filled: individual mean; open: strides", title_fontsize=7)
     return _save(fig, path)
 
 
@@ -95,7 +100,7 @@ def fig5_com(results: dict, path: Path) -> Path:
                                label=terrain if k == 0 else None)
     ax[0].set_yticks(np.arange(4) + 0.3, [f[1] for f in feet])
     ax[0].set_title("A  footfall (contact in > 50% of strides)")
-    ax[0].legend(fontsize=7, loc="upper right")
+    _legend(ax[0], fontsize=7, loc="upper right")
     _band(ax[1], results, "com_forward_speed_m_per_s")
     ax[1].set_ylabel("v_x,CoM (m/s)")
     _band(ax[2], results, "com_height_m", 100)
@@ -119,7 +124,7 @@ def fig6_limb(results: dict, path: Path) -> Path:
         _band(a, results, name, scale)
         a.set_ylabel(lab, fontsize=8)
         a.set_title(t, loc="left")
-    ax[0].legend(fontsize=7)
+    _legend(ax[0], fontsize=7)
     ax[-1].set_xlabel("time (stride fraction T)")
     return _save(fig, path)
 
@@ -133,7 +138,7 @@ def fig9_solid_tendon(results: dict, path: Path) -> Path:
     _band(b, solid, "E_com_norm", label_suffix=": E_CoM")
     _band(b, solid, "E_tendon_R_norm", label_suffix=": E_tendon", ls="--")
     b.set(ylabel="energy / E_touchdown", xlabel="time (stride fraction T)", title="F  energies (solid)")
-    b.legend(fontsize=7)
+    _legend(b, fontsize=7)
     return _save(fig, path)
 
 
@@ -146,11 +151,11 @@ def fig11_granular(results: dict, path: Path) -> Path:
     _band(ax[1], gran, "Fz_hind_R_bw", label_suffix=": right hind")
     _band(ax[1], gran, "Fz_hind_L_bw", label_suffix=": left hind", ls="--")
     ax[1].set(ylabel="F_z / mg", title="B  vertical force per hind foot")
-    ax[1].legend(fontsize=7)
+    _legend(ax[1], fontsize=7)
     _band(ax[2], gran, "E_com_norm", label_suffix=": E_CoM")
     _band(ax[2], gran, "E_substrate_loss_R_norm", label_suffix=": cumulative loss to bed (RH)", ls="--")
     ax[2].set(ylabel="energy / E_touchdown", xlabel="time (stride fraction T)", title="D  energies (granular)")
-    ax[2].legend(fontsize=7)
+    _legend(ax[2], fontsize=7)
     return _save(fig, path)
 
 

@@ -24,7 +24,7 @@ from tqdm import tqdm
 
 from terrainrun.analysis import figures, stats
 from terrainrun.analysis.energetics import analyse_energetics
-from terrainrun.analysis.gait import EXTRAS, TABLE2, analyse_gait
+from terrainrun.analysis.gait import EXTRAS, analyse_gait
 from terrainrun.reference import load_li2012
 
 TERRAINS = ("solid", "granular")
@@ -166,7 +166,8 @@ def individual_value(ind: dict, key: str) -> tuple[float | None, str | None]:
 # ---------------------------------------------------------------- metrics
 def variable_record(inds: list, key: str, terrain: str, missing: str | None, is_paper_key: bool) -> dict:
     paper = paper_value(key, terrain) if is_paper_key else None
-    rec = {"sim": None, "paper": paper, "within_1sd": None, "per_individual": [], "n_individuals": 0,
+    rec = {"sim": None, "paper": paper, "within_1sd": None, "per_individual": [],
+           "individuals": [i["label"] for i in inds], "n_individuals": 0,
            "paper_key": is_paper_key, "reason": None}
     if missing:
         rec["reason"] = missing

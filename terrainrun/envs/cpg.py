@@ -21,6 +21,8 @@ LIMB_PHASE_OFFSET_RAD = {("hind", "R"): 0.0, ("fore", "L"): 0.0,
 # Amplitudes of the reference, rad.
 HIND_HIP_SWING_RAD = 0.55
 HIND_LIFT_RAD = 0.30          # hip abduction during swing (raises the foot)
+HIND_PRESS_RAD = 0.20         # hip adduction during stance (presses the foot down, lifts the body)
+FORE_PRESS_RAD = 0.15
 HIND_KNEE_PUSH_RAD = 0.45     # knee extension during stance
 HIND_KNEE_SWING_RAD = 0.45    # knee flexion during swing
 HIND_ANKLE_PUSH_RAD = -0.30   # plantarflexion at push-off
@@ -49,12 +51,12 @@ def reference_targets(phase_rad: float, duty_factor: float = 0.45) -> dict[str, 
         hip = math.cos(psi)            # +1 protracted at touchdown, -1 retracted at takeoff
         if limb == "hind":
             out[C.joint("hip_flex", side)] = HIND_HIP_SWING_RAD * hip
-            out[C.joint("hip_add", side)] = -HIND_LIFT_RAD * swing
+            out[C.joint("hip_add", side)] = -HIND_LIFT_RAD * swing + HIND_PRESS_RAD * stance_push
             out[C.joint("knee", side)] = HIND_KNEE_PUSH_RAD * stance_push * (psi / math.pi) - HIND_KNEE_SWING_RAD * swing
             out[C.joint("ankle", side)] = HIND_ANKLE_PUSH_RAD * stance_push * (psi / math.pi)
         else:
             out[C.joint("shoulder_flex", side)] = FORE_SHOULDER_SWING_RAD * hip
-            out[C.joint("shoulder_add", side)] = -FORE_LIFT_RAD * swing
+            out[C.joint("shoulder_add", side)] = -FORE_LIFT_RAD * swing + FORE_PRESS_RAD * stance_push
             out[C.joint("elbow", side)] = -FORE_ELBOW_SWING_RAD * swing
     return out
 
@@ -72,24 +74,29 @@ class ReferenceGait:
     def __init__(self, actuator_joints: list[str]):
         # per actuator: limb index, and coefficients on (hip=cos psi, swing, push*psi/pi)
         self.limb = np.zeros(len(actuator_joints), dtype=int)
-        self.coef = np.zeros((len(actuator_joints), 3))
+        self.coef = np.zeros((len(actuator_joints), 4))
         for i, name in enumerate(actuator_joints):
             joint, side = name.rsplit("_", 1)
             for li, ((limb, s), _) in enumerate(self._LIMBS):
                 if s == side and (joint in C.HIND_ACTUATED) == (limb == "hind"):
                     self.limb[i] = li
-            self.coef[i] = {
-                "hip_flex": (HIND_HIP_SWING_RAD, 0, 0), "hip_add": (0, -HIND_LIFT_RAD, 0),
-                "knee": (0, -HIND_KNEE_SWING_RAD, HIND_KNEE_PUSH_RAD), "ankle": (0, 0, HIND_ANKLE_PUSH_RAD),
-                "shoulder_flex": (FORE_SHOULDER_SWING_RAD, 0, 0), "shoulder_add": (0, -FORE_LIFT_RAD, 0),
-                "elbow": (0, -FORE_ELBOW_SWING_RAD, 0)}[joint]
+            self.coef[i] = {   # coefficients on (cos psi, swing, stance * psi/pi, stance)
+                "hip_flex": (HIND_HIP_SWING_RAD, 0, 0, 0), "hip_add": (0, -HIND_LIFT_RAD, 0, HIND_PRESS_RAD),
+                "knee": (0, -HIND_KNEE_SWING_RAD, HIND_KNEE_PUSH_RAD, 0), "ankle": (0, 0, HIND_ANKLE_PUSH_RAD, 0),
+                "shoulder_flex": (FORE_SHOULDER_SWING_RAD, 0, 0, 0),
+                "shoulder_add": (0, -FORE_LIFT_RAD, 0, FORE_PRESS_RAD),
+                "elbow": (0, -FORE_ELBOW_SWING_RAD, 0, 0)}[joint]
         self.offsets = np.array([off for _, off in self._LIMBS])
+        self._offsets_list = [float(o) for o in self.offsets]
 
     def __call__(self, phase_rad: float, duty_factor: float = 0.45) -> np.ndarray:
-        p = ((phase_rad + self.offsets) % (2 * math.pi)) / (2 * math.pi)
-        stance = p < duty_factor
-        psi = np.where(stance, math.pi * p / duty_factor,
-                       math.pi + math.pi * (p - duty_factor) / (1.0 - duty_factor))
-        s = np.sin(psi)
-        feats = np.stack([np.cos(psi), np.maximum(0.0, -s), np.maximum(0.0, s) * (psi / math.pi)], axis=1)
-        return np.einsum("ij,ij->i", self.coef, feats[self.limb])
+        two_pi = 2 * math.pi
+        feats = []
+        for off in self._offsets_list:       # 4 limbs: scalar math is faster than tiny arrays
+            p = ((phase_rad + off) % two_pi) / two_pi
+            psi = (math.pi * p / duty_factor if p < duty_factor
+                   else math.pi + math.pi * (p - duty_factor) / (1.0 - duty_factor))
+            s = math.sin(psi)
+            push = s if s > 0.0 else 0.0
+            feats.append((math.cos(psi), -s if s < 0.0 else 0.0, push * psi / math.pi, push))
+        return np.einsum("ij,ij->i", self.coef, np.array(feats)[self.limb])

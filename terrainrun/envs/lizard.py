@@ -335,10 +335,13 @@ class LizardEnv(gym.Env, EzPickle):
         return obs, float(reward), flipped, False, info
 
     # ------------------------------------------------------------------ helpers
-    @staticmethod
-    def _divergence_warnings(d) -> int:
-        w = mujoco.mjtWarning
-        return sum(int(d.warning[k].number) for k in (w.mjWARN_BADQPOS, w.mjWARN_BADQVEL, w.mjWARN_BADQACC))
+    _DIVERGENCE_WARNINGS = [int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADQVEL),
+                            int(mujoco.mjtWarning.mjWARN_BADQACC)]
+
+    @classmethod
+    def _divergence_warnings(cls, d) -> int:
+        """Count of MuJoCo's bad-qpos/qvel/qacc warnings (MuJoCo resets the state on each)."""
+        return int(d.warning.number[cls._DIVERGENCE_WARNINGS].sum())
 
     def _work_term(self, forward_term: float, positive_work_J: float, mass_kg: float) -> float:
         if self.reward_mode == "efficiency":
@@ -364,10 +367,11 @@ class LizardEnv(gym.Env, EzPickle):
 
     def _get_obs(self) -> np.ndarray:
         d = self.sim.data
+        self._foot_forces = self.sim.hind_foot_forces_N()     # cached for info of the same step
         return np.concatenate([
             d.qpos[2:7], d.qpos[self._hinge_qpos], d.qvel[0:6], d.qvel[self._hinge_dof],
             np.maximum(self.sim.tendon_stretch_m(), 0.0),
-            self.sim.hind_foot_forces_N() / self._weight_N,
+            self._foot_forces / self._weight_N,
             self._hind_depths(),
             [math.sin(self.phase), math.cos(self.phase)],
         ])
@@ -386,7 +390,7 @@ class LizardEnv(gym.Env, EzPickle):
             "mechanical_energy_J": float(d.energy[0] + d.energy[1]),
             "tendon_stretch_m": np.maximum(stretch, 0.0),
             "tendon_elastic_energy_J": sim.tendon_energy_J(),
-            "hind_foot_force_N": sim.hind_foot_forces_N(),
+            "hind_foot_force_N": self._foot_forces.copy(),
             "cpg_phase_rad": self.phase,
             "mass_kg": mass,
         }
