@@ -1,30 +1,31 @@
 # PPO hyperparameters, one block per env id (RL Zoo convention). Environment knobs go in env_kwargs.
+# Control is 100 Hz, so gamma 0.99 is a 1 s horizon (about 7 strides).
 # n_envs 1 per run: on the 2-core machine two runs (one per terrain) train side by side, one core
 # each, which gives the same total throughput as one run with 2 subprocess envs.
 terrainrun/LizardSolid-v0:
   n_timesteps: 1500000
   n_envs: 1
-  normalize: {gamma: 0.98}
+  normalize: {gamma: 0.99}
   policy: MlpPolicy
   policy_kwargs: {log_std_init: -1.5, net_arch: {pi: [256, 256], vf: [256, 256]}}
-  ppo: {n_steps: 2048, batch_size: 256, gamma: 0.98, gae_lambda: 0.95, learning_rate: 3.0e-4,
+  ppo: {n_steps: 2048, batch_size: 256, gamma: 0.99, gae_lambda: 0.95, learning_rate: 3.0e-4,
         n_epochs: 10, clip_range: 0.2}
   env_kwargs: {randomize_morphology: true}
   eval_freq: 25000
   n_eval_episodes: 3
-  eval_episode_steps: 400
+  eval_episode_steps: 200
   checkpoint_freq: 50000
 
 terrainrun/LizardGranular-v0:
   n_timesteps: 1500000
   n_envs: 1
-  normalize: {gamma: 0.98}
+  normalize: {gamma: 0.99}
   policy: MlpPolicy
   policy_kwargs: {log_std_init: -1.5, net_arch: {pi: [256, 256], vf: [256, 256]}}
-  ppo: {n_steps: 2048, batch_size: 256, gamma: 0.98, gae_lambda: 0.95, learning_rate: 3.0e-4,
+  ppo: {n_steps: 2048, batch_size: 256, gamma: 0.99, gae_lambda: 0.95, learning_rate: 3.0e-4,
         n_epochs: 10, clip_range: 0.2}
   env_kwargs: {randomize_morphology: true}
   eval_freq: 25000
   n_eval_episodes: 3
-  eval_episode_steps: 400
+  eval_episode_steps: 200
   checkpoint_freq: 50000

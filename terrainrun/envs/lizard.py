@@ -114,7 +114,7 @@ class LizardEnv(gym.Env, EzPickle):
     Terminates when the trunk flips (trunk z-axis' vertical component < ``flip_cos_threshold``,
     ``info["flipped"]``) or the simulation becomes unstable (non-finite state, MuJoCo bad-qacc
     warning, or a joint faster than ``max_joint_speed_rad_per_s``; ``info["sim_unstable"]``; the
-    observation is then the last finite one). Registered ids truncate after 1000 steps (5 s).
+    observation is then the last finite one). Registered ids truncate after 500 steps (5 s at 100 Hz).
 
     ## Starting state
     The reference pose (straight feet, knees at 90 deg) with the lowest foot point 0.5 mm above the
@@ -141,7 +141,7 @@ class LizardEnv(gym.Env, EzPickle):
 
     def __init__(self, terrain: str = "solid", alpha: float = 3.5e5, granular_horizontal: bool = True,
                  morphology: Morphology | dict | None = None, randomize_morphology: bool = False,
-                 morphology_clip_sd: float = 2.0, timestep_s: float = 5e-4, frame_skip: int = 10,
+                 morphology_clip_sd: float = 2.0, timestep_s: float = 5e-4, frame_skip: int = 20,
                  action_mode: str = "cpg_residual", cpg_frequency_Hz: float = 7.5,
                  cpg_frequency_range: float = 0.3, cpg_duty_factor: float = 0.45,
                  residual_scale: float = 0.5, reward_mode: str = "efficiency",
@@ -392,7 +392,7 @@ class LizardEnv(gym.Env, EzPickle):
             "tendon_elastic_energy_J": sim.tendon_energy_J(),
             "hind_foot_force_N": self._foot_forces.copy(),
             "cpg_phase_rad": self.phase,
-            "mass_kg": mass,
+            "mass_kg": mass, "control_dt_s": self.dt,
         }
 
     # ------------------------------------------------------------------ rendering

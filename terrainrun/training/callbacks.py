@@ -40,7 +40,7 @@ class LizardEvalCallback(EvalCallback):
         super()._log_success_callback(locals_, globals_)
         info = locals_["info"]
         if "x_velocity" in info:
-            dt = 0.005
+            dt = info["control_dt_s"]
             self._dist += info["x_velocity"] * dt
             self._work += info["work_muscle_positive_J"]
             self._time += dt
