@@ -38,6 +38,7 @@ ENV_SCHEMA: dict[str, Setting] = {
     "lateral_cost_weight": non_negative(),
     "action_cost_weight": non_negative(),
     "alive_reward": non_negative(),
+    "fall_penalty": non_negative(),
     "target_speed_m_per_s": positive(),
     "init_forward_speed_m_per_s": non_negative(),
     "reset_noise_scale": non_negative(),
@@ -96,7 +97,7 @@ class LizardEnv(gym.Env, EzPickle):
     | 53-54 | sin, cos of the oscillator phase | - |
 
     ## Rewards
-    ``reward = reward_forward + reward_work + reward_lateral + reward_action + reward_alive``
+    ``reward = reward_forward + reward_work + reward_lateral + reward_action + reward_alive + reward_fall``
     (each term is in ``info``; their sum equals the reward exactly):
     * ``reward_forward``: ``f = forward_reward_weight * v_x / 1.1 m/s`` (modes ``"efficiency"``,
       ``"additive"``, ``"forward"``) or ``forward_reward_weight * (1 - |v_x - v_t| / v_t)``
@@ -108,13 +109,14 @@ class LizardEnv(gym.Env, EzPickle):
       0 when standing still, >= 0 when moving forward, always better with less work;
       ``"additive"``: ``-work_cost_weight * c``; 0 in ``"forward"`` and ``"target_speed"``.
     * ``reward_lateral``: ``-lateral_cost_weight * (v_y / 1.1 m/s)^2`` (run straight).
-    * ``reward_action``: ``-action_cost_weight * |a|^2``; ``reward_alive``: ``alive_reward`` (default 0).
+    * ``reward_action``: ``-action_cost_weight * |a|^2``; ``reward_alive``: ``alive_reward`` (default 0);
+      ``reward_fall``: ``-fall_penalty`` on the step the lizard flips (default 0).
 
     ## Episode end
     Terminates when the trunk flips (trunk z-axis' vertical component < ``flip_cos_threshold``,
     ``info["flipped"]``) or the simulation becomes unstable (non-finite state, MuJoCo bad-qacc
     warning, or a joint faster than ``max_joint_speed_rad_per_s``; ``info["sim_unstable"]``; the
-    observation is then the last finite one). Registered ids truncate after 500 steps (5 s at 100 Hz).
+    observation is then the last finite one). Registered ids truncate after 1000 steps (5 s at 200 Hz).
 
     ## Starting state
     The reference pose (straight feet, knees at 90 deg) with the lowest foot point 0.5 mm above the
@@ -141,14 +143,15 @@ class LizardEnv(gym.Env, EzPickle):
 
     def __init__(self, terrain: str = "solid", alpha: float = 3.5e5, granular_horizontal: bool = True,
                  morphology: Morphology | dict | None = None, randomize_morphology: bool = False,
-                 morphology_clip_sd: float = 2.0, timestep_s: float = 5e-4, frame_skip: int = 20,
+                 morphology_clip_sd: float = 2.0, timestep_s: float = 5e-4, frame_skip: int = 10,
                  action_mode: str = "cpg_residual", cpg_frequency_Hz: float = 7.5,
                  cpg_frequency_range: float = 0.3, cpg_duty_factor: float = 0.45,
                  residual_scale: float = 0.5, reward_mode: str = "efficiency",
                  forward_reward_weight: float = 1.0, work_cost_weight: float = 0.25,
                  work_baseline_cot: float = 0.5,
                  lateral_cost_weight: float = 0.5, action_cost_weight: float = 0.0,
-                 alive_reward: float = 0.0, target_speed_m_per_s: float = 1.1,
+                 alive_reward: float = 0.0, fall_penalty: float = 0.0,
+                 target_speed_m_per_s: float = 1.1,
                  init_forward_speed_m_per_s: float = 0.3, reset_noise_scale: float = 0.02,
                  flip_cos_threshold: float = 0.3, max_joint_speed_rad_per_s: float = 5000.0,
                  render_mode: str | None = None, width: int = 480, height: int = 360,
@@ -178,7 +181,7 @@ class LizardEnv(gym.Env, EzPickle):
         self.residual_scale = float(residual_scale)
         self.reward_mode = reward_mode
         self.w = dict(forward=forward_reward_weight, work=work_cost_weight, lateral=lateral_cost_weight,
-                      action=action_cost_weight, alive=alive_reward)
+                      action=action_cost_weight, alive=alive_reward, fall=fall_penalty)
         if reward_mode in ("forward", "target_speed"):
             self.w["work"] = 0.0
         self.work_baseline_cot = float(work_baseline_cot)
@@ -288,7 +291,7 @@ class LizardEnv(gym.Env, EzPickle):
         if unstable:
             info = self._info_base()
             terms = {k: 0.0 for k in ("reward_forward", "reward_work", "reward_lateral",
-                                      "reward_action", "reward_alive")}
+                                      "reward_action", "reward_alive", "reward_fall")}
             info.update(terms, sim_unstable=True, flipped=False)
             return self._last_obs.copy(), 0.0, True, False, info
         self._refresh()
@@ -309,9 +312,10 @@ class LizardEnv(gym.Env, EzPickle):
             "reward_action": float(R.cost_action(float(np.dot(a, a)), self.w["action"])),
             "reward_alive": float(R.reward_alive(self.w["alive"])),
         }
-        reward = sum(terms.values())
         up_z = d.xmat[sim.trunk_id][8]
         flipped = bool(up_z < self.flip_cos_threshold)
+        terms["reward_fall"] = -float(self.w["fall"]) if flipped else 0.0
+        reward = sum(terms.values())
         obs = self._get_obs()
         self._last_obs = obs
         info = self._info_base()

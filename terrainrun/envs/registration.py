@@ -8,7 +8,7 @@ ENV_IDS = {
     "terrainrun/LizardSolid-v0": {"terrain": "solid"},
     "terrainrun/LizardGranular-v0": {"terrain": "granular"},
 }
-MAX_EPISODE_STEPS = 500   # 5 s at the 100 Hz control rate
+MAX_EPISODE_STEPS = 1000   # 5 s at the 200 Hz control rate
 
 
 def register_envs() -> None:

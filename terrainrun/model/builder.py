@@ -1,7 +1,9 @@
 """Generate the lizard's MJCF from a :class:`Morphology` (morphology is data, the XML is derived).
 
 Geometry (SI, metres): +x forward, +y left, +z up. Each limb lies in a "leg plane" that
-contains the forward axis and is tilted from the vertical by the sprawl angle; every joint
+contains the forward axis and makes the paper's sprawl angle with the horizontal plane in the
+posterior view (theta_sprawl ~ 40 deg, Results: "the angle between the horizontal plane and the
+leg orientation in the posterior view"), i.e. it is tilted 90 - 40 = 50 deg from the vertical; every joint
 distal to the hip rotates about that plane's normal, so the hind limb is the paper's
 two-dimensional strut-spring model (Fig. 7B) set at 40 deg sprawl. The hip and shoulder have
 two axes, as in sprawling lizards: protraction/retraction about the vertical (positive = foot
@@ -158,7 +160,8 @@ def build_lizard(morph: Morphology, terrain: str = "solid", timestep_s: float = 
     l_toe = m.fourth_toe_length_m - l_pp
     seg_r = {"thigh": 0.0015, "shank": 0.00125, "metatarsus": 0.00110, "phalanx": 0.00075, "toe": 0.0005}
     for side, sgn in (("R", -1.0), ("L", 1.0)):
-        tilt = -m.sprawl_angle_rad if side == "R" else m.sprawl_angle_rad
+        tilt_from_vertical = math.pi / 2 - m.sprawl_angle_rad
+        tilt = -tilt_from_vertical if side == "R" else tilt_from_vertical
         up = _up_in_plane_frame(tilt)
         knee = m.femur_length_m * _dir(FEMUR_DIR_RAD)
         ankle_rel = m.tibia_length_m * _dir(TIBIA_DIR_RAD)

@@ -71,7 +71,7 @@ class Morphology:
     pp_radius_m: float = _AN["joint_radius_mm"]["proximal_phalanx"] * _MM
     tendon_stiffness_N_per_m: float = _TEN["tendon_stiffness_hyperextension_N_per_m"]
     hind_limb_resilience: float = _TEN["hind_limb_resilience"][0]   # dimensionless, (0, 1]
-    sprawl_angle_rad: float = math.radians(40.0)   # leg plane from the vertical (Table 2: 40 deg)
+    sprawl_angle_rad: float = math.radians(40.0)   # leg vs the horizontal plane, posterior view (paper: ~40 deg)
     proximal_phalanx_fraction: float = 0.35        # share of the 4th toe proximal to PP (assumed)
     tail_length_m: float = 1.2 * _t1_mean("svl_m")  # zebra-tailed lizards: tail ~1.2 SVL (assumed)
 
