@@ -11,8 +11,14 @@ Trials run on the real model (``workloop_rig.PassiveFootRig``) over a grid of pr
 3.0 and 4.5 mm (from light toe loading to just short of the ankle end of the foot meeting the
 plate, about 5 mm for the mean animal), speeds 5, 20 and 80 mm/s (16x in loading rate).
 Loading rate = maximal torque / time from first contact to maximal torque (Nm/s). SI units.
+
+The limb is anesthetized: its relaxed lower-leg muscle is a spring k_m in series with the
+tendon, k_m derived from the paper's anesthetized ankle stiffness (see ``workloop_rig``); the
+running model keeps the isometric strut (``muscle_stiffness_N_per_m=math.inf`` here).
 """
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from scipy import stats
@@ -77,7 +83,8 @@ def trend(trials: list[dict], key: str) -> dict:
 def run_workloop(press_depths_m=PRESS_DEPTHS_M, press_speeds_m_per_s=PRESS_SPEEDS_M_PER_S,
                  friction: float = GROUND_FRICTION[0], clearance_m: float = 2e-4,
                  timestep_s: float = 5e-4, morphology: Morphology | None = None,
-                 foot_joint_damping_Nms_per_rad: float = FOOT_JOINT_DAMPING_NMS) -> dict:
+                 foot_joint_damping_Nms_per_rad: float = FOOT_JOINT_DAMPING_NMS,
+                 muscle_stiffness_N_per_m: float | None = None) -> dict:
     """All trials of the grid depths x speeds; resilience mean/sd, trends, stiffness."""
     depths = O.positive_list("press_depths_m", press_depths_m, "m")
     speeds = O.positive_list("press_speeds_m_per_s", press_speeds_m_per_s, "m/s")
@@ -85,8 +92,11 @@ def run_workloop(press_depths_m=PRESS_DEPTHS_M, press_speeds_m_per_s=PRESS_SPEED
     O.nonnegative("clearance_m", clearance_m, "m")
     O.open_interval("timestep_s", timestep_s, 0.0, 1e-3, "s")
     O.nonnegative("foot_joint_damping_Nms_per_rad", foot_joint_damping_Nms_per_rad, "Nms/rad")
+    if muscle_stiffness_N_per_m is not None and not math.isinf(muscle_stiffness_N_per_m):
+        O.positive("muscle_stiffness_N_per_m", muscle_stiffness_N_per_m, "N/m")
     rig = PassiveFootRig(morphology, friction=friction, clearance_m=clearance_m, timestep_s=timestep_s,
-                         foot_joint_damping_Nms_per_rad=foot_joint_damping_Nms_per_rad)
+                         foot_joint_damping_Nms_per_rad=foot_joint_damping_Nms_per_rad,
+                         muscle_stiffness_N_per_m=muscle_stiffness_N_per_m)
     for dp in depths:
         if dp >= rig.max_press_m:
             raise ValueError(f"press_depths_m has value {dp!r}; allowed: 0 < depth < {rig.max_press_m:.4g} m"
@@ -108,6 +118,11 @@ def run_workloop(press_depths_m=PRESS_DEPTHS_M, press_speeds_m_per_s=PRESS_SPEED
         "tendon_resilience_mean": float(np.mean([tr["tendon_resilience"] for tr in trials])),
         "ankle_stiffness_Nm_per_rad": float(np.mean([tr["ankle_stiffness_Nm_per_rad"] for tr in trials])),
         "trends": {key: trend(trials, key) for key in PREDICTORS},
+        "muscle_stiffness_N_per_m": rig.muscle_stiffness_N_per_m,          # inf: isometric strut
+        "tendon_stiffness_N_per_m": rig.tendon_stiffness_N_per_m,
+        "series_stiffness_N_per_m": rig.series_stiffness_N_per_m,          # k k_m / (k + k_m)
+        # the series system's torsional stiffness about the ankle alone, k_eff r_A^2
+        "series_ankle_stiffness_Nm_per_rad": rig.series_stiffness_N_per_m * rig.sim.morphology.ankle_radius_m ** 2,
         "friction": friction, "timestep_s": timestep_s,
         "foot_joint_damping_Nms_per_rad": foot_joint_damping_Nms_per_rad,
         "trials": trials,

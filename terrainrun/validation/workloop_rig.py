@@ -14,6 +14,18 @@ Rig (SI units):
 * Gravity is off: the relaxed foot must be straight before touchdown (Fig. 2A, dashed) and the
   model's ankle has no passive stiffness while the tendon is slack, so under gravity it would
   droop to its joint limit; the foot's weight (1.4e-3 N) is < 5% of the smallest loads here.
+* Relaxed lower-leg muscle: in the running model (and the environment) the tendon pulls from the
+  distal end of an isometric, activated muscle strut (the paper's stance assumption). The
+  anesthetized muscle is relaxed and compliant, so here it is a spring k_m in series with the
+  tendon k: the rig's tendon (MuJoCo's ``tendon_stiffness`` of foot_tendon_R/L and the slider's
+  ``LizardSim.k_tendon``) is the series system k_eff = k k_m / (k + k_m). k_m is derived, not
+  fitted, from the paper's anesthetized ankle torsional stiffness (Appendix, ~1e-3 Nm/rad):
+  k_eff r_A^2 = 1e-3 Nm/rad, i.e. k_eff = 1e-3 / r_A^2 = 640 N/m and
+  k_m = k k_eff / (k - k_eff) = 749 N/m for r_A = 1.25 mm, k = 4.4e3 N/m
+  (``relaxed_muscle_stiffness_N_per_m``). ``muscle_stiffness_N_per_m=math.inf`` gives back the
+  isometric strut. The slider's loss parameter eta stays the calibrated one (R = 0.44): the paper
+  measured R on exactly this passive limb and applies it to the tendon (E_return = R E_storage),
+  so the loss belongs to the series system the rig loads.
 * Passive foot-joint damping: the builder's ``FOOT_JOINT_DAMPING_NMS`` unless overridden
   (an option, to separate the tendon's loss from the joints').
 * Motion: the clamped limb starts with the lowest foot point ``clearance_m`` above the plate,
@@ -34,10 +46,38 @@ import numpy as np
 from terrainrun.model import constants as C
 from terrainrun.model.builder import FOOT_JOINT_DAMPING_NMS, GROUND_FRICTION
 from terrainrun.model.morphology import Morphology
+from terrainrun.reference import load_li2012
 from terrainrun.sim import LizardSim
 
 CLAMP_ARMATURE_KG_M2 = 1e3
 FREE_JOINTS = ("ankle", "mp", "pp")
+# Appendix "Tendon spring stiffness": ankle torsional stiffness of the anesthetized limb
+ANESTHETIZED_ANKLE_STIFFNESS_NM_PER_RAD = float(
+    load_li2012()["tendon_model"]["ankle_torsional_stiffness_anesthetized_Nm_per_rad"])
+
+
+def series_stiffness_N_per_m(k_tendon_N_per_m: float, k_muscle_N_per_m: float) -> float:
+    """Stiffness of tendon and muscle in series, k k_m / (k + k_m); k_m = inf: the tendon alone."""
+    if math.isinf(k_muscle_N_per_m):
+        return float(k_tendon_N_per_m)
+    return float(k_tendon_N_per_m * k_muscle_N_per_m / (k_tendon_N_per_m + k_muscle_N_per_m))
+
+
+def relaxed_muscle_stiffness_N_per_m(
+        morphology: Morphology | None = None,
+        ankle_stiffness_Nm_per_rad: float = ANESTHETIZED_ANKLE_STIFFNESS_NM_PER_RAD) -> float:
+    """Stiffness k_m (N/m) of the relaxed lower-leg muscle in series with the tendon such that
+    the passive ankle torsional stiffness k_eff r_A^2 equals ``ankle_stiffness_Nm_per_rad``:
+    k_eff = K_A / r_A^2, k_m = k k_eff / (k - k_eff) (k: the tendon's stiffness, r_A: the ankle's
+    moment arm, from the morphology). Mean animal, paper's 1e-3 Nm/rad: k_eff = 640 N/m,
+    k_m = 749 N/m. Needs K_A < k r_A^2 (a series spring can only soften the tendon)."""
+    morph = morphology or Morphology()
+    k, r_a = morph.tendon_stiffness_N_per_m, morph.ankle_radius_m
+    k_eff = ankle_stiffness_Nm_per_rad / r_a ** 2
+    if not 0 < k_eff < k:
+        raise ValueError(f"ankle_stiffness_Nm_per_rad has value {ankle_stiffness_Nm_per_rad!r}; allowed:"
+                         f" 0 < value < k r_A^2 = {k * r_a ** 2:.4g} Nm/rad (the isometric strut's)")
+    return float(k * k_eff / (k - k_eff))
 
 
 class PassiveFootRig:
@@ -45,10 +85,22 @@ class PassiveFootRig:
 
     def __init__(self, morphology: Morphology | None = None, friction: float = GROUND_FRICTION[0],
                  clearance_m: float = 2e-4, timestep_s: float = 5e-4,
-                 foot_joint_damping_Nms_per_rad: float = FOOT_JOINT_DAMPING_NMS):
+                 foot_joint_damping_Nms_per_rad: float = FOOT_JOINT_DAMPING_NMS,
+                 muscle_stiffness_N_per_m: float | None = None):
         self.sim = sim = LizardSim(morphology, terrain="solid", timestep_s=timestep_s)
         m = self.model = sim.model
         self.data = sim.data
+        # relaxed muscle in series with the tendon (None: derived from the paper; inf: isometric)
+        k_m = (relaxed_muscle_stiffness_N_per_m(sim.morphology) if muscle_stiffness_N_per_m is None
+               else float(muscle_stiffness_N_per_m))
+        if not k_m > 0:
+            raise ValueError(f"muscle_stiffness_N_per_m has value {muscle_stiffness_N_per_m!r};"
+                             " allowed: a positive number or inf (isometric strut)")
+        self.muscle_stiffness_N_per_m = k_m
+        self.tendon_stiffness_N_per_m = sim.morphology.tendon_stiffness_N_per_m
+        k_eff = self.series_stiffness_N_per_m = series_stiffness_N_per_m(self.tendon_stiffness_N_per_m, k_m)
+        m.tendon_stiffness[sim.tendon_ids] = k_eff     # MuJoCo's spring of foot_tendon_R/L
+        sim.k_tendon = k_eff                           # the slider's bound eta k_eff dl (eta unchanged)
         m.actuator_gainprm[:] = 0.0
         m.actuator_biasprm[:] = 0.0
         sim.act_kv[:] = 0.0

@@ -1,0 +1,165 @@
+"""``terrainrun evaluate``: the shipping bar for an agent, on its own terrain and the other one.
+
+5 deterministic episodes of 2 s (default) on different individuals: mean forward CoM speed,
+falls, lateral drift, heading change, stride frequency, and the diagonal-gait check (right hind
+and left fore in stance together, phase lag of the left hind about half a stride).
+``--ship RUN_DIR --out agents/`` copies a run's best (or final) model with its VecNormalize
+statistics and config into the agents layout first.
+"""
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+TERRAIN_ENV = {"solid": "terrainrun/LizardSolid-v0", "granular": "terrainrun/LizardGranular-v0"}
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("evaluate", help="evaluate an agent (speed bar, falls, diagonal gait) on both terrains")
+    p.add_argument("agent", nargs="?", help="agent directory (model.zip, vecnormalize.pkl, config.yaml)")
+    p.add_argument("--episodes", type=int, default=5)
+    p.add_argument("--seconds", type=float, default=2.0)
+    p.add_argument("--seed", type=int, default=1000)
+    p.add_argument("--ship", metavar="RUN_DIR", help="copy RUN_DIR's model into --out/<EnvName>/ first")
+    p.add_argument("--which", choices=["best", "final"], default="best", help="model of RUN_DIR to ship")
+    p.add_argument("--out", default="agents")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=run)
+
+
+def ship(run_dir: Path, out: Path, which: str) -> Path:
+    run_dir = Path(run_dir)
+    raw = yaml.safe_load((run_dir / "config.yaml").read_text())
+    env_id = next(k for k in raw if k.startswith("terrainrun/"))
+    dest = Path(out) / env_id.split("/")[-1]
+    dest.mkdir(parents=True, exist_ok=True)
+    if which == "best":
+        model, vn = run_dir / "best" / "best_model.zip", run_dir / "best" / "best_vecnormalize.pkl"
+    else:
+        model, vn = run_dir / "model.zip", run_dir / "vecnormalize.pkl"
+    for src in (model, vn):
+        if not src.is_file():
+            raise FileNotFoundError(f"{str(src)!r} does not exist (is the run finished? try --which)")
+    shutil.copyfile(model, dest / "model.zip")
+    shutil.copyfile(vn, dest / "vecnormalize.pkl")
+    shutil.copyfile(run_dir / "config.yaml", dest / "config.yaml")
+    for extra in ("meta.json", "evaluations.csv", "status.json"):
+        if (run_dir / extra).is_file():
+            shutil.copyfile(run_dir / extra, dest / f"training_{extra}")
+    return dest
+
+
+def _gait_check(env, info_log: list) -> dict:
+    """Diagonal gait from the foot forces logged each control step."""
+    f = np.array([i["foot_forces_N"] for i in info_log])      # (n, 4): RH, LH, RF, LF
+    w = info_log[0]["weight_N"]
+    stance = f > 0.05 * w
+    if len(stance) < 20 or stance[:, 0].all() or not stance[:, 0].any():
+        return {"periodic": False, "diagonal_overlap": None, "hind_phase_lag": None}
+    rh, lh, rf, lf = (stance[:, k].astype(float) for k in range(4))
+    # diagonal pairs in stance together more than lateral pairs
+    diag = float(np.mean(rh == lf))
+    lateral = float(np.mean(rh == rf))
+    x = rh - rh.mean()
+    y = lh - lh.mean()
+    corr = np.correlate(np.concatenate([x, x]), x, "valid")[1:len(x) // 2]
+    period = int(np.argmax(corr) + 1) if len(corr) else 0
+    lag = float(np.argmax(np.correlate(np.concatenate([y, y]), x, "valid")[:period]) / period) if period > 1 else None
+    touchdowns = int(np.sum(np.diff(rh) > 0))
+    return {"periodic": bool(touchdowns >= 2 and period > 1), "diagonal_overlap": diag,
+            "lateral_overlap": lateral, "hind_phase_lag_stride_fraction": lag,
+            "stride_period_s": period * env.dt if period > 1 else None}
+
+
+def evaluate_agent(agent_dir: str | Path, episodes: int, seconds: float, seed: int) -> dict:
+    import gymnasium as gym
+
+    from terrainrun.analysis.recording import RolloutRecorder  # noqa: F401  (same env stack)
+    from terrainrun.model.morphology import sample_individuals
+    from terrainrun.training.agents import load_agent
+
+    agent = load_agent(agent_dir)
+    own = "granular" if "Granular" in agent.env_id else "solid"
+    out = {"agent": str(agent_dir), "env_id": agent.env_id, "episodes": episodes, "seconds": seconds}
+    individuals = sample_individuals(episodes, seed)
+    for terrain, env_id in TERRAIN_ENV.items():
+        kwargs = dict(agent.env_kwargs, terrain=terrain, randomize_morphology=False)
+        rows = []
+        for k, ind in enumerate(individuals):
+            env = gym.make(env_id, max_episode_steps=None, morphology=ind,
+                           **{a: b for a, b in kwargs.items() if a != "morphology"})
+            obs, info = env.reset(seed=seed + k)
+            x0, y0 = info["x_position"], info["y_position"]
+            log, fell = [], False
+            n = int(round(seconds / env.unwrapped.dt))
+            for _ in range(n):
+                obs, _, term, _, info = env.step(agent.act(obs))
+                sim = env.unwrapped.sim
+                log.append({"foot_forces_N": np.concatenate([info["hind_foot_force_N"], _fore(sim)]),
+                            "weight_N": info["mass_kg"] * 9.81})
+                if term:
+                    fell = True
+                    break
+            t = len(log) * env.unwrapped.dt
+            quat = sim.data.qpos[3:7]
+            yaw = float(np.degrees(np.arctan2(2 * (quat[0] * quat[3] + quat[1] * quat[2]),
+                                              1 - 2 * (quat[2] ** 2 + quat[3] ** 2))))
+            rows.append({"speed_m_per_s": (info["x_position"] - x0) / t, "fell": fell, "seconds": t,
+                         "lateral_drift_m": info["y_position"] - y0, "final_heading_deg": yaw,
+                         **_gait_check(env.unwrapped, log)})
+            env.close()
+        speeds = [r["speed_m_per_s"] for r in rows]
+        out[terrain] = {"own_terrain": terrain == own, "mean_forward_speed_m_per_s": float(np.mean(speeds)),
+                        "sd_forward_speed_m_per_s": float(np.std(speeds)), "falls": int(sum(r["fell"] for r in rows)),
+                        "meets_0.8_m_per_s_bar": bool(np.mean(speeds) >= 0.8 and not any(r["fell"] for r in rows)),
+                        "episodes": rows}
+    return out
+
+
+def _fore(sim) -> np.ndarray:
+    """Vertical force on the fore feet (R, L), N."""
+    import mujoco
+
+    if sim.terrain == "granular":
+        return np.array([sim.el_force[sim.el_names.index(f"forefoot_{s}"), 2] for s in ("R", "L")])
+    m, d = sim.model, sim.data
+    ids = [m.geom(f"forefoot_{s}_geom").id for s in ("R", "L")]
+    out = np.zeros(2)
+    f6 = np.zeros(6)
+    for i in range(d.ncon):
+        g = d.contact.geom[i]
+        for s, gid in enumerate(ids):
+            if gid in g:
+                mujoco.mj_contactForce(m, d, i, f6)
+                out[s] += abs(f6[0] * d.contact.frame[i, 2])
+    return out
+
+
+def run(args) -> int:
+    if args.episodes < 1 or not args.seconds > 0:
+        raise ValueError(f"--episodes {args.episodes!r} must be >= 1 and --seconds {args.seconds!r} > 0")
+    agent_dir = args.agent
+    if args.ship:
+        agent_dir = ship(Path(args.ship), Path(args.out), args.which)
+        print(f"shipped {args.ship} ({args.which}) -> {agent_dir}")
+    if agent_dir is None:
+        raise ValueError("give an agent directory or --ship RUN_DIR")
+    res = evaluate_agent(agent_dir, args.episodes, args.seconds, args.seed)
+    if args.json:
+        print(json.dumps(res, indent=2))
+        return 0
+    for terrain in TERRAIN_ENV:
+        r = res[terrain]
+        tag = "own terrain" if r["own_terrain"] else "other terrain"
+        print(f"{terrain:9s} ({tag}): speed {r['mean_forward_speed_m_per_s']:.3f} +- "
+              f"{r['sd_forward_speed_m_per_s']:.3f} m/s, falls {r['falls']}/{len(r['episodes'])}, "
+              f"bar 0.8 m/s {'MET' if r['meets_0.8_m_per_s_bar'] else 'not met'}")
+        for e in r["episodes"]:
+            print(f"    {e['speed_m_per_s']:.3f} m/s  fell={e['fell']}  drift {e['lateral_drift_m'] * 100:.1f} cm"
+                  f"  heading {e['final_heading_deg']:.0f} deg  periodic={e['periodic']}"
+                  f"  diag overlap={e.get('diagonal_overlap')}  hind lag={e.get('hind_phase_lag_stride_fraction')}")
+    return 0

@@ -1,0 +1,36 @@
+"""Learning curves (evaluation speed, reward, muscle power, episode length) from evaluations.csv."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+
+def plot_learning_curves(runs: dict[str, Path], out_png: Path, title: str = "") -> Path:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 4, figsize=(16, 3.4))
+    for label, run in runs.items():
+        df = pd.read_csv(Path(run) / "evaluations.csv")
+        x = df["timesteps"] / 1e6
+        axes[0].plot(x, df["mean_forward_speed_m_per_s"], label=label)
+        axes[1].plot(x, df["mean_reward"], label=label)
+        axes[2].plot(x, df["muscle_positive_power_W"] * 1e3, label=label)
+        axes[3].plot(x, df["mean_episode_length"], label=label)
+    for ax, ylabel in zip(axes, ("eval forward speed (m/s)", "eval return", "muscle positive power (mW)",
+                                 "eval episode length (steps)")):
+        ax.set_xlabel("timesteps (millions)")
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+    axes[0].axhline(0.8, color="k", ls="--", lw=0.8)
+    axes[0].legend(fontsize=8)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    out_png = Path(out_png)
+    out_png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out_png, dpi=110)
+    plt.close(fig)
+    return out_png
