@@ -132,6 +132,10 @@ class LizardSim:
         self._prev_e_el = np.zeros(2)
         self.is_granular = terrain == "granular"
         self._el_force_buf = np.zeros((len(els), 3))
+        self._el_force_obs = np.zeros((len(els), 3))
+        self._nrm_tmp = np.zeros((len(els), 3))
+        self._vel_tmp = np.zeros((len(els), 3))
+        self.el_world_pos = np.zeros((len(els), 3))
         self._bind_views()
 
     def reset_state(self, qpos: np.ndarray, qvel: np.ndarray) -> None:
@@ -220,12 +224,17 @@ class LizardSim:
         led.generalized[0] += wc
         led.generalized[1] += wd
 
-    def control_step(self, nsub: int) -> int:
+    def control_step(self, nsub: int, settle: bool = False) -> int:
         """``nsub`` substeps; with the numba backend all of them run in one compiled call.
+        With ``settle`` the derived quantities (kinematics, CoM, tendon, energy) are brought to
+        the final state and the ledger is settled (``settle()``), inside the same call.
         Returns the number of substeps run (fewer if the state became non-finite)."""
         if self.backend != "numba":
             for _ in range(nsub):
                 self._substep_numpy()
+            if settle:
+                self.refresh_derived()
+                self.settle()
             return nsub
         m, d, led, v = self.model, self.data, self.ledger, self._v
         gp = self.granular
@@ -239,11 +248,26 @@ class LizardSim:
             self.el_normal, self.el_area, self._el_side, gp.alpha_N_per_m3, gp.surface_z_m,
             gp.horizontal, self.slider_anchor, self._prev_f_loss, self._prev_e_el, self.frontier,
             self.anchor, self._pend_el_force, self._el_force_buf, led.tendon, led.substrate,
-            led.generalized, led.actuator_positive_J, led.actuator_negative_J, self._v0)
+            led.generalized, led.actuator_positive_J, led.actuator_negative_J, self._v0,
+            settle and True, self.el_world_pos, self._el_force_obs, self._nrm_tmp, self._vel_tmp)
         if swapped:
             self._pend_el_force, self._el_force_buf = self._el_force_buf, self._pend_el_force
-        self.el_force = self._pend_el_force
+        if settle and done == nsub:
+            self.el_force = self._el_force_obs.copy()
+        else:
+            self.el_force = self._pend_el_force
         return done
+
+    def refresh_derived(self) -> None:
+        """Positions/velocity-derived quantities at the current qpos/qvel (no collision)."""
+        m, d = self.model, self.data
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_comVel(m, d)
+        mujoco.mj_subtreeVel(m, d)
+        mujoco.mj_tendon(m, d)
+        mujoco.mj_energyPos(m, d)
+        mujoco.mj_energyVel(m, d)
 
     def _substep_numpy(self) -> None:
         """One physics step with the bed and tendon-loss forces, and exact work bookkeeping.

@@ -88,3 +88,26 @@ def test_fused_control_step_equals_substeps(terrain):
     for key, val in a.ledger.snapshot().items():
         np.testing.assert_array_equal(b.ledger.snapshot()[key], val, err_msg=key)
     np.testing.assert_array_equal(a.el_force, b.el_force)
+
+
+@pytest.mark.parametrize("env_id", ["terrainrun/LizardSolid-v0", "terrainrun/LizardGranular-v0"])
+def test_env_fused_path_equals_python_path(env_id):
+    """The env's one-call step (with in-kernel refresh and settle) gives the same observations,
+    rewards and info as the per-substep Python path (taken when a substep hook is installed)."""
+    import gymnasium as gym
+
+    envs = [gym.make(env_id).unwrapped for _ in range(2)]
+    envs[1].substep_hook = lambda env: None
+    rng = np.random.default_rng(3)
+    for e in envs:
+        e.reset(seed=4)
+    for _ in range(40):
+        a = rng.uniform(-1, 1, envs[0].action_space.shape)
+        out = [e.step(a) for e in envs]
+        np.testing.assert_allclose(out[0][0], out[1][0], rtol=1e-10, atol=1e-12)
+        assert out[0][1] == pytest.approx(out[1][1], rel=1e-10, abs=1e-12)
+        for key in ("work_muscle_positive_J", "work_substrate_J", "work_tendon_elastic_J", "work_tendon_loss_J",
+                    "mechanical_energy_J", "x_velocity"):
+            np.testing.assert_allclose(out[0][4][key], out[1][4][key], rtol=1e-9, atol=1e-14, err_msg=key)
+        if out[0][2]:
+            break

@@ -274,8 +274,10 @@ class LizardEnv(gym.Env, EzPickle):
         warn0 = self._divergence_warnings(d)
         unstable = False
         hook = self.substep_hook
+        settled = False
         if hook is None:
-            sim.control_step(self.frame_skip)      # one compiled call for all substeps
+            # one compiled call for all substeps, the final refresh and the ledger settlement
+            settled = sim.control_step(self.frame_skip, settle=True) == self.frame_skip
         else:
             for _ in range(self.frame_skip):
                 sim.substep()
@@ -294,8 +296,9 @@ class LizardEnv(gym.Env, EzPickle):
                                       "reward_action", "reward_alive", "reward_fall")}
             info.update(terms, sim_unstable=True, flipped=False)
             return self._last_obs.copy(), 0.0, True, False, info
-        self._refresh()
-        sim.settle()
+        if not settled:
+            self._refresh()
+            sim.settle()
         com1 = sim.com()
         vel = (com1 - com0) / self.dt
         after = led.snapshot()

@@ -219,6 +219,22 @@ _mj_step2.argtypes = [_ctypes.c_void_p, _ctypes.c_void_p]
 _mj_step2.restype = None
 
 
+def _mjfun(name):
+    f = getattr(_LIB, name)
+    f.argtypes = [_ctypes.c_void_p, _ctypes.c_void_p]
+    f.restype = None
+    return f
+
+
+_mj_kinematics = _mjfun("mj_kinematics")
+_mj_comPos = _mjfun("mj_comPos")
+_mj_comVel = _mjfun("mj_comVel")
+_mj_subtreeVel = _mjfun("mj_subtreeVel")
+_mj_tendon = _mjfun("mj_tendon")
+_mj_energyPos = _mjfun("mj_energyPos")
+_mj_energyVel = _mjfun("mj_energyVel")
+
+
 @njit(cache=False)
 def fused_control_step(mptr, dptr, nsub, dt, is_granular, apply_loss,
                        qvel, xpos, xmat, xipos, cvel, subtree_com, xfrc, qfrc_applied,
@@ -227,7 +243,8 @@ def fused_control_step(mptr, dptr, nsub, dt, is_granular, apply_loss,
                        act_dof, act_kv, el_body, el_root, el_pos, el_normal, el_area, el_side,
                        alpha, surface_z, horizontal, slider_anchor, prev_f_loss, prev_e_el,
                        frontier, anchor, pend_force, force_buf, led_tendon, led_substrate,
-                       led_generalized, act_pos, act_neg, v0):
+                       led_generalized, act_pos, act_neg, v0, settle, el_world_pos, el_force_obs,
+                       nrm_tmp, vel_tmp):
     """Run ``nsub`` substeps exactly as ``LizardSim._substep_numpy``; returns the number run
     (fewer if the state became non-finite). ``pend_force``/``force_buf`` swap roles each
     substep; the last bed forces end up in ``pend_force`` (returned flag tells the caller)."""
@@ -258,4 +275,41 @@ def fused_control_step(mptr, dptr, nsub, dt, is_granular, apply_loss,
         for j in range(qvel.shape[0]):
             if not math.isfinite(qvel[j]):
                 return s + 1, swapped
+    if settle:
+        # bring derived quantities to the final state (as LizardEnv._refresh) and book the
+        # pending half-step of work (as LizardSim.settle), so the ledger is exact now
+        _mj_kinematics(mptr, dptr)
+        _mj_comPos(mptr, dptr)
+        _mj_comVel(mptr, dptr)
+        _mj_subtreeVel(mptr, dptr)
+        _mj_tendon(mptr, dptr)
+        _mj_energyPos(mptr, dptr)
+        _mj_energyVel(mptr, dptr)
+        for t in range(2):
+            x = ten_length[tendon_ids[t]]
+            xd = 0.0
+            for j in range(tdofs.shape[1]):
+                xd += tcoefs[t, j] * qvel[tdofs[t, j]]
+            w_loss = -half * prev_f_loss[t] * xd
+            xp = max(x, 0.0)
+            e_el = 0.5 * k_tendon * xp * xp
+            w_el = prev_e_el[t] - e_el
+            led_tendon[0] += w_loss
+            led_tendon[1] += w_el
+            led_tendon[2 + t] += max(w_el + w_loss, 0.0)
+            prev_f_loss[t] = 0.0
+            prev_e_el[t] = e_el
+        element_state(xpos, xmat, cvel, subtree_com, el_body, el_root, el_pos, el_normal,
+                      el_world_pos, nrm_tmp, vel_tmp)
+        latest = force_buf if swapped else pend_force
+        el_force_obs[:, :] = latest
+        if is_granular:
+            for i in range(el_body.shape[0]):
+                w = half * (latest[i, 0] * vel_tmp[i, 0] + latest[i, 1] * vel_tmp[i, 1]
+                            + latest[i, 2] * vel_tmp[i, 2])
+                if w != 0.0:
+                    led_substrate[0] += w
+                    if el_side[i] >= 0:
+                        led_substrate[1 + el_side[i]] += w
+            latest[:, :] = 0.0
     return nsub, swapped
