@@ -24,7 +24,7 @@ class Opt:
     default: object
     kwarg: str
     to_si: float = 1.0
-    check: str = "positive"       # positive | nonnegative | fraction | count
+    check: str = "positive"       # positive | nonnegative | fraction | count | stiffness
     help: str = ""
     many: bool = False            # one or more values
 
@@ -56,6 +56,10 @@ OPTIONS: dict[str, tuple[str, list[Opt]]] = {
         Opt("--foot-joint-damping", FOOT_JOINT_DAMPING_NMS, "foot_joint_damping_Nms_per_rad", 1.0,
             "nonnegative", help="passive damping of ankle, MP, PP, Nms/rad (default: the model's)"),
         Opt("--timestep", 5e-4, "timestep_s", help="simulation step, s"),
+        Opt("--muscle-stiffness", None, "muscle_stiffness_N_per_m", check="stiffness",
+            help="relaxed lower-leg muscle in series with the tendon, N/m (default: derived from the"
+                 " paper's anesthetized ankle stiffness 1e-3 Nm/rad, k_m = 749 N/m; inf: isometric"
+                 " strut, as in the environments)"),
     ]),
     "foot-rotation": ("foot_rotation", [
         Opt("--foot-area-cm2", 1.0, "foot_area_m2", 1e-4, help="hind foot area A_foot, cm^2"),
@@ -93,6 +97,10 @@ def _checked(opt: Opt, value):
     """Validate one option value (named by its flag) and convert it to SI."""
     if opt.check == "count":
         return O.count(opt.flag, value, 1)
+    if opt.check == "stiffness":      # None: the default (derived); inf: a rigid element
+        if value is None or (isinstance(value, float) and value == float("inf")):
+            return value
+        return O.positive(opt.flag, value) * opt.to_si
     if opt.check == "fraction":
         return O.open_interval(opt.flag, value, 0.0, 1.0) * opt.to_si
     fn = O.positive if opt.check == "positive" else O.nonnegative
@@ -124,7 +132,8 @@ def add_parser(sub) -> None:
             typ = int if opt.check == "count" else float
             extra = {"nargs": "+"} if opt.many else {}
             q.add_argument(opt.flag, type=typ, default=opt.default, dest=opt.dest,
-                           help=f"{opt.help} (default {opt.default})", **extra)
+                           help=opt.help + (f" (default {opt.default})" if opt.default is not None else ""),
+                           **extra)
         _common(q)
         q.set_defaults(func=run_one, sub=name)
     q = vsub.add_parser("all", help="every experiment with the paper's defaults, one row per check")

@@ -64,7 +64,11 @@ ACTUATOR_GAINS = {
 SERVO_TIME_CONSTANT_S = 0.002   # kv = kp * tau: servo velocity gain (~0.3 of critical at the hip), s
 TOE_ARMATURE_KG_M2 = 2e-9       # rotor-like inertia on the small foot joints: keeps the
 JOINT_ARMATURE_KG_M2 = 1e-8     # stiff tendon (k r^2 ~ 1e-3 Nm/rad) well resolved at dt
-FOOT_JOINT_DAMPING_NMS = 2e-6   # passive foot-joint damping, Nms/rad (small vs the tendon loss)
+# Passive damping of the ankle, MP and PP joints, Nms/rad. Was 2e-6 as a numerical stabilizer;
+# the environments stay stable without it (env, energy, kernel and soak tests pass with 0), and
+# the paper's foot has no such loss besides the tendon's (R = 0.44), so it is 0. Kept as a
+# constant so the work-loop rig can still set one (``--foot-joint-damping``).
+FOOT_JOINT_DAMPING_NMS = 0.0
 GROUND_FRICTION = (1.0, 0.005, 0.0001)   # sandpaper board: high traction
 CONTACT_SOLREF = (0.002, 1.0)   # contact time constant 2 ms (< 45 ms stance), critically damped
 BED_DEPTH_M = 0.12              # granular bed depth (paper: 12 cm)

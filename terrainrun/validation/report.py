@@ -93,7 +93,10 @@ CHECKS: list[Check] = [
     Check("workloop", "passive ankle torsional stiffness (anesthetized)", "Nm/rad",
           _const(_TEN["ankle_torsional_stiffness_anesthetized_Nm_per_rad"]),
           lambda r: r["ankle_stiffness_Nm_per_rad"], "factor", math.sqrt(12.0), "Appendix",
-          "paper ~1e-3 (anesthetized) vs 12e-3 (running); model: loading-branch slope tau/dtheta"),
+          "paper ~1e-3 (anesthetized) vs 12e-3 (running); model: loading-branch slope tau/dtheta of the"
+          " rig's relaxed limb (muscle k_m in series with the tendon, k_m derived from k_eff r_A^2 ="
+          " 1e-3 Nm/rad, so this row checks the rig, not an independent prediction; the slope also"
+          " contains the slider's loading factor 1 + eta and the MP/PP bending)"),
     Check("foot_rotation", "foot angular velocity omega = pi/(2DT)", "rad/s", _const(35.0),
           lambda r: r["omega_rad_per_s"], "rel", 0.05, "Appendix", "with the default T = 0.1 s"),
     Check("foot_rotation", "peak vertical force F_z,max = pi m g/(4D)", "N",
