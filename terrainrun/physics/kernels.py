@@ -192,50 +192,41 @@ def generalized_work(qfrc_constraint, qfrc_damper, dof_damping, v0, v1, dt):
 
 # ---------------------------------------------------------------------------------------------
 # Fused control step: frame_skip substeps (mj_step1, tendon, bed, mj_step2, work) in one call.
-# MuJoCo's own C functions are called through ctypes from compiled code, so no Python runs
-# between substeps. Used by the environment when no per-substep Python hook is installed.
-import ctypes as _ctypes
+# MuJoCo's own C functions are called from compiled code, so no Python runs between substeps. Used by the environment when no per-substep Python hook is installed.
 import glob as _glob
 import os as _os
 
+import llvmlite.binding as _llvm
 import mujoco as _mujoco
+from numba import types as _nb_types
 
 
-def _load_libmujoco():
+def _libmujoco_path() -> str:
     here = _os.path.dirname(_mujoco.__file__)
     for pattern in ("libmujoco.so*", "libmujoco*.dylib", "mujoco*.dll"):
         found = sorted(_glob.glob(_os.path.join(here, pattern)))
         if found:
-            return _ctypes.CDLL(found[0])
+            return found[0]
     raise ImportError(f"libmujoco not found next to {here}")
 
 
-_LIB = _load_libmujoco()
-_mj_step1 = _LIB.mj_step1
-_mj_step1.argtypes = [_ctypes.c_void_p, _ctypes.c_void_p]
-_mj_step1.restype = None
-_mj_step2 = _LIB.mj_step2
-_mj_step2.argtypes = [_ctypes.c_void_p, _ctypes.c_void_p]
-_mj_step2.restype = None
+# MuJoCo's C functions are bound by symbol name (resolved when the library is loaded), so the
+# compiled kernel can be cached on disk like the others; pointers are passed as integers
+# (mjModel*, mjData* from ``MjModel._address`` / ``MjData._address``).
+_llvm.load_library_permanently(_libmujoco_path())
+_MJ_SIG = _nb_types.void(_nb_types.intp, _nb_types.intp)
+_mj_step1 = _nb_types.ExternalFunction("mj_step1", _MJ_SIG)
+_mj_step2 = _nb_types.ExternalFunction("mj_step2", _MJ_SIG)
+_mj_kinematics = _nb_types.ExternalFunction("mj_kinematics", _MJ_SIG)
+_mj_comPos = _nb_types.ExternalFunction("mj_comPos", _MJ_SIG)
+_mj_comVel = _nb_types.ExternalFunction("mj_comVel", _MJ_SIG)
+_mj_subtreeVel = _nb_types.ExternalFunction("mj_subtreeVel", _MJ_SIG)
+_mj_tendon = _nb_types.ExternalFunction("mj_tendon", _MJ_SIG)
+_mj_energyPos = _nb_types.ExternalFunction("mj_energyPos", _MJ_SIG)
+_mj_energyVel = _nb_types.ExternalFunction("mj_energyVel", _MJ_SIG)
 
 
-def _mjfun(name):
-    f = getattr(_LIB, name)
-    f.argtypes = [_ctypes.c_void_p, _ctypes.c_void_p]
-    f.restype = None
-    return f
-
-
-_mj_kinematics = _mjfun("mj_kinematics")
-_mj_comPos = _mjfun("mj_comPos")
-_mj_comVel = _mjfun("mj_comVel")
-_mj_subtreeVel = _mjfun("mj_subtreeVel")
-_mj_tendon = _mjfun("mj_tendon")
-_mj_energyPos = _mjfun("mj_energyPos")
-_mj_energyVel = _mjfun("mj_energyVel")
-
-
-@njit(cache=False)
+@njit(cache=True)
 def fused_control_step(mptr, dptr, nsub, dt, is_granular, apply_loss,
                        qvel, xpos, xmat, xipos, cvel, subtree_com, xfrc, qfrc_applied,
                        ten_length, ten_velocity, actuator_force, qfrc_constraint, qfrc_damper,
