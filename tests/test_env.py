@@ -84,7 +84,7 @@ def test_reward_equals_sum_of_terms_and_info_speed_matches_com(env_id, mode):
     for _ in range(40):
         _, r, term, trunc, info = env.step(rng.uniform(-1, 1, env.action_space.shape))
         terms = [v for k, v in info.items() if k.startswith("reward_")]
-        assert len(terms) == 6
+        assert len(terms) == 7
         assert r == sum(terms)
         fd = (info["com_position_m"] - x_prev) / env.unwrapped.dt
         assert info["x_velocity"] == pytest.approx(fd[0], abs=1e-12)

@@ -39,6 +39,7 @@ ENV_SCHEMA: dict[str, Setting] = {
     "action_cost_weight": non_negative(),
     "alive_reward": non_negative(),
     "fall_penalty": non_negative(),
+    "upright_cost_weight": non_negative(),
     "target_speed_m_per_s": positive(),
     "init_forward_speed_m_per_s": non_negative(),
     "reset_noise_scale": non_negative(),
@@ -97,7 +98,8 @@ class LizardEnv(gym.Env, EzPickle):
     | 53-54 | sin, cos of the oscillator phase | - |
 
     ## Rewards
-    ``reward = reward_forward + reward_work + reward_lateral + reward_action + reward_alive + reward_fall``
+    ``reward = reward_forward + reward_work + reward_lateral + reward_action + reward_alive + reward_fall
+    + reward_upright``
     (each term is in ``info``; their sum equals the reward exactly):
     * ``reward_forward``: ``f = forward_reward_weight * v_x / 1.1 m/s`` (modes ``"efficiency"``,
       ``"additive"``, ``"forward"``) or ``forward_reward_weight * (1 - |v_x - v_t| / v_t)``
@@ -110,7 +112,8 @@ class LizardEnv(gym.Env, EzPickle):
       ``"additive"``: ``-work_cost_weight * c``; 0 in ``"forward"`` and ``"target_speed"``.
     * ``reward_lateral``: ``-lateral_cost_weight * (v_y / 1.1 m/s)^2`` (run straight).
     * ``reward_action``: ``-action_cost_weight * |a|^2``; ``reward_alive``: ``alive_reward`` (default 0);
-      ``reward_fall``: ``-fall_penalty`` on the step the lizard flips (default 0).
+      ``reward_fall``: ``-fall_penalty`` on the step the lizard flips (default 0);
+      ``reward_upright``: ``-upright_cost_weight * (1 - cos(trunk tilt))`` (default 0).
 
     ## Episode end
     Terminates when the trunk flips (trunk z-axis' vertical component < ``flip_cos_threshold``,
@@ -150,7 +153,7 @@ class LizardEnv(gym.Env, EzPickle):
                  forward_reward_weight: float = 1.0, work_cost_weight: float = 0.25,
                  work_baseline_cot: float = 0.5,
                  lateral_cost_weight: float = 0.5, action_cost_weight: float = 0.0,
-                 alive_reward: float = 0.0, fall_penalty: float = 0.0,
+                 alive_reward: float = 0.0, fall_penalty: float = 0.0, upright_cost_weight: float = 0.0,
                  target_speed_m_per_s: float = 1.1,
                  init_forward_speed_m_per_s: float = 0.3, reset_noise_scale: float = 0.02,
                  flip_cos_threshold: float = 0.3, max_joint_speed_rad_per_s: float = 5000.0,
@@ -181,7 +184,8 @@ class LizardEnv(gym.Env, EzPickle):
         self.residual_scale = float(residual_scale)
         self.reward_mode = reward_mode
         self.w = dict(forward=forward_reward_weight, work=work_cost_weight, lateral=lateral_cost_weight,
-                      action=action_cost_weight, alive=alive_reward, fall=fall_penalty)
+                      action=action_cost_weight, alive=alive_reward, fall=fall_penalty,
+                      upright=upright_cost_weight)
         if reward_mode in ("forward", "target_speed"):
             self.w["work"] = 0.0
         self.work_baseline_cot = float(work_baseline_cot)
@@ -293,7 +297,7 @@ class LizardEnv(gym.Env, EzPickle):
         if unstable:
             info = self._info_base()
             terms = {k: 0.0 for k in ("reward_forward", "reward_work", "reward_lateral",
-                                      "reward_action", "reward_alive", "reward_fall")}
+                                      "reward_action", "reward_alive", "reward_fall", "reward_upright")}
             info.update(terms, sim_unstable=True, flipped=False)
             return self._last_obs.copy(), 0.0, True, False, info
         if not settled:
@@ -318,6 +322,7 @@ class LizardEnv(gym.Env, EzPickle):
         up_z = d.xmat[sim.trunk_id][8]
         flipped = bool(up_z < self.flip_cos_threshold)
         terms["reward_fall"] = -float(self.w["fall"]) if flipped else 0.0
+        terms["reward_upright"] = -float(self.w["upright"]) * (1.0 - float(up_z))
         reward = sum(terms.values())
         obs = self._get_obs()
         self._last_obs = obs
