@@ -28,7 +28,50 @@ def add_parser(sub) -> None:
     p.add_argument("--which", choices=["best", "final"], default="best", help="model of RUN_DIR to ship")
     p.add_argument("--out", default="agents")
     p.add_argument("--json", action="store_true")
+    p.add_argument("--write-readme", action="store_true",
+                   help="write <agent>/README.md (training command, timesteps, wall clock, this evaluation)")
     p.set_defaults(func=run)
+
+
+def write_agent_readme(agent_dir: Path, res: dict) -> Path:
+    """README for a shipped agent from its training files and an evaluation result."""
+    agent_dir = Path(agent_dir)
+    meta = json.loads((agent_dir / "training_meta.json").read_text()) if (agent_dir / "training_meta.json").is_file() else {}
+    status = json.loads((agent_dir / "training_status.json").read_text()) if (agent_dir / "training_status.json").is_file() else {}
+    cfg = yaml.safe_load((agent_dir / "config.yaml").read_text())
+    env_id = res["env_id"]
+    lines = [f"# {env_id.split('/')[-1]} agent", "",
+             f"PPO (stable-baselines3) policy for `{env_id}`, trained with `configs/ppo/lizard.yaml`.", "",
+             "## Training", "",
+             f"* command: `{' '.join(meta.get('command', ['terrainrun', 'train', '--env', env_id]))}`",
+             f"* git commit of the code that trained it: `{meta.get('git_commit')}`; seed {meta.get('seed')}",
+             f"* timesteps: {status.get('num_timesteps')} of {status.get('total_timesteps')} configured",
+             f"* wall clock: {status.get('wall_clock_s')} s on the 2-core CPU machine (two trainings side by side)",
+             "* files: `model.zip` (the EvalCallback's best model), `vecnormalize.pkl` (its observation statistics),"
+             " `config.yaml` (the resolved training block; env kwargs used for evaluation), `training_*.{json,csv}`", "",
+             f"## Evaluation (`terrainrun evaluate {agent_dir}`: {res['episodes']} deterministic episodes of "
+             f"{res['seconds']} s, individuals sampled from Table 1, seed 1000)", "",
+             "| terrain | mean forward CoM speed (m/s) | sd | falls | 0.8 m/s bar |", "|---|---|---|---|---|"]
+    for terrain in TERRAIN_ENV:
+        r = res[terrain]
+        tag = " (own)" if r["own_terrain"] else " (other)"
+        lines.append(f"| {terrain}{tag} | {r['mean_forward_speed_m_per_s']:.3f} | {r['sd_forward_speed_m_per_s']:.3f} |"
+                     f" {r['falls']}/{len(r['episodes'])} | {'met' if r['meets_0.8_m_per_s_bar'] else 'NOT met'} |")
+    lines += ["", "Per episode (own terrain):", "",
+              "| speed (m/s) | fell | lateral drift (cm) | final heading (deg) | periodic | diagonal overlap | stride period (s) |",
+              "|---|---|---|---|---|---|---|"]
+    own = "granular" if "Granular" in env_id else "solid"
+    for e in res[own]["episodes"]:
+        sp = e.get("stride_period_s")
+        do = e.get("diagonal_overlap")
+        lines.append(f"| {e['speed_m_per_s']:.3f} | {e['fell']} | {e['lateral_drift_m'] * 100:.1f} | {e['final_heading_deg']:.0f} |"
+                     f" {e['periodic']} | {'-' if do is None else f'{do:.2f}'} | {'-' if sp is None else f'{sp:.3f}'} |")
+    lines += ["", "Diagonal overlap = fraction of control steps in which the right hind and left fore feet are both in"
+              " stance or both in swing (1 = a perfect diagonal pair). Env kwargs: "
+              f"`{cfg[env_id].get('env_kwargs')}`.", ""]
+    path = agent_dir / "README.md"
+    path.write_text("\n".join(lines))
+    return path
 
 
 def ship(run_dir: Path, out: Path, which: str) -> Path:
@@ -149,6 +192,8 @@ def run(args) -> int:
     if agent_dir is None:
         raise ValueError("give an agent directory or --ship RUN_DIR")
     res = evaluate_agent(agent_dir, args.episodes, args.seconds, args.seed)
+    if args.write_readme:
+        print(f"wrote {write_agent_readme(Path(agent_dir), res)}")
     if args.json:
         print(json.dumps(res, indent=2))
         return 0
