@@ -361,6 +361,17 @@ def test_report_end_to_end_on_saved_rollouts(tmp_path, capsys):
     assert rec["sim"] is None and "fell" in rec["reason"] and rec["per_individual"] == [None]
     assert doc2["granular"]["stride_length_m"]["per_individual"] != []   # the other file still analysed
     assert "fell" in (out2 / "report.md").read_text()
+    # determinism: the same rollouts give identical metrics, and re-recording with the same seed
+    # gives identical rollouts
+    out3 = tmp_path / "rep_again"
+    assert main(["report", "--rollout", *paths, "--out", str(out3)]) == 0
+    assert (out3 / "metrics.json").read_text() == text
+    ind = sample_individuals(2, seed=0)[0]
+    env = gym.make("terrainrun/LizardGranular-v0", morphology=ind, randomize_morphology=False, max_episode_steps=None)
+    again, _ = record_policy(env.unwrapped, lambda obs: np.zeros(env.action_space.shape), 2.0, seed=0)
+    first, _ = load_rollout(paths[1])
+    for key in ("marker_T", "com_m", "cum_substrate_J"):
+        np.testing.assert_array_equal(again[key], first[key])
 
 
 def test_report_without_agents_names_the_directory(tmp_path, capsys):
