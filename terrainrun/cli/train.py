@@ -17,6 +17,7 @@ def add_parser(sub) -> None:
     p.add_argument("--env-kwargs", nargs="*", default=[], metavar="KEY=VALUE", help="override env kwargs")
     p.add_argument("--out", default="runs", help="output root (runs/ppo/<Env>_<n>/)")
     p.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run to its total timesteps")
+    p.add_argument("--init-from", metavar="AGENT_DIR", help="fine-tune an existing agent (e.g. the other terrain's)")
     p.set_defaults(func=run)
 
 
@@ -35,6 +36,7 @@ def run(args) -> int:
         cfg["n_envs"] = args.n_envs
     cfg["env_kwargs"].update(parse_env_kwargs(args.env_kwargs))
     cfg = validate_block(args.env, cfg, "train")
-    path = train(args.env, cfg, args.seed, Path(args.out), command=sys.argv)
+    path = train(args.env, cfg, args.seed, Path(args.out), command=sys.argv,
+                 init_from=Path(args.init_from) if args.init_from else None)
     print(f"run directory: {path}")
     return 0

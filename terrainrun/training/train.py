@@ -113,19 +113,33 @@ def _learn(model, run: Path, cfg: dict, eval_env, total: int) -> dict:
     return status
 
 
-def train(env_id: str, cfg: dict, seed: int, out: Path, command: list[str] | None = None) -> Path:
-    """Train from scratch; returns the run directory."""
+def train(env_id: str, cfg: dict, seed: int, out: Path, command: list[str] | None = None,
+          init_from: Path | None = None) -> Path:
+    """Train from scratch, or fine-tune an existing agent (``init_from``: a directory with
+    model.zip and vecnormalize.pkl, e.g. the other terrain's agent); returns the run directory."""
     cfg = validate_block(env_id, cfg, "training config")
     torch.set_num_threads(cfg["torch_threads"])
     run = new_run_dir(out, env_id)
     (run / "config.yaml").write_text(yaml.safe_dump({env_id: cfg, "seed": seed}, sort_keys=False))
     meta = {"terrainrun_version": terrainrun.__version__, "git_commit": git_commit(), "env_id": env_id,
             "seed": seed, "command": command or sys.argv, "python": sys.version.split()[0],
-            "torch": torch.__version__}
+            "torch": torch.__version__, "init_from": str(init_from) if init_from else None}
     (run / "meta.json").write_text(json.dumps(meta, indent=2))
     venv, eval_env = make_envs(env_id, cfg, seed)
-    model = PPO(cfg["policy"], venv, seed=seed, verbose=0, tensorboard_log=str(run),
-                policy_kwargs=_policy_kwargs(cfg), **cfg["ppo"])
+    if init_from is None:
+        model = PPO(cfg["policy"], venv, seed=seed, verbose=0, tensorboard_log=str(run),
+                    policy_kwargs=_policy_kwargs(cfg), **cfg["ppo"])
+    else:
+        init_from = Path(init_from)
+        check_model_file(init_from / "model.zip")
+        if isinstance(venv, VecNormalize) and (init_from / "vecnormalize.pkl").is_file():
+            stats = load_vecnormalize_stats(init_from / "vecnormalize.pkl")
+            stats.set_venv(venv.venv)
+            stats.training = True
+            venv = stats
+        model = PPO.load(init_from / "model.zip", env=venv, tensorboard_log=str(run), seed=seed,
+                         custom_objects={k: v for k, v in cfg["ppo"].items() if k in ("learning_rate", "clip_range")})
+        model.num_timesteps = 0       # the fine-tuning budget is n_timesteps
     try:
         _learn(model, run, cfg, eval_env, cfg["n_timesteps"])
     finally:
