@@ -9,6 +9,7 @@ statistics and config into the agents layout first.
 from __future__ import annotations
 
 import json
+import sys
 import shutil
 from pathlib import Path
 
@@ -188,7 +189,7 @@ def run(args) -> int:
     agent_dir = args.agent
     if args.ship:
         agent_dir = ship(Path(args.ship), Path(args.out), args.which)
-        print(f"shipped {args.ship} ({args.which}) -> {agent_dir}")
+        print(f"shipped {args.ship} ({args.which}) -> {agent_dir}", file=sys.stderr if args.json else sys.stdout)
     if agent_dir is None:
         raise ValueError("give an agent directory or --ship RUN_DIR")
     res = evaluate_agent(agent_dir, args.episodes, args.seconds, args.seed)
