@@ -29,5 +29,5 @@ terrainrun/LizardGranular-v0:
   checkpoint_freq: 50000
   vec_env: subproc
   torch_threads: 1
-  n_timesteps: 1500000
-seed: 0
+  n_timesteps: 300000
+seed: 1

@@ -81,15 +81,12 @@ def run_episode(agent: Agent, seconds: float, seed: int, env_id: str | None = No
     x0, y0 = info["x_position"], info["y_position"]
     work = 0.0
     frames, fell, steps = [], False, 0
-    touchdowns = 0
-    prev_contact = False
+    forces = []
     for k in range(n):
         obs, r, term, trunc, info = env.step(agent.act(obs))
         steps += 1
         work += info["work_muscle_positive_J"]
-        contact = info["hind_foot_force_N"][0] > 0.05 * info["mass_kg"] * 9.81
-        touchdowns += int(contact and not prev_contact)
-        prev_contact = contact
+        forces.append(info["hind_foot_force_N"][0])
         if on_step is not None:
             on_step(env, info)
         if render and k % 2 == 0:
@@ -99,8 +96,14 @@ def run_episode(agent: Agent, seconds: float, seed: int, env_id: str | None = No
             break
     t = steps * dt
     env.close()
+    from terrainrun.analysis.gait import contact_events   # debounced, as the report does
+
+    times = np.arange(1, steps + 1) * dt
+    td, _ = contact_events(times, np.array(forces), 0.05 * info["mass_kg"] * 9.81, 1.0 / dt)
+    touchdowns = len(td)
+    stride_hz = (len(td) - 1) / (td[-1] - td[0]) if len(td) >= 2 else float("nan")
     return {"seconds": t, "fell": fell, "mean_forward_speed_m_per_s": (info["x_position"] - x0) / t,
             "lateral_drift_m": info["y_position"] - y0,
-            "stride_frequency_Hz": touchdowns / t, "muscle_positive_power_W": work / t,
+            "stride_frequency_Hz": stride_hz, "muscle_positive_power_W": work / t,
             "muscle_work_per_stride_J": work / touchdowns if touchdowns else float("nan"),
             "frames": frames, "fps": 1.0 / (2 * dt)}
