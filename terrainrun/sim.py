@@ -92,6 +92,8 @@ class LizardSim:
         self.el_names = [e.name for e in els]
         self.el_hind_side = np.array([0 if e.name.startswith("hindfoot_R") else
                                       1 if e.name.startswith("hindfoot_L") else -1 for e in els])
+        self.el_fore_side = np.array([0 if e.name == "forefoot_R" else 1 if e.name == "forefoot_L" else -1
+                                      for e in els])
         self.el_root_com_body = m.body_rootid[self.el_body]
         self.frontier = np.zeros(len(els))          # m, deepest depth since entering the bed
         self.anchor = np.full((len(els), 2), np.nan)  # m, horizontal frictional anchors
@@ -118,8 +120,10 @@ class LizardSim:
         self.ledger = WorkLedger(m.nu)
         self.hind_foot_geoms = [set(m.geom(g).id for g in C.hind_foot_geoms(s)) for s in C.SIDES]
         self._geom_hind_side = np.full(m.ngeom, -1, dtype=int)   # geom id -> hind foot 0 (R), 1 (L)
-        for s, ids in enumerate(self.hind_foot_geoms):
-            self._geom_hind_side[list(ids)] = s
+        self._geom_fore_side = np.full(m.ngeom, -1, dtype=int)   # geom id -> fore foot 0 (R), 1 (L)
+        for s, side in enumerate(C.SIDES):
+            self._geom_hind_side[list(self.hind_foot_geoms[s])] = s
+            self._geom_fore_side[[m.geom(g).id for g in C.fore_foot_geoms(side)]] = s
         self.floor_ids = {m.geom(C.FLOOR_GEOM).id}
         if terrain == "granular":
             self.floor_ids.add(m.geom(C.BED_BOTTOM_GEOM).id)
@@ -375,38 +379,33 @@ class LizardSim:
     def com(self) -> np.ndarray:
         return self.data.subtree_com[self.trunk_id].copy()
 
-    def com_velocity(self) -> np.ndarray:
-        """Whole-body CoM velocity, m/s (mass-weighted body velocities)."""
-        m, d = self.model, self.data
-        v = np.zeros(3)
-        for b in range(1, m.nbody):
-            res = np.zeros(6)
-            mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, b, res, 0)
-            v += m.body_mass[b] * res[3:]
-        return v / m.body_mass[1:].sum()
-
     def hind_foot_forces_N(self) -> np.ndarray:
         """Vertical ground force (N) on each hind foot (R, L): contact on solid, bed on granular."""
+        return self._foot_forces_N(self._geom_hind_side, self.el_hind_side)
+
+    def fore_foot_forces_N(self) -> np.ndarray:
+        """Vertical ground force (N) on each fore foot (R, L): contact on solid, bed on granular."""
+        return self._foot_forces_N(self._geom_fore_side, self.el_fore_side)
+
+    def _foot_forces_N(self, geom_side: np.ndarray, el_side: np.ndarray) -> np.ndarray:
+        """Sum of vertical forces on the geoms (solid) or elements (granular) of each side."""
         out = np.zeros(2)
         if self.terrain == "granular":
             for s in (0, 1):
-                out[s] = self.el_force[self.el_hind_side == s, 2].sum()
+                out[s] = self.el_force[el_side == s, 2].sum()
             return out
         m, d = self.model, self.data
         n = d.ncon
         if n == 0:
             return out
         geoms = d.contact.geom[:n]                   # (n, 2); the floor is always one of them
-        side = self._geom_hind_side[geoms].max(axis=1)
+        side = geom_side[geoms].max(axis=1)
         f6 = np.zeros(6)
         for i in np.nonzero(side >= 0)[0]:
             mujoco.mj_contactForce(m, d, int(i), f6)
             out[side[i]] += abs(f6[0] * d.contact.frame[i, 2])   # normal force, vertical part
         return out
 
-    def element_depths_m(self) -> np.ndarray:
-        pos, _, _ = self.element_kinematics()
-        return self.granular.surface_z_m - pos[:, 2]
 
 
 def standing_qpos(sim: LizardSim, clearance_m: float = 0.0005) -> np.ndarray:

@@ -58,8 +58,6 @@ class RolloutRecorder:
         self.joint_names = [m.joint(j).name for j in self._hinges]
         self._hinge_q = np.array([m.jnt_qposadr[j] for j in self._hinges])
         self.actuator_names = [m.actuator(i).name for i in range(m.nu)]
-        self._fore_geoms = [m.geom(C.fore_foot_geoms(s)[0]).id for s in C.SIDES]
-        self._fore_el = [sim.el_names.index(f"forefoot_{s}") for s in C.SIDES]
         self._hind_el = [np.where(sim.el_hind_side == s)[0] for s in (0, 1)]
         self._morph_id = id(sim)
 
@@ -74,30 +72,8 @@ class RolloutRecorder:
     def _on_substep(self, env):
         self._count += 1
         if self._count % self.every == 0:
-            sim = env.sim
-            m, d = sim.model, sim.data
-            # bring derived quantities to the post-step state (no collision detection needed)
-            mujoco.mj_kinematics(m, d)
-            mujoco.mj_comPos(m, d)
-            mujoco.mj_comVel(m, d)
-            mujoco.mj_subtreeVel(m, d)
-            mujoco.mj_tendon(m, d)
+            env.sim.refresh_derived()    # post-step state (no collision detection needed)
             self.sample()
-
-    def _fore_forces(self) -> np.ndarray:
-        sim = self.env.sim
-        if sim.terrain == "granular":
-            return np.array([sim.el_force[i, 2] for i in self._fore_el])
-        m, d = sim.model, sim.data
-        out = np.zeros(2)
-        f6 = np.zeros(6)
-        for i in range(d.ncon):
-            con = d.contact[i]
-            for s, g in enumerate(self._fore_geoms):
-                if g in (con.geom1, con.geom2):
-                    mujoco.mj_contactForce(m, d, i, f6)
-                    out[s] += abs(f6[0] * con.frame[2])
-        return out
 
     def sample(self):
         env, sim = self.env, self.env.sim
@@ -108,7 +84,7 @@ class RolloutRecorder:
             row[key] = d.site_xpos[sid].copy()
         row["com_m"] = d.subtree_com[sim.trunk_id].copy()
         row["com_velocity_m_per_s"] = d.subtree_linvel[sim.trunk_id].copy()
-        row["foot_force_N"] = np.concatenate([sim.hind_foot_forces_N(), self._fore_forces()])
+        row["foot_force_N"] = np.concatenate([sim.hind_foot_forces_N(), sim.fore_foot_forces_N()])
         pos, _, _ = sim.element_kinematics()
         depth = sim.granular.surface_z_m - pos[:, 2]
         row["hind_foot_depth_m"] = np.array([depth[idx].max() for idx in self._hind_el])

@@ -143,7 +143,7 @@ def evaluate_agent(agent_dir: str | Path, episodes: int, seconds: float, seed: i
             for _ in range(n):
                 obs, _, term, _, info = env.step(agent.act(obs))
                 sim = env.unwrapped.sim
-                log.append({"foot_forces_N": np.concatenate([info["hind_foot_force_N"], _fore(sim)]),
+                log.append({"foot_forces_N": np.concatenate([info["hind_foot_force_N"], sim.fore_foot_forces_N()]),
                             "weight_N": info["mass_kg"] * 9.81})
                 if term:
                     fell = True
@@ -161,25 +161,6 @@ def evaluate_agent(agent_dir: str | Path, episodes: int, seconds: float, seed: i
                         "sd_forward_speed_m_per_s": float(np.std(speeds)), "falls": int(sum(r["fell"] for r in rows)),
                         "meets_0.8_m_per_s_bar": bool(np.mean(speeds) >= 0.8 and not any(r["fell"] for r in rows)),
                         "episodes": rows}
-    return out
-
-
-def _fore(sim) -> np.ndarray:
-    """Vertical force on the fore feet (R, L), N."""
-    import mujoco
-
-    if sim.terrain == "granular":
-        return np.array([sim.el_force[sim.el_names.index(f"forefoot_{s}"), 2] for s in ("R", "L")])
-    m, d = sim.model, sim.data
-    ids = [m.geom(f"forefoot_{s}_geom").id for s in ("R", "L")]
-    out = np.zeros(2)
-    f6 = np.zeros(6)
-    for i in range(d.ncon):
-        g = d.contact.geom[i]
-        for s, gid in enumerate(ids):
-            if gid in g:
-                mujoco.mj_contactForce(m, d, i, f6)
-                out[s] += abs(f6[0] * d.contact.frame[i, 2])
     return out
 
 

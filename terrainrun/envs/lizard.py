@@ -246,7 +246,7 @@ class LizardEnv(gym.Env, EzPickle):
         self.sim.reset_state(qpos, qvel)
         self.phase = float(self.np_random.uniform(0.0, 2 * math.pi))
         self.time_s = 0.0
-        self._refresh()
+        self.sim.refresh_derived()
         self.sim.settle()
         obs = self._get_obs()
         self._last_obs = obs
@@ -301,7 +301,7 @@ class LizardEnv(gym.Env, EzPickle):
             info.update(terms, sim_unstable=True, flipped=False)
             return self._last_obs.copy(), 0.0, True, False, info
         if not settled:
-            self._refresh()
+            self.sim.refresh_derived()
             sim.settle()
         com1 = sim.com()
         vel = (com1 - com0) / self.dt
@@ -360,17 +360,6 @@ class LizardEnv(gym.Env, EzPickle):
             ratio = R.muscle_power_ratio(positive_work_J, self.dt, mass_kg)
             return R.cost_muscle_work_efficiency(forward_term, ratio, self.work_baseline_cot)
         return R.cost_muscle_work(positive_work_J, self.dt, mass_kg, self.w["work"])
-
-    def _refresh(self) -> None:
-        """Bring position/velocity-derived quantities up to date with qpos/qvel (no collision)."""
-        m, d = self.sim.model, self.sim.data
-        mujoco.mj_kinematics(m, d)
-        mujoco.mj_comPos(m, d)
-        mujoco.mj_comVel(m, d)
-        mujoco.mj_subtreeVel(m, d)
-        mujoco.mj_tendon(m, d)
-        mujoco.mj_energyPos(m, d)
-        mujoco.mj_energyVel(m, d)
 
     def _hind_depths(self) -> np.ndarray:
         """Depth of the lowest hind-foot element (R, L), m; ``sim.settle`` refreshed the positions."""

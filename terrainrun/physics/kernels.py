@@ -267,7 +267,7 @@ def fused_control_step(mptr, dptr, nsub, dt, is_granular, apply_loss,
             if not math.isfinite(qvel[j]):
                 return s + 1, swapped
     if settle:
-        # bring derived quantities to the final state (as LizardEnv._refresh) and book the
+        # bring derived quantities to the final state (as LizardSim.refresh_derived) and book the
         # pending half-step of work (as LizardSim.settle), so the ledger is exact now
         _mj_kinematics(mptr, dptr)
         _mj_comPos(mptr, dptr)

@@ -25,7 +25,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNorm
 import terrainrun
 from terrainrun.config import ConfigError
 from terrainrun.training.callbacks import CheckpointEvery, LizardEvalCallback, ProgressBar, StopOnSignal
-from terrainrun.training.checkpoints import (CheckpointError, check_model_file, latest_checkpoint,
+from terrainrun.training.checkpoints import (LATEST, CheckpointError, check_model_file, latest_checkpoint,
                                              load_vecnormalize_stats, save_checkpoint)
 from terrainrun.training.config import validate_block
 
@@ -140,12 +140,16 @@ def train(env_id: str, cfg: dict, seed: int, out: Path, command: list[str] | Non
         model = PPO.load(init_from / "model.zip", env=venv, tensorboard_log=str(run), seed=seed,
                          custom_objects={k: v for k, v in cfg["ppo"].items() if k in ("learning_rate", "clip_range")})
         model.num_timesteps = 0       # the fine-tuning budget is n_timesteps
+    _learn_then_close(model, run, cfg, venv, eval_env)
+    return run
+
+
+def _learn_then_close(model, run: Path, cfg: dict, venv, eval_env) -> None:
     try:
         _learn(model, run, cfg, eval_env, cfg["n_timesteps"])
     finally:
         venv.close()
         eval_env.close()
-    return run
 
 
 def resume(run: Path) -> Path:
@@ -171,16 +175,12 @@ def resume(run: Path) -> Path:
         model = PPO.load(meta["model"], env=venv, tensorboard_log=str(run))
     except Exception as err:  # a zip that passes CRC but does not deserialize
         venv.close()
+        eval_env.close()
         raise CheckpointError(f"checkpoint {meta['model']!r} could not be loaded: {err}") from err
     if model.num_timesteps != meta["num_timesteps"]:
-        raise CheckpointError(f"checkpoint {meta['model']!r} holds {model.num_timesteps} timesteps,"
-                              f" {LATEST_NAME} says {meta['num_timesteps']}")
-    try:
-        _learn(model, run, cfg, eval_env, cfg["n_timesteps"])
-    finally:
         venv.close()
         eval_env.close()
+        raise CheckpointError(f"checkpoint {meta['model']!r} holds {model.num_timesteps} timesteps,"
+                              f" {LATEST} says {meta['num_timesteps']}")
+    _learn_then_close(model, run, cfg, venv, eval_env)
     return run
-
-
-LATEST_NAME = "latest_checkpoint.json"
