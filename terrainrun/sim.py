@@ -181,7 +181,7 @@ class LizardSim:
     def substep(self) -> None:
         """One physics step with the bed and tendon-loss forces, and exact work bookkeeping."""
         if self.backend == "numba":
-            self._substep_numba()
+            self.control_step(1)        # the compiled kernel, one substep
         else:
             self._substep_numpy()
 
@@ -199,34 +199,6 @@ class LizardSim:
         self._el_root64 = self.el_root_com_body.astype(np.int64)
         self._tendon_ids64 = self.tendon_ids.astype(np.int64)
         self._act_dof64 = self.act_dof.astype(np.int64)
-
-    def _substep_numba(self) -> None:
-        """Same physics and bookkeeping as ``_substep_numpy``, in compiled kernels."""
-        m, d, led, v = self.model, self.data, self.ledger, self._v
-        mujoco.mj_step1(m, d)
-        half = 0.5 * self.dt
-        v0 = self._v0
-        v0[:] = v["qvel"]
-        K.tendon_substep(v["ten_length"], v["ten_velocity"], self._tendon_ids64, self.tendon_dofs,
-                         self.tendon_coefs, self.k_tendon, self.eta, T.SLIDER_STIFFNESS_RATIO,
-                         self.slider_anchor, self._prev_f_loss, self._prev_e_el, half,
-                         self.tendon_loss, v["qfrc_applied"], led.tendon)
-        if self.is_granular:
-            gp = self.granular
-            K.granular_substep(v["xpos"], v["xmat"], v["xipos"], v["cvel"], v["subtree_com"],
-                               self._el_body64, self._el_root64, self.el_pos, self.el_normal,
-                               self.el_area, self._el_side, gp.alpha_N_per_m3, gp.surface_z_m,
-                               gp.horizontal, self.frontier, self.anchor, self._pend_el_force, half,
-                               self._el_force_buf, led.substrate, v["xfrc"])
-            self._pend_el_force, self._el_force_buf = self._el_force_buf, self._pend_el_force
-            self.el_force = self._pend_el_force
-        mujoco.mj_step2(m, d)
-        v1 = v["qvel"]
-        K.actuator_work(v["actuator_force"], self._act_dof64, self.act_kv, v0, v1, self.dt,
-                        led.actuator_positive_J, led.actuator_negative_J)
-        wc, wd = K.generalized_work(v["qfrc_constraint"], v["qfrc_damper"], m.dof_damping, v0, v1, self.dt)
-        led.generalized[0] += wc
-        led.generalized[1] += wd
 
     def control_step(self, nsub: int, settle: bool = False) -> int:
         """``nsub`` substeps; with the numba backend all of them run in one compiled call.
