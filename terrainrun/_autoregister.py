@@ -24,6 +24,11 @@ class _RegisterAfterLoad(importlib.abc.Loader):
 
     def exec_module(self, module):
         self._loader.exec_module(module)
+        partial = sys.modules.get("terrainrun.envs.registration")
+        if partial is not None and not hasattr(partial, "register_envs"):
+            # gymnasium.envs is being loaded *by* terrainrun.envs.registration (e.g. the first
+            # import is ``terrainrun.envs.lizard``); terrainrun.envs registers when it finishes.
+            return
         try:
             from terrainrun.envs.registration import register_envs
             register_envs()

@@ -33,6 +33,18 @@ def test_make_works_without_importing_terrainrun():
     assert out.stdout.strip().endswith("ok")
 
 
+@pytest.mark.parametrize("first_import", ["terrainrun.envs.lizard", "terrainrun.envs", "gymnasium"])
+def test_any_first_import_registers_without_warnings(first_import):
+    # importing the env module first loads gymnasium.envs from inside terrainrun.envs.registration;
+    # the import hook must not re-enter the half-initialized module (it used to warn)
+    code = (f"import {first_import}, gymnasium as gym;"
+            " assert 'terrainrun/LizardSolid-v0' in gym.registry; print('ok')")
+    out = subprocess.run([sys.executable, "-W", "error", "-c", code], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().endswith("ok")
+
+
 def rollout(env, seed, n=60, action_seed=0):
     obs, _ = env.reset(seed=seed)
     rng = np.random.default_rng(action_seed)
