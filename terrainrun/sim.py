@@ -9,6 +9,8 @@ the start of the substep (the one the forces were computed from) and integrated 
 """
 from __future__ import annotations
 
+import dataclasses
+import math
 from dataclasses import dataclass, field
 
 import mujoco
@@ -62,6 +64,8 @@ class GranularParams:
     alpha_N_per_m3: float = G.ALPHA_GLASS_BEADS_N_PER_M3
     horizontal: bool = True            # RFT horizontal component
     surface_z_m: float = 0.0
+    bed_x_min_m: float = -math.inf     # the bed's extent along the track, m (transition terrain)
+    bed_x_max_m: float = math.inf
 
 
 class LizardSim:
@@ -69,7 +73,8 @@ class LizardSim:
 
     def __init__(self, morphology: Morphology | None = None, terrain: str = "solid",
                  timestep_s: float = 5e-4, granular: GranularParams | None = None,
-                 tendon_loss: bool = True, backend: str = "numba"):
+                 tendon_loss: bool = True, backend: str = "numba", transition_x_m: float = 0.5,
+                 transition_order: str = "solid_to_granular"):
         self.morphology = morphology or Morphology()
         self.terrain = terrain
         self.granular = granular or GranularParams()
@@ -77,7 +82,11 @@ class LizardSim:
         if backend not in ("numba", "numpy"):
             raise ValueError(f"backend has value {backend!r}; allowed: 'numba', 'numpy'")
         self.backend = backend
-        self.spec: LizardSpec = build_lizard(self.morphology, terrain, timestep_s)
+        self.spec: LizardSpec = build_lizard(self.morphology, terrain, timestep_s,
+                                             transition_x_m=transition_x_m, transition_order=transition_order)
+        if terrain == "transition":    # the bed covers only its part of the track
+            lo, hi = self.spec.bed_x_range_m
+            self.granular = dataclasses.replace(self.granular, bed_x_min_m=lo, bed_x_max_m=hi)
         self.model = compile_lizard(self.spec)
         self.data = mujoco.MjData(self.model)
         self.dt = float(self.model.opt.timestep)
@@ -125,7 +134,7 @@ class LizardSim:
             self._geom_hind_side[list(self.hind_foot_geoms[s])] = s
             self._geom_fore_side[[m.geom(g).id for g in C.fore_foot_geoms(side)]] = s
         self.floor_ids = {m.geom(C.FLOOR_GEOM).id}
-        if terrain == "granular":
+        if terrain != "solid":
             self.floor_ids.add(m.geom(C.BED_BOTTOM_GEOM).id)
         # joint actuators (gear 1): dof index and velocity gain, for the work bookkeeping
         if not np.all(m.actuator_trntype == mujoco.mjtTrn.mjTRN_JOINT):
@@ -134,7 +143,7 @@ class LizardSim:
         self.act_kv = -m.actuator_biasprm[:, 2].copy()
         self._prev_f_loss = np.zeros(2)
         self._prev_e_el = np.zeros(2)
-        self.is_granular = terrain == "granular"
+        self.is_granular = terrain in ("granular", "transition")   # the bed's force law runs
         self._el_force_buf = np.zeros((len(els), 3))
         self._el_force_obs = np.zeros((len(els), 3))
         self._nrm_tmp = np.zeros((len(els), 3))
@@ -222,7 +231,7 @@ class LizardSim:
             self.tendon_dofs, self.tendon_coefs, self.k_tendon, self.eta, T.SLIDER_STIFFNESS_RATIO,
             self._act_dof64, self.act_kv, self._el_body64, self._el_root64, self.el_pos,
             self.el_normal, self.el_area, self._el_side, gp.alpha_N_per_m3, gp.surface_z_m,
-            gp.horizontal, self.slider_anchor, self._prev_f_loss, self._prev_e_el, self.frontier,
+            gp.bed_x_min_m, gp.bed_x_max_m, gp.horizontal, self.slider_anchor, self._prev_f_loss, self._prev_e_el, self.frontier,
             self.anchor, self._pend_el_force, self._el_force_buf, led.tendon, led.substrate,
             led.generalized, led.actuator_positive_J, led.actuator_negative_J, self._v0,
             settle and True, self.el_world_pos, self._el_force_obs, self._nrm_tmp, self._vel_tmp)
@@ -280,13 +289,14 @@ class LizardSim:
         led.tendon[2:4] += np.maximum(w_el + w_loss, 0.0)
         self._prev_f_loss, self._prev_e_el = f_loss, e_el
         # granular bed
-        if self.terrain == "granular":
+        if self.is_granular:
             pos, nrm, vel = self.element_kinematics()
             gp = self.granular
             p_prev = np.einsum("ij,ij->i", self._pend_el_force, vel)  # previous force, current velocity
             force, self.frontier, self.anchor = G.granular_forces(
                 pos, nrm, vel, self.el_area, gp.alpha_N_per_m3, self.frontier, self.anchor,
-                surface_z_m=gp.surface_z_m, horizontal=gp.horizontal)
+                surface_z_m=gp.surface_z_m, bed_x_range_m=(gp.bed_x_min_m, gp.bed_x_max_m),
+                horizontal=gp.horizontal)
             p_now = np.einsum("ij,ij->i", force, vel)
             p_el = half * (p_prev + p_now)
             led.substrate[0] += float(p_el.sum())
@@ -328,7 +338,7 @@ class LizardSim:
         self._prev_e_el = e_el
         pos, _, vel = self.element_kinematics()
         self.el_world_pos = pos                       # current element positions (observations)
-        if self.terrain == "granular" and np.any(self._pend_el_force):
+        if self.is_granular and np.any(self._pend_el_force):
             p_el = half * np.einsum("ij,ij->i", self._pend_el_force, vel)
             led.substrate[0] += float(p_el.sum())
             led.substrate[1] += float(p_el[self.el_hind_side == 0].sum())
@@ -362,10 +372,11 @@ class LizardSim:
     def _foot_forces_N(self, geom_side: np.ndarray, el_side: np.ndarray) -> np.ndarray:
         """Sum of vertical forces on the geoms (solid) or elements (granular) of each side."""
         out = np.zeros(2)
-        if self.terrain == "granular":
+        if self.is_granular:
             for s in (0, 1):
                 out[s] = self.el_force[el_side == s, 2].sum()
-            return out
+            if self.terrain == "granular":
+                return out
         m, d = self.model, self.data
         n = d.ncon
         if n == 0:

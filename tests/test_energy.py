@@ -10,10 +10,12 @@ WORK_KEYS = ("work_muscle_positive_J", "work_muscle_negative_J", "work_substrate
 TOLERANCE = 0.01   # of the gross work: the integrator's O(dt) error is ~1e-3 here
 
 
-@pytest.mark.parametrize("terrain", ["Solid", "Granular"])
+@pytest.mark.parametrize("terrain", ["Solid", "Granular", "Transition"])
 def test_mechanical_energy_change_equals_work_of_all_forces(terrain):
+    # transition at x = 0: the lizard straddles the board and the bed
+    kw = {"transition_distance_m": 0.0} if terrain == "Transition" else {}
     env = gym.make(f"terrainrun/Lizard{terrain}-v0", max_episode_steps=None,
-                   flip_cos_threshold=-1.0).unwrapped
+                   flip_cos_threshold=-1.0, **kw).unwrapped
     _, info = env.reset(seed=0)
     e0 = info["mechanical_energy_J"]
     rng = np.random.default_rng(0)
@@ -29,7 +31,7 @@ def test_mechanical_energy_change_equals_work_of_all_forces(terrain):
     gross = sum(abs(v) for v in total.values())
     assert gross > 10 * abs(d_e) or gross > 1e-3        # the check is not vacuous
     assert abs(d_e - work) < TOLERANCE * gross, (d_e, work, total)
-    if terrain == "Granular":
+    if terrain != "Solid":
         assert total["work_substrate_J"] < 0.0          # the sand dissipates
     else:
         assert total["work_substrate_J"] == 0.0

@@ -118,3 +118,17 @@ def test_properties(depth, vz, vx, vy, nx, ny, nz, area, front, ax, alpha):
     area_args = (pos, n[None], vel, np.array([2 * area]))
     f3, _, _ = step(*area_args, frontier=fr, anchor=an, alpha=alpha)
     np.testing.assert_allclose(f3, 2 * f, rtol=1e-9, atol=1e-300)   # linear in area
+
+
+def test_no_grains_outside_the_bed_extent():
+    """Transition track: an element over the board (outside ``bed_x_range_m``) feels nothing and
+    keeps no memory; the same element over the bed feels Eqn 1."""
+    from terrainrun.physics.granular import granular_forces
+    pos = np.array([[-0.01, 0.0, -0.005], [0.01, 0.0, -0.005]])
+    nrm = np.array([[0.0, 0.0, 1.0]] * 2)
+    vel = np.array([[0.0, 0.0, -0.01]] * 2)
+    area = np.array([1e-4, 1e-4])
+    f, front, anchor = granular_forces(pos, nrm, vel, area, 3.5e5, np.zeros(2), np.full((2, 2), np.nan),
+                                       bed_x_range_m=(0.0, np.inf))
+    assert f[0].tolist() == [0.0, 0.0, 0.0] and front[0] == 0.0 and np.isnan(anchor[0]).all()
+    assert f[1, 2] == pytest.approx(3.5e5 * 0.005 * 1e-4)

@@ -6,8 +6,16 @@ import pytest
 from terrainrun.sim import LizardSim, standing_qpos
 
 
+TERRAINS = ["solid", "granular", "transition"]
+
+
+def _sim(terrain, backend):
+    # transition at x = 0: fore feet over the bed, hind feet on the board (both laws at once)
+    return LizardSim(terrain=terrain, backend=backend, transition_x_m=0.0)
+
+
 def _pair(terrain):
-    sims = [LizardSim(terrain=terrain, backend=b) for b in ("numpy", "numba")]
+    sims = [_sim(terrain, b) for b in ("numpy", "numba")]
     q0 = standing_qpos(sims[0])
     v0 = np.zeros(sims[0].model.nv)
     v0[0] = 0.4
@@ -27,7 +35,7 @@ def _drive(sims, steps, seed=0):
             s.substep()
 
 
-@pytest.mark.parametrize("terrain", ["solid", "granular"])
+@pytest.mark.parametrize("terrain", TERRAINS)
 def test_one_substep_from_many_states_matches_reference(terrain):
     """From identical states, one substep gives the same forces, state and work to 1e-9."""
     a, b = _pair(terrain)
@@ -58,21 +66,21 @@ def test_one_substep_from_many_states_matches_reference(terrain):
             np.testing.assert_allclose(np.asarray(lb[key]) - np.asarray(lb0[key]),
                                        np.asarray(la[key]) - np.asarray(la0[key]),
                                        rtol=1e-9, atol=1e-15, err_msg=key)
-    if terrain == "granular":
+    if terrain != "solid":
         assert a.ledger.substrate_J < 0 and bed_pushed
 
 
-@pytest.mark.parametrize("terrain", ["solid", "granular"])
+@pytest.mark.parametrize("terrain", TERRAINS)
 def test_short_trajectories_agree(terrain):
     a, b = _pair(terrain)
     _drive([a, b], 300)
 
 
 
-@pytest.mark.parametrize("terrain", ["solid", "granular"])
+@pytest.mark.parametrize("terrain", TERRAINS)
 def test_fused_control_step_equals_substeps(terrain):
     """The one-call control step (MuJoCo called from compiled code) is the same computation."""
-    a, b = (LizardSim(terrain=terrain, backend="numba") for _ in range(2))
+    a, b = (_sim(terrain, "numba") for _ in range(2))
     q0 = standing_qpos(a)
     for s in (a, b):
         s.reset_state(q0, np.zeros(a.model.nv))

@@ -121,3 +121,23 @@ def test_vectorized_reference_gait_equals_scalar_definition():
     gait = cpg.ReferenceGait(names)
     for phase in np.linspace(0, 4 * np.pi, 37):
         np.testing.assert_allclose(gait(phase, 0.45), cpg.reference_vector(phase, names, 0.45), atol=1e-12)
+
+
+@pytest.mark.parametrize("order, board_side", [("solid_to_granular", -1), ("granular_to_solid", 1)])
+def test_transition_track_has_board_on_one_side_of_the_boundary(order, board_side):
+    from terrainrun.sim import LizardSim
+    sim = LizardSim(terrain="transition", transition_x_m=0.3, transition_order=order)
+    m = sim.model
+    floor = m.geom("floor")
+    centre_x = m.geom_pos[floor.id][0]
+    assert np.sign(centre_x - 0.3) == board_side
+    assert m.geom_pos[floor.id][2] + m.geom_size[floor.id][2] == pytest.approx(0.0)   # top at z = 0
+    lo, hi = sim.granular.bed_x_min_m, sim.granular.bed_x_max_m
+    assert (lo, hi) == ((0.3, np.inf) if order == "solid_to_granular" else (-np.inf, 0.3))
+
+
+def test_bad_transition_order_is_named():
+    from terrainrun.model.builder import build_lizard
+    from terrainrun.model.morphology import Morphology
+    with pytest.raises(ValueError, match="transition_order"):
+        build_lizard(Morphology(), "transition", transition_order="sideways")

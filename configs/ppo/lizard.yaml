@@ -13,21 +13,21 @@ terrainrun/LizardSolid-v0:
   policy_kwargs: {log_std_init: -1.5, net_arch: {pi: [256, 256], vf: [256, 256]}}
   ppo: {n_steps: 2048, batch_size: 256, gamma: 0.995, gae_lambda: 0.95, learning_rate: 3.0e-4,
         n_epochs: 10, clip_range: 0.2}
-  env_kwargs: {randomize_morphology: true, fall_penalty: 10.0, upright_cost_weight: 2.0}
+  env_kwargs: {randomize_morphology: true, cpg_gait: solid, fall_penalty: 10.0, upright_cost_weight: 2.0}
   eval_freq: 25000
   n_eval_episodes: 3
   eval_episode_steps: 400
   checkpoint_freq: 50000
 
 terrainrun/LizardGranular-v0:
-  n_timesteps: 1500000
+  n_timesteps: 1000000
   n_envs: 1
   normalize: {gamma: 0.995}
   policy: MlpPolicy
   policy_kwargs: {log_std_init: -1.5, net_arch: {pi: [256, 256], vf: [256, 256]}}
   ppo: {n_steps: 2048, batch_size: 256, gamma: 0.995, gae_lambda: 0.95, learning_rate: 3.0e-4,
         n_epochs: 10, clip_range: 0.2}
-  env_kwargs: {randomize_morphology: true, fall_penalty: 10.0}
+  env_kwargs: {randomize_morphology: true, cpg_gait: granular, fall_penalty: 10.0}
   eval_freq: 25000
   n_eval_episodes: 3
   eval_episode_steps: 400

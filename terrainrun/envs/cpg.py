@@ -100,3 +100,76 @@ class ReferenceGait:
             push = s if s > 0.0 else 0.0
             feats.append((math.cos(psi), -s if s < 0.0 else 0.0, push * psi / math.pi, push))
         return np.einsum("ij,ij->i", self.coef, np.array(feats)[self.limb])
+
+
+# ---------------------------------------------------------------------------------------
+# Tuned gaits: one Fourier harmonic per joint in the stance-warped phase psi
+#   target_j(psi) = c_j + a_j cos(psi) + b_j sin(psi)          (rad)
+# shared by the limbs of a pair (left and right joint axes are mirrored in the model, so the
+# same angles give mirror-image motion). Presets are found by ``terrainrun gait-search`` (an
+# open-loop CMA-ES search, ``terrainrun.training.gait_search``) and stored as JSON beside this
+# module; a gait is a mapping {"frequency_Hz", "duty_factor", "joints": {joint: [c, a, b]}}.
+GAIT_JOINTS = C.HIND_ACTUATED + C.FORE_ACTUATED
+GAIT_PRESETS = ("handset", "solid", "granular")
+
+
+def _gait_dir():
+    from pathlib import Path
+    return Path(__file__).with_name("gaits")
+
+
+def load_gait(spec) -> dict | None:
+    """Resolve a ``cpg_gait`` value: ``"handset"`` -> None (the hand-set shape above), a preset
+    name -> its JSON, a mapping -> validated copy. Raises ValueError naming the bad key."""
+    import json
+    if spec == "handset":
+        return None
+    if isinstance(spec, str):
+        if spec not in GAIT_PRESETS:
+            raise ValueError(f"cpg_gait has value {spec!r}; allowed: {GAIT_PRESETS} or a mapping")
+        return load_gait(json.loads((_gait_dir() / f"{spec}.json").read_text()))
+    if not isinstance(spec, dict):
+        raise ValueError(f"cpg_gait has value {spec!r}; allowed: {GAIT_PRESETS} or a mapping")
+    for key in ("frequency_Hz", "duty_factor", "joints"):
+        if key not in spec:
+            raise ValueError(f"cpg_gait: missing key {key!r}; a gait needs frequency_Hz, duty_factor, joints")
+    joints = spec["joints"]
+    missing = set(GAIT_JOINTS) - set(joints)
+    unknown = set(joints) - set(GAIT_JOINTS)
+    if missing or unknown:
+        raise ValueError(f"cpg_gait['joints']: missing {sorted(missing)}, unknown {sorted(unknown)};"
+                         f" allowed joints: {GAIT_JOINTS}")
+    for name, coef in joints.items():
+        if len(coef) != 3 or not all(math.isfinite(float(x)) for x in coef):
+            raise ValueError(f"cpg_gait['joints'][{name!r}] has value {coef!r}; allowed: [c, a, b], finite (rad)")
+    f, df = float(spec["frequency_Hz"]), float(spec["duty_factor"])
+    if not f > 0:
+        raise ValueError(f"cpg_gait['frequency_Hz'] has value {f!r}; allowed: > 0 Hz")
+    if not 0 < df < 1:
+        raise ValueError(f"cpg_gait['duty_factor'] has value {df!r}; allowed: in (0, 1)")
+    out = {k: v for k, v in spec.items() if k != "joints"}
+    out.update(frequency_Hz=f, duty_factor=df,
+               joints={k: [float(x) for x in joints[k]] for k in GAIT_JOINTS})
+    return out
+
+
+class FourierGait:
+    """Reference targets of a tuned gait (see ``load_gait``) for a fixed actuator order."""
+
+    def __init__(self, actuator_joints: list[str], gait: dict):
+        self.gait = gait
+        self.limb = np.zeros(len(actuator_joints), dtype=int)
+        self.coef = np.zeros((len(actuator_joints), 3))
+        limbs = list(LIMB_PHASE_OFFSET_RAD)
+        for i, name in enumerate(actuator_joints):
+            joint, side = name.rsplit("_", 1)
+            self.limb[i] = limbs.index(("hind" if joint in C.HIND_ACTUATED else "fore", side))
+            self.coef[i] = gait["joints"][joint]
+        self._offsets_list = [float(o) for o in LIMB_PHASE_OFFSET_RAD.values()]
+
+    def __call__(self, phase_rad: float, duty_factor: float) -> np.ndarray:
+        feats = []
+        for off in self._offsets_list:
+            psi = stance_phase(phase_rad + off, duty_factor)
+            feats.append((1.0, math.cos(psi), math.sin(psi)))
+        return np.einsum("ij,ij->i", self.coef, np.array(feats)[self.limb])

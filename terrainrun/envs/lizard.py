@@ -18,7 +18,9 @@ from terrainrun.model.morphology import Morphology, MorphologyError, sample_morp
 from terrainrun.sim import GranularParams, LizardSim, standing_qpos
 
 ENV_SCHEMA: dict[str, Setting] = {
-    "terrain": one_of("solid", "granular"),
+    "terrain": one_of("solid", "granular", "transition"),
+    "transition_distance_m": Setting((int, float), "a number in (-50, 50) m", lambda v: -50 < v < 50),
+    "transition_order": one_of("solid_to_granular", "granular_to_solid"),
     "alpha": positive(),
     "granular_horizontal": boolean(),
     "morphology": Setting((Morphology, dict, type(None)), "a Morphology, a mapping of Morphology fields, or None"),
@@ -27,9 +29,13 @@ ENV_SCHEMA: dict[str, Setting] = {
     "timestep_s": Setting((int, float), "a number in (0, 0.002] s", lambda v: 0 < v <= 0.002),
     "frame_skip": positive_int(),
     "action_mode": one_of("cpg_residual", "direct"),
-    "cpg_frequency_Hz": positive(),
+    "cpg_gait": Setting((str, dict), "'handset', 'solid', 'granular' (tuned presets) or a gait mapping",
+                        lambda v: isinstance(v, dict) or v in cpg.GAIT_PRESETS),
+    "cpg_frequency_Hz": Setting((int, float, type(None)), "None (the gait's) or a number > 0 Hz",
+                                lambda v: v is None or v > 0),
     "cpg_frequency_range": Setting((int, float), "a number in [0, 1)", lambda v: 0 <= v < 1),
-    "cpg_duty_factor": open_unit(),
+    "cpg_duty_factor": Setting((int, float, type(None)), "None (the gait's) or a number in (0, 1)",
+                               lambda v: v is None or 0 < v < 1),
     "residual_scale": positive(),
     "reward_mode": one_of(*R.REWARD_MODES),
     "forward_reward_weight": non_negative(),
@@ -58,7 +64,10 @@ class LizardEnv(gym.Env, EzPickle):
     ## Description
     An 11 g zebra-tailed lizard (*Callisaurus draconoides*; Li, Hsieh & Goldman 2012, J. Exp.
     Biol.) built from Table 1 of the paper runs on a rigid high-traction board (``terrain="solid"``)
-    or on a 12 cm bed of loosely packed glass beads (``terrain="granular"``). The hind limbs carry
+    or on a 12 cm bed of loosely packed glass beads (``terrain="granular"``), or on a track that
+    changes from one to the other at x = ``transition_distance_m`` (``terrain="transition"``,
+    ``transition_order="solid_to_granular"`` or ``"granular_to_solid"``; the lizard starts at x = 0;
+    both surfaces at z = 0, the bed's force law acts only past the boundary). The hind limbs carry
     the paper's strut-spring foot: an elastic tendon (k = 4.4e3 N/m, stretch only, resilience 0.44)
     whose stretch is sum_i r_i dtheta_i over the knee, ankle, MP and PP joints. On granular terrain
     the paper's penetration law F_z = alpha |z| A (penetration only) with a resistive-force-theory
@@ -78,7 +87,12 @@ class LizardEnv(gym.Env, EzPickle):
 
     ``direct``: target = centre + a * half-range of each joint. ``cpg_residual``: target =
     diagonal-gait oscillator reference (``envs.cpg``) + residual_scale * a * half-range, clipped to
-    the joint range. Servo gains and torque limits are scaled to an 11 g animal (max hip torque
+    the joint range. The reference is ``cpg_gait``: ``"handset"`` (a hand-set shape; it barely
+    moves the model), ``"solid"`` / ``"granular"`` (presets found by ``terrainrun gait-search``, an
+    open-loop CMA-ES search on that terrain: one Fourier harmonic per joint in the stance-warped
+    phase, with their own stride frequency and duty factor) or a gait mapping.
+    ``cpg_frequency_Hz`` / ``cpg_duty_factor`` default to the gait's (7.5 Hz, 0.45 for handset).
+    Servo gains and torque limits are scaled to an 11 g animal (max hip torque
     0.02 N m); the ankle servo stiffness is the paper's running ankle stiffness 0.012 N m/rad.
 
     ## Observation space
@@ -139,16 +153,19 @@ class LizardEnv(gym.Env, EzPickle):
     ``MUJOCO_GL=egl`` (or ``osmesa``) and ``render_mode="rgb_array"``.
 
     ## Version history
-    * v0: first release.
+    * v0: first release. Later in v0 (pre-1.0, no agents outside this repository): foot-joint
+      damping set to 0 (work-loop validation); ``cpg_gait`` added.
     """
 
     metadata = {"render_modes": ["rgb_array", "depth_array"], "render_fps": 50}
 
     def __init__(self, terrain: str = "solid", alpha: float = 3.5e5, granular_horizontal: bool = True,
+                 transition_distance_m: float = 0.5, transition_order: str = "solid_to_granular",
                  morphology: Morphology | dict | None = None, randomize_morphology: bool = False,
                  morphology_clip_sd: float = 2.0, timestep_s: float = 5e-4, frame_skip: int = 10,
-                 action_mode: str = "cpg_residual", cpg_frequency_Hz: float = 7.5,
-                 cpg_frequency_range: float = 0.3, cpg_duty_factor: float = 0.45,
+                 action_mode: str = "cpg_residual", cpg_gait: str | dict = "handset",
+                 cpg_frequency_Hz: float | None = None,
+                 cpg_frequency_range: float = 0.3, cpg_duty_factor: float | None = None,
                  residual_scale: float = 0.5, reward_mode: str = "efficiency",
                  forward_reward_weight: float = 1.0, work_cost_weight: float = 0.25,
                  work_baseline_cot: float = 0.5,
@@ -166,6 +183,8 @@ class LizardEnv(gym.Env, EzPickle):
         check_settings({**kwargs, **unknown}, ENV_SCHEMA, "LizardEnv")  # unknown keys raise here
         EzPickle.__init__(self, **kwargs)
         self.terrain = terrain
+        self.transition_distance_m = float(transition_distance_m)
+        self.transition_order = transition_order
         self.alpha = float(alpha)
         self.granular_horizontal = granular_horizontal
         try:
@@ -178,9 +197,15 @@ class LizardEnv(gym.Env, EzPickle):
         self.timestep_s = float(timestep_s)
         self.frame_skip = int(frame_skip)
         self.action_mode = action_mode
-        self.cpg_frequency_Hz = float(cpg_frequency_Hz)
+        try:
+            self._gait = cpg.load_gait(cpg_gait)
+        except ValueError as err:
+            raise ConfigError(f"LizardEnv: key 'cpg_gait': {err}") from err
+        gait_f, gait_df = ((7.5, 0.45) if self._gait is None
+                           else (self._gait["frequency_Hz"], self._gait["duty_factor"]))
+        self.cpg_frequency_Hz = float(gait_f if cpg_frequency_Hz is None else cpg_frequency_Hz)
         self.cpg_frequency_range = float(cpg_frequency_range)
-        self.cpg_duty_factor = float(cpg_duty_factor)
+        self.cpg_duty_factor = float(gait_df if cpg_duty_factor is None else cpg_duty_factor)
         self.residual_scale = float(residual_scale)
         self.reward_mode = reward_mode
         self.w = dict(forward=forward_reward_weight, work=work_cost_weight, lateral=lateral_cost_weight,
@@ -212,7 +237,8 @@ class LizardEnv(gym.Env, EzPickle):
     # ------------------------------------------------------------------ model
     def _build(self, morph: Morphology) -> None:
         self.sim = LizardSim(morph, self.terrain, self.timestep_s,
-                             GranularParams(alpha_N_per_m3=self.alpha, horizontal=self.granular_horizontal))
+                             GranularParams(alpha_N_per_m3=self.alpha, horizontal=self.granular_horizontal),
+                             transition_x_m=self.transition_distance_m, transition_order=self.transition_order)
         m = self.sim.model
         self.morphology = morph
         self._hinge_qpos = np.array([m.jnt_qposadr[j] for j in range(m.njnt)
@@ -220,7 +246,8 @@ class LizardEnv(gym.Env, EzPickle):
         self._hinge_dof = np.array([m.jnt_dofadr[j] for j in range(m.njnt)
                                     if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE])
         self._act_joint_names = [m.joint(m.actuator_trnid[i, 0]).name for i in range(m.nu)]
-        self._reference_gait = cpg.ReferenceGait(self._act_joint_names)
+        self._reference_gait = (cpg.ReferenceGait(self._act_joint_names) if self._gait is None
+                                else cpg.FourierGait(self._act_joint_names, self._gait))
         lo, hi = m.actuator_ctrlrange[:, 0].copy(), m.actuator_ctrlrange[:, 1].copy()
         self._ctrl_lo, self._ctrl_hi = lo, hi
         self._ctrl_mid, self._ctrl_half = 0.5 * (lo + hi), 0.5 * (hi - lo)

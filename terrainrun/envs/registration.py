@@ -7,6 +7,7 @@ from gymnasium.envs.registration import register, registry
 ENV_IDS = {
     "terrainrun/LizardSolid-v0": {"terrain": "solid"},
     "terrainrun/LizardGranular-v0": {"terrain": "granular"},
+    "terrainrun/LizardTransition-v0": {"terrain": "transition"},
 }
 MAX_EPISODE_STEPS = 1000   # 5 s at the 200 Hz control rate
 

@@ -92,6 +92,7 @@ class LizardSpec:
     morphology: Morphology
     terrain: str
     elements: list[GranularElement] = field(default_factory=list)
+    bed_x_range_m: tuple[float, float] = (-math.inf, math.inf)   # where the grains are (transition)
 
 
 def _v(*xs: float) -> str:
@@ -114,10 +115,22 @@ def _plate_normal(segment_dir: np.ndarray, up_local: np.ndarray) -> np.ndarray:
     return n / np.linalg.norm(n)
 
 
-def build_lizard(morph: Morphology, terrain: str = "solid", timestep_s: float = 5e-4) -> LizardSpec:
-    """Return the MJCF text and granular elements of ``morph`` on ``terrain``."""
-    if terrain not in ("solid", "granular"):
-        raise ValueError(f"terrain has value {terrain!r}; allowed: 'solid', 'granular'")
+TERRAINS = ("solid", "granular", "transition")
+TRANSITION_ORDERS = ("solid_to_granular", "granular_to_solid")
+TRACK_HALF_LENGTH_M = 50.0      # the transition track's boxes extend this far each way, m
+
+
+def build_lizard(morph: Morphology, terrain: str = "solid", timestep_s: float = 5e-4,
+                 transition_x_m: float = 0.5, transition_order: str = "solid_to_granular") -> LizardSpec:
+    """Return the MJCF text and granular elements of ``morph`` on ``terrain``. On
+    ``"transition"`` the track is a rigid board for x < ``transition_x_m`` (m) and a granular
+    bed beyond it (``"granular_to_solid"``: the other way round); both surfaces at z = 0."""
+    if terrain not in TERRAINS:
+        raise ValueError(f"terrain has value {terrain!r}; allowed: {TERRAINS}")
+    if transition_order not in TRANSITION_ORDERS:
+        raise ValueError(f"transition_order has value {transition_order!r}; allowed: {TRANSITION_ORDERS}")
+    if not (math.isfinite(transition_x_m) and abs(transition_x_m) < TRACK_HALF_LENGTH_M):
+        raise ValueError(f"transition_x_m has value {transition_x_m!r}; allowed: |x| < {TRACK_HALF_LENGTH_M} m")
     m = morph
     M = m.mass_kg
     L = m.trunk_length_m
@@ -286,9 +299,25 @@ def build_lizard(morph: Morphology, terrain: str = "solid", timestep_s: float = 
     acts_by_name = {a.split('"')[1]: a for a in acts}
     acts = [acts_by_name[n] for n in C.ACTUATORS]
 
+    bed_x_range = (-math.inf, math.inf)
     if terrain == "solid":
         floor = (f'<geom name="{C.FLOOR_GEOM}" type="plane" size="0 0 0.05" pos="0 0 0" material="board"'
                  f' contype="0" conaffinity="1" friction="{_v(*GROUND_FRICTION)}"/>')
+    elif terrain == "transition":
+        x0, far = float(transition_x_m), TRACK_HALF_LENGTH_M
+        board = (-far, x0) if transition_order == "solid_to_granular" else (x0, far)
+        bed = (x0, far) if transition_order == "solid_to_granular" else (-far, x0)
+        bed_x_range = (x0, math.inf) if transition_order == "solid_to_granular" else (-math.inf, x0)
+
+        def box(name, xr, top_z, thick, extra):
+            return (f'<geom name="{name}" type="box" pos="{_v(0.5 * (xr[0] + xr[1]), 0, top_z - thick)}"'
+                    f' size="{_v(0.5 * (xr[1] - xr[0]), 1.0, thick)}" {extra}/>')
+        floor = "\n    ".join([
+            box(C.FLOOR_GEOM, board, 0.0, 0.05,
+                f'material="board" contype="0" conaffinity="1" friction="{_v(*GROUND_FRICTION)}"'),
+            box("bed_surface", bed, 0.0, 0.0005, 'material="sand" contype="0" conaffinity="0"'),
+            box(C.BED_BOTTOM_GEOM, bed, -BED_DEPTH_M, 0.05,
+                f'contype="0" conaffinity="1" friction="{_v(*GROUND_FRICTION)}" rgba="0 0 0 0"')])
     else:
         floor = (f'<geom name="{C.FLOOR_GEOM}" type="plane" size="0 0 0.05" pos="0 0 0" material="sand"'
                  ' contype="0" conaffinity="0"/>\n'
@@ -333,7 +362,7 @@ def build_lizard(morph: Morphology, terrain: str = "solid", timestep_s: float = 
   </actuator>
 </mujoco>
 """
-    return LizardSpec(xml=xml, morphology=m, terrain=terrain, elements=elements)
+    return LizardSpec(xml=xml, morphology=m, terrain=terrain, elements=elements, bed_x_range_m=bed_x_range)
 
 
 def compile_lizard(spec: LizardSpec) -> mujoco.MjModel:

@@ -89,20 +89,21 @@ def attack_and_intrusion_angles(normal, vel_m_per_s):
 
 
 def granular_forces(pos_m, normal, vel_m_per_s, area_m2, alpha_N_per_m3, frontier_m, anchor_m,
-                    *, surface_z_m: float = 0.0, horizontal: bool = True,
+                    *, surface_z_m: float = 0.0, bed_x_range_m=(-np.inf, np.inf), horizontal: bool = True,
                     elastic_depth_m: float = ELASTIC_DEPTH_M, elastic_slip_m: float = ELASTIC_SLIP_M):
     """Forces of the granular bed on ``n`` flat elements (elasto-plastic form of Eqn 1 + RFT).
 
     pos_m (n,3) element centres (m); normal (n,3) unit plate normals; vel_m_per_s (n,3);
     area_m2 (n,) full plate areas (m^2); frontier_m (n,) deepest depth since entering the
-    bed (m, 0 = none); anchor_m (n,2) horizontal anchor points (m; NaN = none).
+    bed (m, 0 = none); anchor_m (n,2) horizontal anchor points (m; NaN = none). The bed
+    spans ``bed_x_range_m`` along x (m; the whole track by default): elsewhere there are no grains.
     Returns (force_N (n,3), new_frontier_m (n,), new_anchor_m (n,2)). Pure: inputs unchanged.
     """
     pos = np.asarray(pos_m, float)
     nrm = np.asarray(normal, float)
     area = np.asarray(area_m2, float)
     depth = surface_z_m - pos[:, 2]
-    sub = depth > 0.0
+    sub = (depth > 0.0) & (pos[:, 0] >= bed_x_range_m[0]) & (pos[:, 0] <= bed_x_range_m[1])
     depth_pos = np.where(sub, depth, 0.0)
     front = np.where(sub, np.maximum(np.asarray(frontier_m, float), depth_pos), 0.0)
     unload = np.clip(1.0 - (front - depth_pos) / elastic_depth_m, 0.0, 1.0)

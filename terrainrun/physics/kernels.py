@@ -19,14 +19,15 @@ _C01, _C11, _C_11, _D10 = (RFT_COEFFS[k] for k in ("C01", "C11", "C_11", "D10"))
 
 @njit(cache=True, fastmath=False)
 def granular_substep(xpos, xmat, xipos, cvel, subtree_com, el_body, el_root, el_pos, el_normal,
-                     el_area, el_side, alpha, surface_z, horizontal, frontier, anchor, pend_force,
-                     half_dt, force_out, acc, xfrc):
+                     el_area, el_side, alpha, surface_z, bed_x_min, bed_x_max, horizontal, frontier,
+                     anchor, pend_force, half_dt, force_out, acc, xfrc):
     """Bed forces on every element at the current state, written into ``xfrc`` (zeroed first).
 
     Updates ``frontier``/``anchor`` in place, writes each element's force (N) to ``force_out``
     and adds its work (J) over the previous half-step (pending force) plus this half-step to
     acc[0] (all elements) and acc[1 + side] (hind-foot elements, ``el_side`` 0 = R, 1 = L,
-    -1 = other). Same mathematics as ``granular.granular_forces``.
+    -1 = other). The bed spans bed_x_min <= x <= bed_x_max (m; +-inf for a whole granular
+    track). Same mathematics as ``granular.granular_forces``.
     """
     xfrc[:, :] = 0.0
     n = el_body.shape[0]
@@ -48,7 +49,7 @@ def granular_substep(xpos, xmat, xipos, cvel, subtree_com, el_body, el_root, el_
         work = half_dt * (pend_force[i, 0] * vx + pend_force[i, 1] * vy + pend_force[i, 2] * vz)
         fx = fy = fz = 0.0
         depth = surface_z - p[2]
-        if depth > 0.0:
+        if depth > 0.0 and bed_x_min <= p[0] <= bed_x_max:
             front = max(frontier[i], depth)
             frontier[i] = front
             unload = 1.0 - (front - depth) / ELASTIC_DEPTH_M
@@ -232,7 +233,7 @@ def fused_control_step(mptr, dptr, nsub, dt, is_granular, apply_loss,
                        ten_length, ten_velocity, actuator_force, qfrc_constraint, qfrc_damper,
                        dof_damping, tendon_ids, tdofs, tcoefs, k_tendon, eta, slider_ratio,
                        act_dof, act_kv, el_body, el_root, el_pos, el_normal, el_area, el_side,
-                       alpha, surface_z, horizontal, slider_anchor, prev_f_loss, prev_e_el,
+                       alpha, surface_z, bed_x_min, bed_x_max, horizontal, slider_anchor, prev_f_loss, prev_e_el,
                        frontier, anchor, pend_force, force_buf, led_tendon, led_substrate,
                        led_generalized, act_pos, act_neg, v0, settle, el_world_pos, el_force_obs,
                        nrm_tmp, vel_tmp):
@@ -251,12 +252,12 @@ def fused_control_step(mptr, dptr, nsub, dt, is_granular, apply_loss,
         if is_granular:
             if not swapped:
                 granular_substep(xpos, xmat, xipos, cvel, subtree_com, el_body, el_root, el_pos,
-                                 el_normal, el_area, el_side, alpha, surface_z, horizontal,
-                                 frontier, anchor, pend_force, half, force_buf, led_substrate, xfrc)
+                                 el_normal, el_area, el_side, alpha, surface_z, bed_x_min, bed_x_max,
+                                 horizontal, frontier, anchor, pend_force, half, force_buf, led_substrate, xfrc)
             else:
                 granular_substep(xpos, xmat, xipos, cvel, subtree_com, el_body, el_root, el_pos,
-                                 el_normal, el_area, el_side, alpha, surface_z, horizontal,
-                                 frontier, anchor, force_buf, half, pend_force, led_substrate, xfrc)
+                                 el_normal, el_area, el_side, alpha, surface_z, bed_x_min, bed_x_max,
+                                 horizontal, frontier, anchor, force_buf, half, pend_force, led_substrate, xfrc)
             swapped = not swapped
         _mj_step2(mptr, dptr)
         actuator_work(actuator_force, act_dof, act_kv, v0, qvel, dt, act_pos, act_neg)

@@ -1,0 +1,50 @@
+"""``terrainrun gait-search``: tune the oscillator prior of ``cpg_residual`` (open-loop CMA-ES)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("gait-search", help="tune the open-loop oscillator gait (CMA-ES) for a terrain")
+    p.add_argument("--terrain", choices=["solid", "granular"], required=True)
+    p.add_argument("--generations", type=int, default=60)
+    p.add_argument("--popsize", type=int, help="CMA-ES population (default 4 + 3 ln 23 = 13)")
+    p.add_argument("--sigma0", type=float, default=0.25, help="initial step in normalized units")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--start", default="handset",
+                   help="start gait: 'handset', a preset name, or a gait JSON file")
+    p.add_argument("--episodes", type=int, default=4,
+                   help="fresh individuals per generation (half noise-free, half with noise)")
+    p.add_argument("--duration-s", type=float, default=2.0, help="simulated time per episode, s")
+    p.add_argument("--action-noise-std", type=float, default=0.2,
+                   help="std of the Gaussian residual actions during evaluation (robustness)")
+    p.add_argument("--out", required=True, help="gait JSON to write (history beside it)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    import json
+
+    from terrainrun.envs import cpg
+    from terrainrun.training import gait_search as gs
+
+    if args.generations < 1:
+        raise ValueError(f"--generations has value {args.generations}; allowed: >= 1")
+    if args.episodes < 1:
+        raise ValueError(f"--episodes has value {args.episodes}; allowed: >= 1")
+    if args.start == "handset":
+        start = gs.handset_as_fourier()
+    elif Path(args.start).is_file():
+        start = cpg.load_gait(json.loads(Path(args.start).read_text()))
+    else:
+        start = cpg.load_gait(args.start)
+    result = gs.search(args.terrain, generations=args.generations, popsize=args.popsize,
+                       sigma0=args.sigma0, seed=args.seed, start=start,
+                       episodes=args.episodes, duration_s=args.duration_s,
+                       action_noise_std=args.action_noise_std, log=lambda s: print(s, flush=True))
+    path = gs.save_gait(result, args.out)
+    s = result["gait"]["search"]
+    print(f"selected (generation {s['selected_generation']}): held-out {s['holdout_speed_quiet_m_per_s']:.3f} m/s"
+          f" noise-free, {s['holdout_speed_noisy_m_per_s']:.3f} m/s noisy, flips {s['holdout_flips']},"
+          f" fitness {s['holdout_fitness_m_per_s']:+.3f} -> {path}")
+    return 0

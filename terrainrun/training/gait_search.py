@@ -1,0 +1,217 @@
+"""Open-loop gait search: tune the oscillator prior of ``action_mode="cpg_residual"`` with CMA-ES.
+
+PPO only learns residuals around the oscillator's reference gait, so a prior that already
+moves forward without rolling over makes the remaining learning problem much easier. The
+hand-set shape of ``envs.cpg`` barely moves the model (0.01 m/s on the board). This module
+searches the Fourier gait of ``envs.cpg.FourierGait`` (3 coefficients for each of the 7 joint
+types, plus stride frequency and duty factor: 23 numbers) for the fastest open-loop gait that
+survives exploration noise:
+
+    fitness = mean over episodes of  x_CoM(t_end) / T  -  flip_penalty * (1 - t_end / T)
+              -  lateral_penalty * |y_CoM(t_end)| / T        (m/s; t_end = T unless it flipped)
+
+each episode run with Gaussian residual actions (std ``action_noise_std``, the scale PPO
+explores with) on randomized individuals (Table 1), with fixed seeds so the objective is
+deterministic. All speeds in m/s, lengths in m, angles in rad.
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from terrainrun.envs import cpg
+from terrainrun.model import builder
+from terrainrun.model import constants as C
+
+FREQ_BOUNDS_HZ = (4.0, 12.0)
+DUTY_BOUNDS = (0.3, 0.7)
+AMPLITUDE_SHARE = 0.7      # |a|, |b| <= this share of the joint's half range
+
+
+def _joint_limits(joint: str) -> tuple[float, float]:
+    return builder.JOINT_RANGE[joint]
+
+
+def decode(x: np.ndarray) -> dict:
+    """Normalized vector in [-1, 1]^23 -> gait mapping (rad, Hz)."""
+    x = np.clip(np.asarray(x, float), -1.0, 1.0)
+    joints = {}
+    for i, j in enumerate(cpg.GAIT_JOINTS):
+        lo, hi = _joint_limits(j)
+        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        c, a, b = x[3 * i: 3 * i + 3]
+        joints[j] = [mid + c * half, AMPLITUDE_SHARE * half * a, AMPLITUDE_SHARE * half * b]
+    f_lo, f_hi = FREQ_BOUNDS_HZ
+    d_lo, d_hi = DUTY_BOUNDS
+    return {"frequency_Hz": f_lo + (x[-2] + 1) / 2 * (f_hi - f_lo),
+            "duty_factor": d_lo + (x[-1] + 1) / 2 * (d_hi - d_lo), "joints": joints}
+
+
+def encode(gait: dict) -> np.ndarray:
+    """Inverse of ``decode`` (clipped to the bounds)."""
+    x = []
+    for j in cpg.GAIT_JOINTS:
+        lo, hi = _joint_limits(j)
+        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        c, a, b = gait["joints"][j]
+        x += [(c - mid) / half, a / (AMPLITUDE_SHARE * half), b / (AMPLITUDE_SHARE * half)]
+    f_lo, f_hi = FREQ_BOUNDS_HZ
+    d_lo, d_hi = DUTY_BOUNDS
+    x += [2 * (gait["frequency_Hz"] - f_lo) / (f_hi - f_lo) - 1, 2 * (gait["duty_factor"] - d_lo) / (d_hi - d_lo) - 1]
+    return np.clip(np.array(x), -1.0, 1.0)
+
+
+def handset_as_fourier(duty_factor: float = 0.45, frequency_Hz: float = 7.5) -> dict:
+    """Least-squares first-harmonic fit (in psi) of the hand-set reference: the search's start."""
+    psi = np.linspace(0, 2 * math.pi, 256, endpoint=False)
+    basis = np.stack([np.ones_like(psi), np.cos(psi), np.sin(psi)], axis=1)
+    joints = {}
+    for j in cpg.GAIT_JOINTS:
+        limb_side = ("R",)
+        # sample the hand-set target of the right-side joint over its own limb's psi
+        vals = []
+        for p in psi:
+            # invert stance_phase: phase fraction giving psi for the right limb of this pair
+            frac = (p / math.pi * duty_factor if p < math.pi
+                    else duty_factor + (p - math.pi) / math.pi * (1 - duty_factor))
+            offset = cpg.LIMB_PHASE_OFFSET_RAD[("hind" if j in C.HIND_ACTUATED else "fore", limb_side[0])]
+            vals.append(cpg.reference_targets(2 * math.pi * frac - offset, duty_factor)[C.joint(j, "R")])
+        joints[j] = np.linalg.lstsq(basis, np.array(vals), rcond=None)[0].tolist()
+    return {"frequency_Hz": frequency_Hz, "duty_factor": duty_factor, "joints": joints}
+
+
+@dataclass
+class GaitScore:
+    fitness: float                 # m/s (see module docstring)
+    speed_m_per_s: float           # mean CoM forward speed until the episode ended
+    flips: int
+    lateral_m: float               # mean |y_CoM| at the end
+    positive_work_J_per_s: float   # mean positive actuator power, W
+    episodes: list = field(default_factory=list)
+
+
+def evaluate_gait(gait: dict, terrain: str, seeds=(0, 1, 2), duration_s: float = 2.0,
+                  action_noise_std: float = 0.2, flip_penalty_m_per_s: float = 1.0,
+                  lateral_penalty: float = 0.5, env_kwargs: dict | None = None) -> GaitScore:
+    """Run the open-loop gait (plus residual noise) for ``duration_s`` on each seed."""
+    from terrainrun.envs.lizard import LizardEnv
+    kw = dict(terrain=terrain, randomize_morphology=True, cpg_gait=gait)
+    kw.update(env_kwargs or {})
+    env = LizardEnv(**kw)
+    fits, speeds, flips, lats, powers, eps = [], [], [], [], [], []
+    n_steps = int(round(duration_s / env.dt))
+    for seed in seeds:
+        rng = np.random.default_rng(10_000 + seed)
+        env.reset(seed=int(seed))
+        com0 = env.sim.com().copy()
+        work0 = float(env.sim.ledger.actuator_positive_J.sum())
+        flipped, t_end = False, duration_s
+        for k in range(n_steps):
+            a = np.zeros(env.action_space.shape)
+            a[:-1] = rng.normal(0.0, action_noise_std, env.action_space.shape[0] - 1)
+            _, _, term, _, info = env.step(a)
+            if term:
+                flipped, t_end = bool(info.get("flipped", True)), (k + 1) * env.dt
+                break
+        com = env.sim.com()
+        dx, dy = float(com[0] - com0[0]), float(com[1] - com0[1])
+        power = (float(env.sim.ledger.actuator_positive_J.sum()) - work0) / t_end
+        fit = dx / duration_s - lateral_penalty * abs(dy) / duration_s
+        if t_end < duration_s:
+            fit -= flip_penalty_m_per_s * (1.0 - t_end / duration_s)
+        fits.append(fit); speeds.append(dx / t_end); flips.append(int(t_end < duration_s))
+        lats.append(abs(dy)); powers.append(power)
+        eps.append({"seed": int(seed), "t_end_s": t_end, "dx_m": dx, "dy_m": dy, "flipped": flipped})
+    env.close()
+    return GaitScore(float(np.mean(fits)), float(np.mean(speeds)), int(sum(flips)),
+                     float(np.mean(lats)), float(np.mean(powers)), eps)
+
+
+def search(terrain: str, generations: int = 40, popsize: int | None = None, sigma0: float = 0.25,
+           seed: int = 0, start: dict | None = None, episodes: int = 4, duration_s: float = 2.0,
+           action_noise_std: float = 0.2, holdout_seeds=tuple(range(100, 106)), holdout_every: int = 10,
+           log=print, env_kwargs: dict | None = None) -> dict:
+    """CMA-ES over ``decode``'s 23 numbers.
+
+    Each generation draws ``episodes`` fresh individuals (seeds), shared by all its candidates
+    (common random numbers), half run without and half with residual noise: a gait tuned on a
+    fixed set of individuals and noise draws overfits them (a first version did: 0.75 m/s on its
+    own 3 seeds, 0.13 m/s on new ones). Every ``holdout_every`` generations, and at the end, the
+    CMA mean is scored on held-out individuals, noise-free and noisy; the result is the best
+    held-out gait (the start included), so it is never worse than the start on that set.
+    Returns the gait (with its held-out score) and one history row per generation."""
+    import cma
+    x0 = encode(start or handset_as_fourier())
+    opts = {"bounds": [-1.0, 1.0], "seed": seed + 1, "verbose": -9, "maxiter": generations}
+    if popsize:
+        opts["popsize"] = popsize
+    es = cma.CMAEvolutionStrategy(x0, sigma0, opts)
+    history = []
+    t0 = time.time()
+    kw = dict(duration_s=duration_s, env_kwargs=env_kwargs)
+
+    def holdout(x):
+        quiet = evaluate_gait(decode(x), terrain, seeds=holdout_seeds, action_noise_std=0.0, **kw)
+        noisy = evaluate_gait(decode(x), terrain, seeds=holdout_seeds, action_noise_std=action_noise_std, **kw)
+        return 0.5 * (quiet.fitness + noisy.fitness), quiet, noisy
+
+    fit0, q0, n0 = holdout(x0)
+    best = (fit0, np.array(x0), q0, n0, 0)
+    log(f"start: held-out fitness {fit0:+.3f} (v {q0.speed_m_per_s:.3f} m/s quiet,"
+        f" {n0.speed_m_per_s:.3f} noisy; flips {q0.flips + n0.flips})")
+    rng = np.random.default_rng(seed)
+    while not es.stop():
+        gen = len(history) + 1
+        seeds = tuple(int(s) for s in rng.integers(1000, 10**9, episodes))
+        half = max(1, episodes // 2)
+        xs = es.ask()
+        scores = []
+        for x in xs:
+            g = decode(x)
+            quiet = evaluate_gait(g, terrain, seeds=seeds[:half], action_noise_std=0.0, **kw)
+            noisy = (evaluate_gait(g, terrain, seeds=seeds[half:], action_noise_std=action_noise_std, **kw)
+                     if episodes > half else quiet)
+            scores.append((0.5 * (quiet.fitness + noisy.fitness), quiet, noisy))
+        es.tell(xs, [-s[0] for s in scores])
+        i = int(np.argmax([s[0] for s in scores]))
+        row = {"generation": gen, "wall_s": time.time() - t0, "gen_best_fitness": scores[i][0],
+               "gen_mean_fitness": float(np.mean([s[0] for s in scores])),
+               "gen_best_speed_quiet_m_per_s": scores[i][1].speed_m_per_s,
+               "gen_best_speed_noisy_m_per_s": scores[i][2].speed_m_per_s}
+        if gen % holdout_every == 0 or es.stop():
+            fit, q, n = holdout(es.mean)
+            row.update(holdout_fitness=fit, holdout_speed_quiet_m_per_s=q.speed_m_per_s,
+                       holdout_speed_noisy_m_per_s=n.speed_m_per_s, holdout_flips=q.flips + n.flips)
+            if fit > best[0]:
+                best = (fit, np.array(es.mean), q, n, gen)
+        history.append(row)
+        msg = (f"gen {gen:3d}  gen best {scores[i][0]:+.3f} (v {scores[i][1].speed_m_per_s:.3f} quiet,"
+               f" {scores[i][2].speed_m_per_s:.3f} noisy)")
+        if "holdout_fitness" in row:
+            msg += (f"  | mean held-out {row['holdout_fitness']:+.3f} (v {row['holdout_speed_quiet_m_per_s']:.3f},"
+                    f" {row['holdout_speed_noisy_m_per_s']:.3f}; flips {row['holdout_flips']})")
+        log(msg + f"  {row['wall_s']:.0f} s")
+    fit, x, q, n, gen = best
+    gait = decode(x)
+    gait["search"] = {"terrain": terrain, "generations": len(history), "popsize": es.popsize,
+                      "seed": seed, "episodes_per_candidate": episodes, "duration_s": duration_s,
+                      "action_noise_std": action_noise_std, "selected_generation": gen,
+                      "holdout_seeds": list(holdout_seeds), "start_holdout_fitness_m_per_s": fit0,
+                      "holdout_fitness_m_per_s": fit,
+                      "holdout_speed_quiet_m_per_s": q.speed_m_per_s, "holdout_speed_noisy_m_per_s": n.speed_m_per_s,
+                      "holdout_flips": q.flips + n.flips,
+                      "holdout_positive_power_quiet_W": q.positive_work_J_per_s}
+    return {"gait": gait, "history": history}
+
+
+def save_gait(result: dict, path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(result["gait"], indent=2) + "\n")
+    path.with_suffix(".history.json").write_text(json.dumps(result["history"], indent=1) + "\n")
+    return path

@@ -1,0 +1,55 @@
+"""Morphology experiments (issue 8): the paper's scaling predictions on the prescribed models,
+and the agent sweep's plumbing (scaled body part reaches the simulator)."""
+import json
+
+import pytest
+
+from terrainrun.cli.main import main
+from terrainrun.experiments import morphology as M
+from terrainrun.model.morphology import Morphology
+
+
+def test_substrate_energy_scales_as_one_over_foot_area():
+    res = M.foot_area_prescribed(factors=(0.5, 1.0, 2.0))
+    assert res["loglog_slope"] == pytest.approx(-1.0, abs=0.02)
+    e = {r["factor"]: r["E_substrate_J"] for r in res["rows"]}
+    assert e[2.0] / e[1.0] == pytest.approx(0.5, rel=0.02)
+    for r in res["rows"]:
+        assert r["E_substrate_J"] == pytest.approx(r["E_substrate_expected_J"], rel=0.05)
+
+
+def test_substrate_energy_scales_as_one_over_alpha():
+    lo = M.foot_area_prescribed(factors=(1.0,), alpha_N_per_m3=1.75e5)["rows"][0]["E_substrate_J"]
+    hi = M.foot_area_prescribed(factors=(1.0,), alpha_N_per_m3=3.5e5)["rows"][0]["E_substrate_J"]
+    assert lo / hi == pytest.approx(2.0, rel=0.02)
+
+
+def test_elastic_storage_at_fixed_tension_scales_as_one_over_k():
+    res = M.tendon_stiffness_prescribed(factors=(0.25, 1.0, 4.0))
+    assert res["loglog_slope"] == pytest.approx(-1.0, abs=0.02)
+    for r in res["rows"]:
+        assert r["elastic_energy_J"] == pytest.approx(r["elastic_energy_expected_J"], rel=0.02)
+        assert r["stretch_m"] == pytest.approx(r["tension_N"] / r["stiffness_N_per_m"], rel=0.02)
+
+
+def test_scaled_morphology_changes_only_the_swept_part():
+    base = Morphology()
+    m = M.scaled_morphology("foot-area", 2.0, base)
+    assert m.hind_foot_area_m2 == pytest.approx(2 * base.hind_foot_area_m2)
+    assert m.tendon_stiffness_N_per_m == base.tendon_stiffness_N_per_m
+    with pytest.raises(ValueError, match="experiment"):
+        M.scaled_morphology("tail-length", 2.0, base)
+
+
+def test_bad_factors_are_named():
+    with pytest.raises(ValueError, match="factors"):
+        M.foot_area_prescribed(factors=(1.0, -2.0))
+
+
+def test_cli_writes_json_and_plot_with_an_agent(tmp_path):
+    rc = main(["experiment", "foot-area", "--factors", "0.5", "2", "--individuals", "1",
+               "--seconds", "1.5", "--out", str(tmp_path)])
+    assert rc == 0
+    res = json.loads((tmp_path / "foot-area.json").read_text())
+    assert [r["factor"] for r in res["agent"]["rows"]] == [0.5, 2.0]
+    assert (tmp_path / "foot-area.png").stat().st_size > 0

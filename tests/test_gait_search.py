@@ -1,0 +1,76 @@
+"""The tuned-oscillator machinery: gait encoding, validation, presets and a tiny search."""
+import json
+
+import numpy as np
+import pytest
+
+from terrainrun.config import ConfigError
+from terrainrun.envs import cpg
+from terrainrun.envs.lizard import LizardEnv
+from terrainrun.training import gait_search as gs
+
+
+def test_encode_decode_round_trip():
+    x = np.random.default_rng(0).uniform(-1, 1, 3 * len(cpg.GAIT_JOINTS) + 2)
+    np.testing.assert_allclose(gs.encode(gs.decode(x)), x, atol=1e-12)
+
+
+def test_handset_fit_reproduces_the_handset_swing():
+    # the hip swing of the hand-set gait is exactly a cosine in psi: the fit must recover it
+    fit = gs.handset_as_fourier()
+    c, a, b = fit["joints"]["hip_flex"]
+    assert a == pytest.approx(cpg.HIND_HIP_SWING_RAD, abs=1e-9)
+    assert abs(c) < 1e-9 and abs(b) < 1e-9
+
+
+def test_fourier_gait_targets_follow_the_formula():
+    gait = gs.decode(np.linspace(-0.9, 0.9, 23))
+    env = LizardEnv(cpg_gait=gait)
+    ref = env._reference_gait(0.3, gait["duty_factor"])
+    i = env._act_joint_names.index("knee_R")
+    psi = cpg.stance_phase(0.3 + cpg.LIMB_PHASE_OFFSET_RAD[("hind", "R")], gait["duty_factor"])
+    c, a, b = gait["joints"]["knee"]
+    assert ref[i] == pytest.approx(c + a * np.cos(psi) + b * np.sin(psi))
+    assert env.cpg_frequency_Hz == pytest.approx(gait["frequency_Hz"])
+    assert env.cpg_duty_factor == pytest.approx(gait["duty_factor"])
+
+
+@pytest.mark.parametrize("bad, key", [
+    ({"frequency_Hz": 7.0, "duty_factor": 0.5}, "joints"),
+    ({"frequency_Hz": -1.0, "duty_factor": 0.5, "joints": None}, "frequency_Hz"),
+    ("trot", "cpg_gait"),
+])
+def test_bad_gait_names_the_key(bad, key):
+    if isinstance(bad, dict) and bad.get("joints", 0) is None:
+        bad = dict(bad, joints=gs.decode(np.zeros(23))["joints"])
+    with pytest.raises(ConfigError, match=key):
+        LizardEnv(cpg_gait=bad)
+
+
+def test_gait_with_a_missing_joint_names_it():
+    gait = gs.decode(np.zeros(23))
+    del gait["joints"]["elbow"]
+    with pytest.raises(ConfigError, match="elbow"):
+        LizardEnv(cpg_gait=gait)
+
+
+@pytest.mark.parametrize("preset", ["solid", "granular"])
+def test_presets_load_and_record_their_search(preset):
+    gait = cpg.load_gait(preset)
+    assert set(gait["joints"]) == set(cpg.GAIT_JOINTS)
+    assert gait["search"]["terrain"] == preset
+
+
+def test_tiny_search_is_never_worse_than_its_start(tmp_path):
+    start = gs.handset_as_fourier()
+    res = gs.search("solid", generations=2, popsize=4, start=start, episodes=2, duration_s=0.1,
+                    holdout_seeds=(0,), holdout_every=1, log=lambda s: None)
+    score = lambda noise: gs.evaluate_gait(start, "solid", seeds=(0,), duration_s=0.1,
+                                           action_noise_std=noise).fitness
+    start_fit = 0.5 * (score(0.0) + score(0.2))
+    found = res["gait"]["search"]
+    assert found["start_holdout_fitness_m_per_s"] == pytest.approx(start_fit)
+    assert found["holdout_fitness_m_per_s"] >= start_fit
+    assert len(res["history"]) == 2 and "holdout_fitness" in res["history"][-1]
+    path = gs.save_gait(res, tmp_path / "g.json")
+    assert cpg.load_gait(json.loads(path.read_text()))["frequency_Hz"] > 0
