@@ -29,7 +29,7 @@ IDS = list(ENV_IDS)
     ({"alpha": -3.5e5}, "'alpha' has value -350000.0"),
     ({"timestep_s": 0.0}, "'timestep_s' has value 0.0"),
     ({"terrain": "mud"}, "'terrain' has value 'mud'; allowed: one of 'solid', 'granular'"),
-    ({"cpg_duty_factor": 1.2}, "'cpg_duty_factor' has value 1.2; allowed: a number in (0, 1)"),
+    ({"cpg_duty_factor": 1.2}, "'cpg_duty_factor' has value 1.2; allowed: None (the gait's) or a number in (0, 1)"),
     ({"frame_skip": 2.5}, "'frame_skip' has value 2.5"),
     ({"morphology": {"mass_kg": -0.01}}, "mass_kg"),
     ({"randomize_morphology": "yes"}, "'randomize_morphology' has value 'yes'"),

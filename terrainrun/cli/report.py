@@ -24,6 +24,9 @@ def add_parser(sub) -> None:
     p.add_argument("--out", default="reports", help="output directory (default reports/)")
     p.add_argument("--rollout", nargs="+", metavar="FILE.npz", help="analyse saved rollouts instead of agents")
     p.add_argument("--save-rollouts", action="store_true", help="also write the recordings to OUT/rollouts/")
+    p.add_argument("--transition", metavar="AGENT_DIR",
+                   help="transition agent (default: <agents>/LizardTransition-v0 if present; 'none' to skip)")
+    p.add_argument("--transition-seconds", type=float, default=2.5, help="recorded time on the transition track, s")
     p.set_defaults(func=run)
 
 
@@ -89,6 +92,40 @@ def record_agents(args, out: Path) -> tuple[dict, dict, dict]:
     return results, missing, info
 
 
+def transition_section(args, out: Path) -> dict | None:
+    """Append the terrain-transition section to report.md and metrics.json (if an agent exists)."""
+    import json
+
+    from terrainrun.analysis.transition import run_transition, transition_markdown
+    from terrainrun.model.morphology import sample_individuals
+    from terrainrun.training.agents import load_agent
+    from terrainrun.validation.output import to_jsonable
+
+    choice = args.transition or str(Path(args.agents) / "LizardTransition-v0")
+    if choice.lower() == "none":
+        return None
+    if not Path(choice).is_dir():
+        if args.transition:
+            raise FileNotFoundError(f"--transition: no agent directory {choice!r}")
+        print(f"terrainrun report: transition not reported: no agent directory {choice!r}")
+        return None
+    agent = load_agent(choice)
+    if agent.env_id != "terrainrun/LizardTransition-v0":
+        raise ValueError(f"{choice}/config.yaml: agent is for {agent.env_id!r}; the transition section needs"
+                         " a 'terrainrun/LizardTransition-v0' agent")
+    res = run_transition(agent, sample_individuals(args.individuals, seed=args.seed), args.transition_seconds,
+                         seed=args.seed, warmup_s=args.warmup)
+    res["agent"] = str(agent.path)
+    with open(out / "report.md", "a") as fh:
+        fh.write("\n" + transition_markdown(res))
+    metrics_path = out / "metrics.json"
+    metrics = json.loads(metrics_path.read_text()) if metrics_path.is_file() else {}
+    metrics["transition"] = to_jsonable(res)
+    metrics_path.write_text(json.dumps(metrics, indent=1) + "\n")
+    print(f"transition section ({res['order']}, {len(res['individuals'])} individuals) added to {out / 'report.md'}")
+    return res
+
+
 def run(args) -> int:
     from terrainrun.analysis.report import report_from_rollouts, write_report
 
@@ -103,6 +140,8 @@ def run(args) -> int:
     else:
         results, missing, info = record_agents(args, out)
         doc = write_report(results, out, missing, info)
+    if not args.rollout:
+        transition_section(args, out)
     for t, why in doc["missing"].items():
         print(f"terrainrun report: {t} not reported: {why}")
     for f in doc["headline_findings"]:

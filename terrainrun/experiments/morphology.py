@@ -35,7 +35,7 @@ TENDON_STIFFNESS_FACTORS = (0.25, 0.5, 1.0, 2.0, 4.0)
 EXPERIMENTS = ("foot-area", "tendon-stiffness")
 AGENT_KEYS = ("E_substrate", "E_substrate_stance", "E_storage", "E_storage_max_stance",
               "E_return_measured", "W_muscle", "delta_E_mech", "mean_forward_speed_m_per_s",
-              "stride_frequency_Hz", "touchdown_foot_angle_rad", "max_hind_foot_depth_stance_m")
+              "stride_frequency_Hz", "touchdown_foot_angle_deg", "max_hind_foot_depth_stance_cm")
 
 
 def _check_factors(name: str, factors) -> list[float]:
@@ -51,7 +51,9 @@ def _finite_mean(values) -> float:
 
 
 def loglog_slope(x, y) -> float:
-    """Least-squares slope of log y against log x (the power of a power law)."""
+    """Least-squares slope of log y against log x (the power of a power law); NaN for < 2 points."""
+    if len(set(np.asarray(x, float).tolist())) < 2:
+        return float("nan")
     return float(np.polyfit(np.log(np.asarray(x, float)), np.log(np.asarray(y, float)), 1)[0])
 
 

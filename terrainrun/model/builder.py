@@ -70,6 +70,12 @@ JOINT_ARMATURE_KG_M2 = 1e-8     # stiff tendon (k r^2 ~ 1e-3 Nm/rad) well resolv
 # constant so the work-loop rig can still set one (``--foot-joint-damping``).
 FOOT_JOINT_DAMPING_NMS = 0.0
 GROUND_FRICTION = (1.0, 0.005, 0.0001)   # sandpaper board: high traction
+# Thigh, shank, upper arm and forearm do not collide with the ground: a running lizard stands on
+# its feet (the foot capsules start at the ankle and wrist, so heel and palm contacts remain).
+# With them colliding, the tuned gaits "walked" on shanks and forearms (0.3 body weights each on
+# average) with the hind feet nearly unloaded. On sand they still feel the bed's force law.
+NO_GROUND = 'contype="0" conaffinity="0"'
+
 CONTACT_SOLREF = (0.002, 1.0)   # contact time constant 2 ms (< 45 ms stance), critically damped
 BED_DEPTH_M = 0.12              # granular bed depth (paper: 12 cm)
 
@@ -210,11 +216,11 @@ def build_lizard(morph: Morphology, terrain: str = "solid", timestep_s: float = 
         {j("hip_add", add_axis)}
         {j("hip_flex", _v(*(up if side == "R" else -up)))}
         <site name="H_{side}" pos="0 0 0" size="0.001"/>
-        <geom name="thigh_{side}_geom" type="capsule" fromto="{_v(0, 0, 0, *knee)}" size="{seg_r['thigh']}" mass="{mass['thigh']:.7g}"/>
+        <geom name="thigh_{side}_geom" type="capsule" fromto="{_v(0, 0, 0, *knee)}" size="{seg_r['thigh']}" mass="{mass['thigh']:.7g}" {NO_GROUND}/>
         <body name="shank_{side}" pos="{_v(*knee)}">
           {j("knee")}
           <site name="K_{side}" pos="0 0 0" size="0.001"/>
-          <geom name="shank_{side}_geom" type="capsule" fromto="{_v(0, 0, 0, *ankle_rel)}" size="{seg_r['shank']}" mass="{mass['shank']:.7g}"/>
+          <geom name="shank_{side}_geom" type="capsule" fromto="{_v(0, 0, 0, *ankle_rel)}" size="{seg_r['shank']}" mass="{mass['shank']:.7g}" {NO_GROUND}/>
           <body name="metatarsus_{side}" pos="{_v(*ankle_rel)}">
             {j("ankle", armature=TOE_ARMATURE_KG_M2, damping=FOOT_JOINT_DAMPING_NMS)}
             <site name="A_{side}" pos="0 0 0" size="0.001"/>
@@ -255,10 +261,10 @@ def build_lizard(morph: Morphology, terrain: str = "solid", timestep_s: float = 
       <body name="upperarm_{side}" pos="{_v(L / 2, sgn * 0.85 * trunk_hw, 0)}" euler="{_v(tilt, 0, 0)}">
         {jf("shoulder_add", add_axis)}
         {jf("shoulder_flex", _v(*(up if side == "R" else -up)))}
-        <geom name="upperarm_{side}_geom" type="capsule" fromto="{_v(0, 0, 0, *elbow)}" size="0.0012" mass="{mass['upperarm']:.7g}"/>
+        <geom name="upperarm_{side}_geom" type="capsule" fromto="{_v(0, 0, 0, *elbow)}" size="0.0012" mass="{mass['upperarm']:.7g}" {NO_GROUND}/>
         <body name="forearm_{side}" pos="{_v(*elbow)}">
           {jf("elbow")}
-          <geom name="forearm_{side}_geom" type="capsule" fromto="{_v(0, 0, 0, *wrist)}" size="0.001" mass="{0.8 * mass['forearm']:.7g}"/>
+          <geom name="forearm_{side}_geom" type="capsule" fromto="{_v(0, 0, 0, *wrist)}" size="0.001" mass="{0.8 * mass['forearm']:.7g}" {NO_GROUND}/>
           <geom name="forefoot_{side}_geom" type="capsule" fromto="{_v(*wrist, *(wrist + ff))}" size="0.0008" mass="{0.2 * mass['forearm']:.7g}" rgba="0.55 0.45 0.35 1"/>
           <site name="forefoot_{side}" pos="{_v(*(wrist + ff / 2))}" size="0.001"/>
         </body>
