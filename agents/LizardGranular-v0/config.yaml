@@ -22,6 +22,7 @@ terrainrun/LizardGranular-v0:
     clip_range: 0.2
   env_kwargs:
     randomize_morphology: true
+    cpg_gait: granular
     fall_penalty: 10.0
   eval_freq: 25000
   n_eval_episodes: 3
@@ -29,5 +30,5 @@ terrainrun/LizardGranular-v0:
   checkpoint_freq: 50000
   vec_env: subproc
   torch_threads: 1
-  n_timesteps: 300000
-seed: 1
+  n_timesteps: 1000000
+seed: 0

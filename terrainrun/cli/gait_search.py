@@ -43,6 +43,7 @@ def run(args) -> int:
                        episodes=args.episodes, duration_s=args.duration_s,
                        action_noise_std=args.action_noise_std, log=lambda s: print(s, flush=True))
     path = gs.save_gait(result, args.out)
+    gs.plot_history({args.terrain: result["history"]}, path.with_suffix(".png"))
     s = result["gait"]["search"]
     print(f"selected (generation {s['selected_generation']}): held-out {s['holdout_speed_quiet_m_per_s']:.3f} m/s"
           f" noise-free, {s['holdout_speed_noisy_m_per_s']:.3f} m/s noisy, flips {s['holdout_flips']},"

@@ -215,3 +215,34 @@ def save_gait(result: dict, path: str | Path) -> Path:
     path.write_text(json.dumps(result["gait"], indent=2) + "\n")
     path.with_suffix(".history.json").write_text(json.dumps(result["history"], indent=1) + "\n")
     return path
+
+
+def plot_history(histories: dict[str, list], out_png: str | Path) -> Path:
+    """Generation-best and held-out (CMA mean) fitness and speeds of one or more searches."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 3.6))
+    for label, hist in histories.items():
+        g = [r["generation"] for r in hist]
+        ax.plot(g, [r["gen_best_fitness"] for r in hist], alpha=0.5, label=f"{label}: generation best")
+        ho = [r for r in hist if "holdout_fitness" in r]
+        ax.plot([r["generation"] for r in ho], [r["holdout_fitness"] for r in ho], "o-", label=f"{label}: held-out")
+        ax2.plot([r["generation"] for r in ho], [r["holdout_speed_quiet_m_per_s"] for r in ho], "o-",
+                 label=f"{label}: noise-free")
+        ax2.plot([r["generation"] for r in ho], [r["holdout_speed_noisy_m_per_s"] for r in ho], "s--",
+                 label=f"{label}: residual noise")
+    ax.set_xlabel("generation")
+    ax.set_ylabel("fitness (m/s)")
+    ax2.set_xlabel("generation")
+    ax2.set_ylabel("held-out open-loop speed (m/s)")
+    for a in (ax, ax2):
+        a.grid(alpha=0.3)
+        a.legend(fontsize=7)
+    fig.tight_layout()
+    out_png = Path(out_png)
+    out_png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out_png, dpi=110)
+    plt.close(fig)
+    return out_png

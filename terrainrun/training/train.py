@@ -33,10 +33,17 @@ ACTIVATIONS = {"relu": torch.nn.ReLU, "tanh": torch.nn.Tanh, "elu": torch.nn.ELU
 
 
 def git_commit() -> str | None:
+    """HEAD of the source checkout, with "+dirty" if the package has uncommitted changes (so a
+    run records that its code is not exactly that commit)."""
+    here = Path(terrainrun.__file__).parent
     try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
-                             cwd=Path(terrainrun.__file__).parent, timeout=10)
-        return out.stdout.strip() or None
+        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=here, timeout=10)
+        head = out.stdout.strip()
+        if not head:
+            return None
+        st = subprocess.run(["git", "status", "--porcelain", "--", str(here)], capture_output=True, text=True,
+                            cwd=here, timeout=10)
+        return head + ("+dirty" if st.stdout.strip() else "")
     except (OSError, subprocess.SubprocessError):
         return None
 
