@@ -22,8 +22,10 @@ terrainrun/LizardSolid-v0:
     clip_range: 0.2
   env_kwargs:
     randomize_morphology: true
+    cpg_gait: solid
     fall_penalty: 10.0
-    upright_cost_weight: 2.0
+    upright_cost_weight: 1.0
+    work_baseline_cot: 1.0
   eval_freq: 25000
   n_eval_episodes: 3
   eval_episode_steps: 400
