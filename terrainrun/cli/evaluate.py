@@ -59,16 +59,22 @@ def write_agent_readme(agent_dir: Path, res: dict) -> Path:
         lines.append(f"| {terrain}{tag} | {r['mean_forward_speed_m_per_s']:.3f} | {r['sd_forward_speed_m_per_s']:.3f} |"
                      f" {r['falls']}/{len(r['episodes'])} | {'met' if r['meets_0.8_m_per_s_bar'] else 'NOT met'} |")
     lines += ["", "Per episode (own terrain):", "",
-              "| speed (m/s) | fell | lateral drift (cm) | final heading (deg) | periodic | diagonal overlap | stride period (s) |",
-              "|---|---|---|---|---|---|---|"]
+              "| speed (m/s) | fell | lateral drift (cm) | final heading (deg) | periodic (regularity) | RH duty factor |"
+              " LF / RF in stance with RH | LH lag (stride) | stride period (s) |",
+              "|---|---|---|---|---|---|---|---|---|"]
     own = "granular" if "Granular" in env_id else "solid"
     for e in res[own]["episodes"]:
-        sp = e.get("stride_period_s")
-        do = e.get("diagonal_overlap")
+        def f2(key, fmt=".2f"):
+            v = e.get(key)
+            return "-" if v is None else format(v, fmt)
         lines.append(f"| {e['speed_m_per_s']:.3f} | {e['fell']} | {e['lateral_drift_m'] * 100:.1f} | {e['final_heading_deg']:.0f} |"
-                     f" {e['periodic']} | {'-' if do is None else f'{do:.2f}'} | {'-' if sp is None else f'{sp:.3f}'} |")
-    lines += ["", "Diagonal overlap = fraction of control steps in which the right hind and left fore feet are both in"
-              " stance or both in swing (1 = a perfect diagonal pair). Env kwargs: "
+                     f" {e['periodic']} ({f2('stride_regularity')}) | {f2('duty_factor_RH')} |"
+                     f" {f2('diagonal_overlap')} / {f2('lateral_overlap')} | {f2('hind_phase_lag_stride_fraction')} |"
+                     f" {f2('stride_period_s', '.3f')} |")
+    lines += ["", "Gait check (`terrainrun.cli.evaluate._gait_check`, debounced foot contacts > 5% body weight):"
+              " periodic = at least 70% of right-hind touchdown intervals within 30% of their median (regularity ="
+              " that fraction); a diagonal gait has the left fore foot in stance with the right hind more often than"
+              " the right fore (LF / RF columns); LH lag 0.5 = hind feet alternate. Env kwargs: "
               f"`{cfg[env_id].get('env_kwargs')}`.", ""]
     path = agent_dir / "README.md"
     path.write_text("\n".join(lines))
@@ -97,26 +103,49 @@ def ship(run_dir: Path, out: Path, which: str) -> Path:
     return dest
 
 
+PERIOD_TOLERANCE = 0.3    # an RH touchdown interval within 30% of the median is a regular stride
+PERIODIC_FRACTION = 0.7   # periodic: at least 70% of the intervals are regular
+
+
+def _touchdowns(stance: np.ndarray) -> np.ndarray:
+    return np.flatnonzero(np.diff(stance.astype(int)) > 0) + 1
+
+
 def _gait_check(env, info_log: list) -> dict:
-    """Diagonal gait from the foot forces logged each control step."""
+    """Periodic diagonal gait from the foot forces logged each control step (stance: > 5% of
+    body weight, debounced). Periodic: >= 3 right-hind touchdowns, and at least
+    ``PERIODIC_FRACTION`` of their intervals within ``PERIOD_TOLERANCE`` of the median
+    (``stride_regularity``; an extra tap of the foot inside a stride splits one interval). Diagonal: while the right hind foot is in stance, the left fore foot is in
+    stance more often than the right fore (``diagonal_overlap`` vs ``lateral_overlap``, both
+    conditional on RH stance, so brief contacts do not inflate them). ``hind_phase_lag``: mean
+    stride fraction from a RH touchdown to the next LH touchdown (0.5 = hind feet alternate)."""
+    from terrainrun.analysis.gait import FORCE_THRESHOLD_BW, contact_mask
+
     f = np.array([i["foot_forces_N"] for i in info_log])      # (n, 4): RH, LH, RF, LF
     w = info_log[0]["weight_N"]
-    stance = f > 0.05 * w
-    if len(stance) < 20 or stance[:, 0].all() or not stance[:, 0].any():
-        return {"periodic": False, "diagonal_overlap": None, "hind_phase_lag": None}
-    rh, lh, rf, lf = (stance[:, k].astype(float) for k in range(4))
-    # diagonal pairs in stance together more than lateral pairs
-    diag = float(np.mean(rh == lf))
-    lateral = float(np.mean(rh == rf))
-    x = rh - rh.mean()
-    y = lh - lh.mean()
-    corr = np.correlate(np.concatenate([x, x]), x, "valid")[1:len(x) // 2]
-    period = int(np.argmax(corr) + 1) if len(corr) else 0
-    lag = float(np.argmax(np.correlate(np.concatenate([y, y]), x, "valid")[:period]) / period) if period > 1 else None
-    touchdowns = int(np.sum(np.diff(rh) > 0))
-    return {"periodic": bool(touchdowns >= 2 and period > 1), "diagonal_overlap": diag,
-            "lateral_overlap": lateral, "hind_phase_lag_stride_fraction": lag,
-            "stride_period_s": period * env.dt if period > 1 else None}
+    # debounced as the report's stride detection (a bounce on touchdown is not a new stride)
+    stance = np.stack([contact_mask(f[:, j], FORCE_THRESHOLD_BW * w, 1.0 / env.dt) for j in range(4)], axis=1)
+    none = {"periodic": False, "diagonal_overlap": None, "lateral_overlap": None,
+            "hind_phase_lag_stride_fraction": None, "stride_period_s": None, "duty_factor_RH": None,
+            "stride_regularity": None}
+    if len(stance) < 20 or not stance[:, 0].any() or stance[:, 0].all():
+        return none
+    rh = stance[:, 0]
+    td = _touchdowns(rh)
+    out = dict(none, duty_factor_RH=float(rh.mean()),
+               diagonal_overlap=float(stance[rh, 3].mean()), lateral_overlap=float(stance[rh, 2].mean()))
+    if len(td) < 3:
+        return out
+    intervals = np.diff(td)
+    period = float(np.median(intervals))
+    lh_td = _touchdowns(stance[:, 1])
+    lags = [((lh_td[(lh_td > a) & (lh_td < b)][0] - a) / (b - a)) for a, b in zip(td[:-1], td[1:])
+            if np.any((lh_td > a) & (lh_td < b))]
+    regular = float(np.mean(np.abs(intervals - period) <= PERIOD_TOLERANCE * period))
+    out.update(periodic=bool(regular >= PERIODIC_FRACTION), stride_regularity=regular,
+               stride_period_s=period * env.dt,
+               hind_phase_lag_stride_fraction=float(np.mean(lags)) if lags else None)
+    return out
 
 
 def evaluate_agent(agent_dir: str | Path, episodes: int, seconds: float, seed: int) -> dict:
@@ -188,5 +217,6 @@ def run(args) -> int:
         for e in r["episodes"]:
             print(f"    {e['speed_m_per_s']:.3f} m/s  fell={e['fell']}  drift {e['lateral_drift_m'] * 100:.1f} cm"
                   f"  heading {e['final_heading_deg']:.0f} deg  periodic={e['periodic']}"
-                  f"  diag overlap={e.get('diagonal_overlap')}  hind lag={e.get('hind_phase_lag_stride_fraction')}")
+                  f"  regularity={e.get('stride_regularity')}  LF|RH={e.get('diagonal_overlap')}"
+                  f"  RF|RH={e.get('lateral_overlap')}  hind lag={e.get('hind_phase_lag_stride_fraction')}")
     return 0
