@@ -66,6 +66,7 @@ class GranularParams:
     surface_z_m: float = 0.0
     bed_x_min_m: float = -math.inf     # the bed's extent along the track, m (transition terrain)
     bed_x_max_m: float = math.inf
+    model: str = "paper"               # "paper" (Eqn 1 vertical) or "rft" (RFT alpha_z vertical); see granular.py
 
 
 class LizardSim:
@@ -104,7 +105,10 @@ class LizardSim:
         self.el_fore_side = np.array([0 if e.name == "forefoot_R" else 1 if e.name == "forefoot_L" else -1
                                       for e in els])
         self.el_root_com_body = m.body_rootid[self.el_body]
+        if self.granular.model not in G.GRANULAR_MODELS:
+            raise ValueError(f"granular model has value {self.granular.model!r}; allowed: {G.GRANULAR_MODELS}")
         self.frontier = np.zeros(len(els))          # m, deepest depth since entering the bed
+        self.coef_z = np.zeros(len(els))            # RFT vertical coefficient at the last yield (model "rft")
         self.anchor = np.full((len(els), 2), np.nan)  # m, horizontal frictional anchors
         self.el_force = np.zeros((len(els), 3))       # N, bed force on each element (last substep)
         self._pend_el_force = np.zeros((len(els), 3))  # N, force whose 2nd half-step work is pending
@@ -159,6 +163,7 @@ class LizardSim:
         d.qvel[:] = qvel
         mujoco.mj_forward(self.model, d)
         self.frontier[:] = 0.0
+        self.coef_z[:] = 0.0
         self.anchor[:] = np.nan
         self.slider_anchor = self.data.ten_length[self.tendon_ids].copy() * 0.0
         self.el_force = np.zeros_like(self.el_force)
@@ -231,7 +236,7 @@ class LizardSim:
             self.tendon_dofs, self.tendon_coefs, self.k_tendon, self.eta, T.SLIDER_STIFFNESS_RATIO,
             self._act_dof64, self.act_kv, self._el_body64, self._el_root64, self.el_pos,
             self.el_normal, self.el_area, self._el_side, gp.alpha_N_per_m3, gp.surface_z_m,
-            gp.bed_x_min_m, gp.bed_x_max_m, gp.horizontal, self.slider_anchor, self._prev_f_loss, self._prev_e_el, self.frontier,
+            gp.bed_x_min_m, gp.bed_x_max_m, gp.horizontal, gp.model == "rft", self.coef_z, self.slider_anchor, self._prev_f_loss, self._prev_e_el, self.frontier,
             self.anchor, self._pend_el_force, self._el_force_buf, led.tendon, led.substrate,
             led.generalized, led.actuator_positive_J, led.actuator_negative_J, self._v0,
             settle and True, self.el_world_pos, self._el_force_obs, self._nrm_tmp, self._vel_tmp)
@@ -293,10 +298,13 @@ class LizardSim:
             pos, nrm, vel = self.element_kinematics()
             gp = self.granular
             p_prev = np.einsum("ij,ij->i", self._pend_el_force, vel)  # previous force, current velocity
-            force, self.frontier, self.anchor = G.granular_forces(
+            out = G.granular_forces(
                 pos, nrm, vel, self.el_area, gp.alpha_N_per_m3, self.frontier, self.anchor,
                 surface_z_m=gp.surface_z_m, bed_x_range_m=(gp.bed_x_min_m, gp.bed_x_max_m),
-                horizontal=gp.horizontal)
+                horizontal=gp.horizontal, model=gp.model, coef_z=self.coef_z)
+            force, self.frontier, self.anchor = out[:3]
+            if gp.model == "rft":
+                self.coef_z = out[3]
             p_now = np.einsum("ij,ij->i", force, vel)
             p_el = half * (p_prev + p_now)
             led.substrate[0] += float(p_el.sum())

@@ -132,3 +132,43 @@ def test_no_grains_outside_the_bed_extent():
                                        bed_x_range_m=(0.0, np.inf))
     assert f[0].tolist() == [0.0, 0.0, 0.0] and front[0] == 0.0 and np.isnan(anchor[0]).all()
     assert f[1, 2] == pytest.approx(3.5e5 * 0.005 * 1e-4)
+
+
+def _one(normal, vel, depth, model, frontier=0.0, coef=0.0):
+    pos = np.array([[0.0, 0.0, -depth]])
+    out = G.granular_forces(pos, np.array([normal], float), np.array([vel], float), np.array([1e-4]), 3.5e5,
+                            np.array([frontier]), np.full((1, 2), np.nan), model=model, coef_z=np.array([coef]))
+    return out
+
+
+def test_rft_equals_eqn1_for_a_horizontal_plate_pushed_down():
+    f_paper = _one([0, 0, 1], [0, 0, -0.01], 0.02, "paper")[0]
+    f_rft = _one([0, 0, 1], [0, 0, -0.01], 0.02, "rft")[0]
+    assert f_rft[0, 2] == pytest.approx(3.5e5 * 0.02 * 1e-4, rel=1e-3)   # alpha_z(0, pi/2) = 1.000
+    assert f_rft[0, 2] == pytest.approx(f_paper[0, 2], rel=1e-3)
+
+
+@pytest.mark.parametrize("beta_deg", [-60, -30, 30, 60])
+def test_rft_vertical_stress_of_a_tilted_plate_follows_alpha_z(beta_deg):
+    b = np.radians(beta_deg)
+    # plate tilted by beta in the x-z plane, moving straight down: gamma = pi/2
+    normal = [-np.sin(b), 0.0, np.cos(b)]
+    fz = _one(normal, [0, 0, -0.01], 0.02, "rft")[0][0, 2]
+    beta, gamma, _ = G.attack_and_intrusion_angles(np.array([normal]), np.array([[0, 0, -0.01]]))
+    assert fz == pytest.approx(3.5e5 * 0.02 * 1e-4 * max(G.rft_alpha_z(beta[0], gamma[0]), 0.0), rel=1e-9)
+    f_paper = _one(normal, [0, 0, -0.01], 0.02, "paper")[0][0, 2]
+    assert f_paper == pytest.approx(3.5e5 * 0.02 * 1e-4 * np.cos(b), rel=1e-9)   # Eqn 1 on the projected area
+
+
+def test_rft_coefficient_is_kept_while_unloading():
+    # yield while moving sideways and down, then rise 0.25 mm: the stored coefficient, half the force
+    f1, front, _, cz = _one([0, 0, 1], [0.1, 0, -0.05], 0.02, "rft")
+    rising = G.granular_forces(np.array([[0.0, 0.0, -0.01975]]), np.array([[0, 0, 1.0]]), np.array([[0.0, 0, 0.1]]),
+                               np.array([1e-4]), 3.5e5, front, np.full((1, 2), np.nan), model="rft", coef_z=cz)
+    assert rising[3][0] == cz[0]
+    assert rising[0][0, 2] == pytest.approx(3.5e5 * 0.01975 * 1e-4 * cz[0] * 0.5, rel=1e-9)
+
+
+def test_unknown_granular_model_is_named():
+    with pytest.raises(ValueError, match="model"):
+        _one([0, 0, 1], [0, 0, -0.01], 0.02, "dem")

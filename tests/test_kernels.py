@@ -6,10 +6,13 @@ import pytest
 from terrainrun.sim import LizardSim, standing_qpos
 
 
-TERRAINS = ["solid", "granular", "transition"]
+TERRAINS = ["solid", "granular", "transition", "granular_rft"]
 
 
 def _sim(terrain, backend):
+    from terrainrun.sim import GranularParams
+    if terrain == "granular_rft":     # the RFT vertical law (granular_model="rft")
+        return LizardSim(terrain="granular", backend=backend, granular=GranularParams(model="rft"))
     # transition at x = 0: fore feet over the bed, hind feet on the board (both laws at once)
     return LizardSim(terrain=terrain, backend=backend, transition_x_m=0.0)
 
@@ -47,7 +50,7 @@ def test_one_substep_from_many_states_matches_reference(terrain):
         b.data.qpos[:], b.data.qvel[:], b.data.ctrl[:] = a.data.qpos, a.data.qvel, a.data.ctrl
         b.data.qacc_warmstart[:] = a.data.qacc_warmstart
         b.data.time = a.data.time
-        b.frontier, b.anchor = a.frontier.copy(), a.anchor.copy()
+        b.frontier, b.anchor, b.coef_z = a.frontier.copy(), a.anchor.copy(), a.coef_z.copy()
         b.slider_anchor, b._prev_f_loss, b._prev_e_el = (a.slider_anchor.copy(), a._prev_f_loss.copy(),
                                                           a._prev_e_el.copy())
         b._pend_el_force = a._pend_el_force.copy()
@@ -60,6 +63,7 @@ def test_one_substep_from_many_states_matches_reference(terrain):
         np.testing.assert_allclose(b.data.xfrc_applied, a.data.xfrc_applied, rtol=1e-9, atol=1e-15)
         np.testing.assert_allclose(b.el_force, a.el_force, rtol=1e-9, atol=1e-15)
         np.testing.assert_allclose(b.frontier, a.frontier, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(b.coef_z, a.coef_z, rtol=1e-9, atol=1e-15)
         bed_pushed |= bool(np.any(a.el_force[:, 2] > 0))
         la, lb = a.ledger.snapshot(), b.ledger.snapshot()
         for key in la:

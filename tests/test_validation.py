@@ -258,3 +258,29 @@ def test_single_experiment_json_is_one_object(capsys):
     doc = json.loads(capsys.readouterr().out)
     assert doc["sand_to_water_force_ratio"] == pytest.approx(35.0, rel=0.05)
     assert all(row["pass"] for row in doc["checks"])
+
+
+def test_plate_under_rft_adds_the_side_faces():
+    """RFT model: the horizontal bottom feels Eqn 1 exactly, and the plate's vertical side faces add
+    alpha_z(pi/2, pi/2) of alpha on their area, so the fitted alpha rises by that share."""
+    import numpy as np
+    from terrainrun.physics import granular as G
+    from terrainrun.validation.plate import run_plate
+    res = run_plate(granular_model="rft")
+    c_side = float(G.rft_alpha_z(np.pi / 2, np.pi / 2))
+    for p in res["plates"]:
+        a_bottom = p["area_m2"]
+        a_side = 2 * (p["length_m"] + p["width_m"]) * res["thickness_m"]
+        expected = 3.5e5 * (1 + c_side * a_side / a_bottom)
+        assert p["fitted_alpha_N_per_m3"] == pytest.approx(expected, rel=0.015)
+        assert p["max_extraction_force_N"] == 0.0
+    assert run_plate()["fitted_alpha_N_per_m3"] == pytest.approx(3.5e5, rel=0.02)
+
+
+def test_tilted_plate_rft_model_follows_rft_and_paper_model_does_not():
+    from terrainrun.validation.tilted_plate import run_tilted_plate
+    res = run_tilted_plate(betas_deg=(-30.0, 0.0, 45.0), gammas_deg=(90.0, 30.0, 0.0))
+    assert res["max_error_rft_vertical"] < 1e-6 and res["max_error_horizontal"] < 1e-6
+    assert res["max_difference_paper_vs_rft_vertical"] > 0.3    # e.g. a plate moving sideways
+    flat_side = next(r for r in res["rows"] if r["beta_deg"] == 0.0 and r["gamma_deg"] == 0.0)
+    assert flat_side["paper_Fz_norm"] == pytest.approx(1.0) and flat_side["rft_Fz_norm"] == pytest.approx(0.375, abs=1e-3)

@@ -27,6 +27,7 @@ class Opt:
     check: str = "positive"       # positive | nonnegative | fraction | count | stiffness
     help: str = ""
     many: bool = False            # one or more values
+    choices: tuple = ()           # check "choice": allowed strings
 
     @property
     def dest(self) -> str:
@@ -45,6 +46,16 @@ OPTIONS: dict[str, tuple[str, list[Opt]]] = {
         Opt("--depth-cm", 7.6, "depth_m", 1e-2, help="maximal depth of the bottom face, cm"),
         _ALPHA,
         Opt("--dt", 1e-3, "dt_s", help="time step of the law's update, s"),
+        Opt("--granular-model", "paper", "granular_model", check="choice", choices=("paper", "rft"),
+            help="vertical law: the paper's Eqn 1 or resistive force theory"),
+    ]),
+    "tilted-plate": ("tilted_plate", [
+        Opt("--beta-deg", [-60.0, -30.0, 0.0, 30.0, 60.0], "betas_deg", check="any", many=True,
+            help="plate attack angles, deg"),
+        Opt("--gamma-deg", [90.0, 60.0, 30.0, 0.0], "gammas_deg", check="any", many=True,
+            help="directions of motion below the horizontal, deg (90 = straight down)"),
+        _ALPHA,
+        Opt("--depth-cm", 2.0, "depth_m", 1e-2, help="depth at the end of the path, cm"),
     ]),
     "workloop": ("workloop", [
         Opt("--press-depth-mm", [1.5, 3.0, 4.5], "press_depths_m", 1e-3, many=True,
@@ -97,6 +108,10 @@ def _checked(opt: Opt, value):
     """Validate one option value (named by its flag) and convert it to SI."""
     if opt.check == "count":
         return O.count(opt.flag, value, 1)
+    if opt.check == "choice":
+        return value
+    if opt.check == "any":
+        return float(value) * opt.to_si
     if opt.check == "stiffness":      # None: the default (derived); inf: a rigid element
         if value is None or (isinstance(value, float) and value == float("inf")):
             return value
@@ -129,8 +144,10 @@ def add_parser(sub) -> None:
         q = vsub.add_parser(name, help=doc.split("(")[0].strip().rstrip(":").lower() or name,
                             description=doc)
         for opt in opts:
-            typ = int if opt.check == "count" else float
+            typ = int if opt.check == "count" else str if opt.check == "choice" else float
             extra = {"nargs": "+"} if opt.many else {}
+            if opt.choices:
+                extra["choices"] = opt.choices
             q.add_argument(opt.flag, type=typ, default=opt.default, dest=opt.dest,
                            help=opt.help + (f" (default {opt.default})" if opt.default is not None else ""),
                            **extra)

@@ -23,6 +23,7 @@ ENV_SCHEMA: dict[str, Setting] = {
     "transition_order": one_of("solid_to_granular", "granular_to_solid"),
     "alpha": positive(),
     "granular_horizontal": boolean(),
+    "granular_model": one_of("paper", "rft"),
     "morphology": Setting((Morphology, dict, type(None)), "a Morphology, a mapping of Morphology fields, or None"),
     "randomize_morphology": boolean(),
     "morphology_clip_sd": positive(),
@@ -72,6 +73,8 @@ class LizardEnv(gym.Env, EzPickle):
     whose stretch is sum_i r_i dtheta_i over the knee, ankle, MP and PP joints. On granular terrain
     the paper's penetration law F_z = alpha |z| A (penetration only) with a resistive-force-theory
     horizontal component acts every physics substep on every foot and body element below the surface.
+    ``granular_model="rft"`` replaces Eqn 1's vertical stress by resistive force theory's
+    alpha_z(beta, gamma) (plate tilt and direction of motion; see ``physics.granular``).
 
     ## Action space
     ``Box(-1, 1, (15,))`` for ``action_mode="cpg_residual"`` (default), ``Box(-1, 1, (14,))`` for
@@ -160,6 +163,7 @@ class LizardEnv(gym.Env, EzPickle):
     metadata = {"render_modes": ["rgb_array", "depth_array"], "render_fps": 50}
 
     def __init__(self, terrain: str = "solid", alpha: float = 3.5e5, granular_horizontal: bool = True,
+                 granular_model: str = "paper",
                  transition_distance_m: float = 0.5, transition_order: str = "solid_to_granular",
                  morphology: Morphology | dict | None = None, randomize_morphology: bool = False,
                  morphology_clip_sd: float = 2.0, timestep_s: float = 5e-4, frame_skip: int = 10,
@@ -187,6 +191,7 @@ class LizardEnv(gym.Env, EzPickle):
         self.transition_order = transition_order
         self.alpha = float(alpha)
         self.granular_horizontal = granular_horizontal
+        self.granular_model = granular_model
         try:
             self.base_morphology = (Morphology.from_dict(morphology) if isinstance(morphology, dict)
                                     else morphology or Morphology())
@@ -237,7 +242,8 @@ class LizardEnv(gym.Env, EzPickle):
     # ------------------------------------------------------------------ model
     def _build(self, morph: Morphology) -> None:
         self.sim = LizardSim(morph, self.terrain, self.timestep_s,
-                             GranularParams(alpha_N_per_m3=self.alpha, horizontal=self.granular_horizontal),
+                             GranularParams(alpha_N_per_m3=self.alpha, horizontal=self.granular_horizontal,
+                                            model=self.granular_model),
                              transition_x_m=self.transition_distance_m, transition_order=self.transition_order)
         m = self.sim.model
         self.morphology = morph

@@ -88,9 +88,13 @@ def attack_and_intrusion_angles(normal, vel_m_per_s):
     return beta, gamma, e_r
 
 
+GRANULAR_MODELS = ("paper", "rft")
+
+
 def granular_forces(pos_m, normal, vel_m_per_s, area_m2, alpha_N_per_m3, frontier_m, anchor_m,
                     *, surface_z_m: float = 0.0, bed_x_range_m=(-np.inf, np.inf), horizontal: bool = True,
-                    elastic_depth_m: float = ELASTIC_DEPTH_M, elastic_slip_m: float = ELASTIC_SLIP_M):
+                    elastic_depth_m: float = ELASTIC_DEPTH_M, elastic_slip_m: float = ELASTIC_SLIP_M,
+                    model: str = "paper", coef_z=None):
     """Forces of the granular bed on ``n`` flat elements (elasto-plastic form of Eqn 1 + RFT).
 
     pos_m (n,3) element centres (m); normal (n,3) unit plate normals; vel_m_per_s (n,3);
@@ -98,17 +102,36 @@ def granular_forces(pos_m, normal, vel_m_per_s, area_m2, alpha_N_per_m3, frontie
     bed (m, 0 = none); anchor_m (n,2) horizontal anchor points (m; NaN = none). The bed
     spans ``bed_x_range_m`` along x (m; the whole track by default): elsewhere there are no grains.
     Returns (force_N (n,3), new_frontier_m (n,), new_anchor_m (n,2)). Pure: inputs unchanged.
+
+    ``model="rft"`` (resistive force theory, Li, Zhang & Goldman 2013, vertical component too):
+    while an element penetrates (yields at its frontier) its vertical stress per unit depth is
+    ``max(alpha_z(beta, gamma), 0) * zeta`` on its full area (zeta = alpha, so a horizontal plate
+    pushed straight down feels Eqn 1 exactly), instead of Eqn 1's ``alpha`` on the projected area;
+    the coefficient is remembered (``coef_z``, (n,), 0 = none) and used unchanged while the element
+    unloads, so the force stays continuous when the motion reverses. Extraction is 0 in both models
+    (the paper measured none; RFT's resistance to upward motion is not used). With ``model="rft"``
+    the return value has a fourth entry, the new ``coef_z``.
     """
+    if model not in GRANULAR_MODELS:
+        raise ValueError(f"model has value {model!r}; allowed: {GRANULAR_MODELS}")
     pos = np.asarray(pos_m, float)
     nrm = np.asarray(normal, float)
     area = np.asarray(area_m2, float)
     depth = surface_z_m - pos[:, 2]
     sub = (depth > 0.0) & (pos[:, 0] >= bed_x_range_m[0]) & (pos[:, 0] <= bed_x_range_m[1])
     depth_pos = np.where(sub, depth, 0.0)
-    front = np.where(sub, np.maximum(np.asarray(frontier_m, float), depth_pos), 0.0)
+    old_front = np.asarray(frontier_m, float)
+    front = np.where(sub, np.maximum(old_front, depth_pos), 0.0)
     unload = np.clip(1.0 - (front - depth_pos) / elastic_depth_m, 0.0, 1.0)
     force = np.zeros_like(pos)
-    force[:, 2] = alpha_N_per_m3 * depth_pos * area * np.abs(nrm[:, 2]) * unload
+    if model == "rft":
+        beta_v, gamma_v, _ = attack_and_intrusion_angles(nrm, vel_m_per_s)
+        prev = np.zeros(len(pos)) if coef_z is None else np.asarray(coef_z, float)
+        yielding = sub & (depth_pos >= old_front)
+        cz = np.where(yielding, np.maximum(rft_alpha_z(beta_v, gamma_v), 0.0), np.where(sub, prev, 0.0))
+        force[:, 2] = alpha_N_per_m3 * depth_pos * area * cz * unload
+    else:
+        force[:, 2] = alpha_N_per_m3 * depth_pos * area * np.abs(nrm[:, 2]) * unload
     anchor = np.array(anchor_m, float, copy=True)
     if horizontal:
         ph = pos[:, :2]
@@ -129,6 +152,8 @@ def granular_forces(pos_m, normal, vel_m_per_s, area_m2, alpha_N_per_m3, frontie
         force[:, :2] = -k[:, None] * slip
     else:
         anchor[:] = np.nan
+    if model == "rft":
+        return force, front, anchor, cz
     return force, front, anchor
 
 

@@ -15,12 +15,13 @@ from numba import njit
 from terrainrun.physics.granular import ELASTIC_DEPTH_M, ELASTIC_SLIP_M, RFT_COEFFS
 
 _C01, _C11, _C_11, _D10 = (RFT_COEFFS[k] for k in ("C01", "C11", "C_11", "D10"))
+_A00, _A10, _B01, _B11, _B_11 = (RFT_COEFFS[k] for k in ("A00", "A10", "B01", "B11", "B_11"))
 
 
 @njit(cache=True, fastmath=False)
 def granular_substep(xpos, xmat, xipos, cvel, subtree_com, el_body, el_root, el_pos, el_normal,
-                     el_area, el_side, alpha, surface_z, bed_x_min, bed_x_max, horizontal, frontier,
-                     anchor, pend_force, half_dt, force_out, acc, xfrc):
+                     el_area, el_side, alpha, surface_z, bed_x_min, bed_x_max, horizontal, rft_vertical,
+                     coef_z, frontier, anchor, pend_force, half_dt, force_out, acc, xfrc):
     """Bed forces on every element at the current state, written into ``xfrc`` (zeroed first).
 
     Updates ``frontier``/``anchor`` in place, writes each element's force (N) to ``force_out``
@@ -50,15 +51,14 @@ def granular_substep(xpos, xmat, xipos, cvel, subtree_com, el_body, el_root, el_
         fx = fy = fz = 0.0
         depth = surface_z - p[2]
         if depth > 0.0 and bed_x_min <= p[0] <= bed_x_max:
+            yielding = depth >= frontier[i]
             front = max(frontier[i], depth)
             frontier[i] = front
             unload = 1.0 - (front - depth) / ELASTIC_DEPTH_M
             unload = min(max(unload, 0.0), 1.0)
-            fz = alpha * depth * el_area[i] * abs(nr[2]) * unload
-            if horizontal:
-                if math.isnan(anchor[i, 0]):
-                    anchor[i, 0] = p[0]
-                    anchor[i, 1] = p[1]
+            beta = 0.0
+            gamma = 0.0
+            if horizontal or rft_vertical:
                 speed_h = math.hypot(vx, vy)
                 nh = math.hypot(nr[0], nr[1])
                 if speed_h > 1e-9:
@@ -74,6 +74,18 @@ def granular_substep(xpos, xmat, xipos, cvel, subtree_com, el_body, el_root, el_
                     t_r, t_up = -t_r, -t_up
                 beta = math.atan2(t_up, t_r)
                 gamma = math.atan2(-vz, v_r)
+            if rft_vertical:
+                if yielding:
+                    az = (_A00 + _A10 * math.cos(2 * beta) + _B01 * math.sin(gamma)
+                          + _B11 * math.sin(2 * beta + gamma) + _B_11 * math.sin(-2 * beta + gamma))
+                    coef_z[i] = max(az, 0.0)
+                fz = alpha * depth * el_area[i] * coef_z[i] * unload
+            else:
+                fz = alpha * depth * el_area[i] * abs(nr[2]) * unload
+            if horizontal:
+                if math.isnan(anchor[i, 0]):
+                    anchor[i, 0] = p[0]
+                    anchor[i, 1] = p[1]
                 ax = (_C01 * math.cos(gamma) + _C11 * math.cos(2 * beta + gamma)
                       + _C_11 * math.cos(-2 * beta + gamma) + _D10 * math.sin(2 * beta))
                 f_max = abs(ax) * alpha * depth * el_area[i]
@@ -91,6 +103,7 @@ def granular_substep(xpos, xmat, xipos, cvel, subtree_com, el_body, el_root, el_
                 fy = -k * sy
         else:
             frontier[i] = 0.0
+            coef_z[i] = 0.0
             anchor[i, 0] = np.nan
             anchor[i, 1] = np.nan
         force_out[i, 0] = fx
@@ -233,7 +246,8 @@ def fused_control_step(mptr, dptr, nsub, dt, is_granular, apply_loss,
                        ten_length, ten_velocity, actuator_force, qfrc_constraint, qfrc_damper,
                        dof_damping, tendon_ids, tdofs, tcoefs, k_tendon, eta, slider_ratio,
                        act_dof, act_kv, el_body, el_root, el_pos, el_normal, el_area, el_side,
-                       alpha, surface_z, bed_x_min, bed_x_max, horizontal, slider_anchor, prev_f_loss, prev_e_el,
+                       alpha, surface_z, bed_x_min, bed_x_max, horizontal, rft_vertical, coef_z,
+                       slider_anchor, prev_f_loss, prev_e_el,
                        frontier, anchor, pend_force, force_buf, led_tendon, led_substrate,
                        led_generalized, act_pos, act_neg, v0, settle, el_world_pos, el_force_obs,
                        nrm_tmp, vel_tmp):
@@ -253,11 +267,11 @@ def fused_control_step(mptr, dptr, nsub, dt, is_granular, apply_loss,
             if not swapped:
                 granular_substep(xpos, xmat, xipos, cvel, subtree_com, el_body, el_root, el_pos,
                                  el_normal, el_area, el_side, alpha, surface_z, bed_x_min, bed_x_max,
-                                 horizontal, frontier, anchor, pend_force, half, force_buf, led_substrate, xfrc)
+                                 horizontal, rft_vertical, coef_z, frontier, anchor, pend_force, half, force_buf, led_substrate, xfrc)
             else:
                 granular_substep(xpos, xmat, xipos, cvel, subtree_com, el_body, el_root, el_pos,
                                  el_normal, el_area, el_side, alpha, surface_z, bed_x_min, bed_x_max,
-                                 horizontal, frontier, anchor, force_buf, half, pend_force, led_substrate, xfrc)
+                                 horizontal, rft_vertical, coef_z, frontier, anchor, force_buf, half, pend_force, led_substrate, xfrc)
             swapped = not swapped
         _mj_step2(mptr, dptr)
         actuator_work(actuator_force, act_dof, act_kv, v0, qvel, dt, act_pos, act_neg)

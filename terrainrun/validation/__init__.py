@@ -16,6 +16,7 @@ from terrainrun.validation.hydrostatic import plot_hydrostatic, run_hydrostatic
 from terrainrun.validation.output import public, write_series_csv
 from terrainrun.validation.plate import plot_plate, run_plate
 from terrainrun.validation.tendon_geometry import plot_tendon, run_tendon
+from terrainrun.validation.tilted_plate import plot_tilted_plate, run_tilted_plate
 from terrainrun.validation.workloop import plot_workloop, run_workloop
 
 # experiment name (file stem and report key) -> (run, plot)
@@ -25,6 +26,7 @@ EXPERIMENTS = {
     "foot_rotation": (run_foot_rotation, plot_foot_rotation),
     "tendon": (run_tendon, plot_tendon),
     "hydrostatic": (run_hydrostatic, plot_hydrostatic),
+    "tilted_plate": (run_tilted_plate, plot_tilted_plate),
 }
 
 

@@ -46,7 +46,8 @@ def plate_elements(length_m: float, width_m: float, thickness_m: float,
 
 
 def push_pull(length_m: float, width_m: float, thickness_m: float, speed_m_per_s: float,
-              depth_m: float, alpha_N_per_m3: float, dt_s: float = DT_S, extract: bool = True) -> dict:
+              depth_m: float, alpha_N_per_m3: float, dt_s: float = DT_S, extract: bool = True,
+              granular_model: str = "paper") -> dict:
     """Prescribed penetration to ``depth_m`` then extraction to the surface; returns arrays
     t_s, depth_m (bottom face, > 0 below the surface), velocity_m_per_s (z), F_z_N, phase
     (+1 penetration, -1 extraction)."""
@@ -59,11 +60,16 @@ def push_pull(length_m: float, width_m: float, thickness_m: float, speed_m_per_s
     phase = np.concatenate([np.ones(len(z_pen)), -np.ones(len(z_ext))])
     frontier = np.zeros(len(area))
     anchor = np.full((len(area), 2), np.nan)
+    coef = np.zeros(len(area))
     fz = np.empty(len(z))
     for k, (zk, ph) in enumerate(zip(z, phase)):
         pos = rel + np.array([0.0, 0.0, zk])
         vel = np.tile([0.0, 0.0, -ph * speed_m_per_s], (len(area), 1))
-        force, frontier, anchor = G.granular_forces(pos, nrm, vel, area, alpha_N_per_m3, frontier, anchor)
+        out = G.granular_forces(pos, nrm, vel, area, alpha_N_per_m3, frontier, anchor,
+                                model=granular_model, coef_z=coef)
+        force, frontier, anchor = out[:3]
+        if granular_model == "rft":
+            coef = out[3]
         fz[k] = force[:, 2].sum()
     return {"t_s": np.arange(len(z)) * dt_s, "depth_m": -z, "velocity_m_per_s": -phase * speed_m_per_s,
             "F_z_N": fz, "phase": phase}
@@ -114,8 +120,10 @@ def analyse_plate(s: dict, area_m2: float, thickness_m: float, depth_max_m: floa
 def run_plate(lengths_m=tuple(p[0] for p in PAPER_PLATES_M), width_m: float = PAPER_PLATES_M[0][1],
               thickness_m: float = THICKNESS_M, speed_m_per_s: float = SPEED_M_PER_S,
               depth_m: float = DEPTH_M, alpha_N_per_m3: float = G.ALPHA_GLASS_BEADS_N_PER_M3,
-              dt_s: float = DT_S) -> dict:
+              dt_s: float = DT_S, granular_model: str = "paper") -> dict:
     """Fig. 10 on the project's law, for each plate length (default the paper's A1 and A2).
+    ``granular_model="rft"``: the RFT vertical law (the plate's side faces then add
+    alpha_z(pi/2, pi/2) = 0.128 of alpha on their area, so the fitted alpha rises).
 
     Top-level keys are those of the first plate (A1); ``plates`` lists every plate.
     """
@@ -126,13 +134,16 @@ def run_plate(lengths_m=tuple(p[0] for p in PAPER_PLATES_M), width_m: float = PA
     O.positive("depth_m", depth_m, "m")
     O.positive("alpha_N_per_m3", alpha_N_per_m3, "N/m^3")
     O.positive("dt_s", dt_s, "s")
+    if granular_model not in G.GRANULAR_MODELS:
+        raise ValueError(f"granular_model has value {granular_model!r}; allowed: {G.GRANULAR_MODELS}")
     if speed_m_per_s * dt_s > depth_m / 100:
         raise ValueError(f"dt_s has value {dt_s!r}; allowed: speed*dt <= depth/100"
                          f" (dt <= {depth_m / 100 / speed_m_per_s:g} s) to resolve the push")
     plates, cols = [], {k: [] for k in ("plate", "length_m", "t_s", "depth_m", "velocity_m_per_s",
                                         "F_z_N", "phase")}
     for i, length in enumerate(lengths):
-        s = push_pull(length, width_m, thickness_m, speed_m_per_s, depth_m, alpha_N_per_m3, dt_s)
+        s = push_pull(length, width_m, thickness_m, speed_m_per_s, depth_m, alpha_N_per_m3, dt_s,
+                      granular_model=granular_model)
         res = {"plate": f"A{i + 1}", "length_m": length, "width_m": width_m,
                **analyse_plate(s, length * width_m, thickness_m, float(s["depth_m"].max()))}
         plates.append(res)
@@ -142,7 +153,7 @@ def run_plate(lengths_m=tuple(p[0] for p in PAPER_PLATES_M), width_m: float = PA
         for k in ("t_s", "depth_m", "velocity_m_per_s", "F_z_N", "phase"):
             cols[k] += list(s[k])
     top = {k: v for k, v in plates[0].items() if k not in ("plate", "length_m", "width_m")}
-    return {"experiment": "plate", "alpha_configured_N_per_m3": alpha_N_per_m3,
+    return {"experiment": "plate", "granular_model": granular_model, "alpha_configured_N_per_m3": alpha_N_per_m3,
             "thickness_m": thickness_m, "speed_m_per_s": speed_m_per_s, "depth_m": depth_m,
             **top, "plates": plates, "series": {"force_depth": cols}}
 

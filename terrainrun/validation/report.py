@@ -84,6 +84,14 @@ def _trend_check(key: str, label: str, p_paper: float) -> Check:
 
 CHECKS: list[Check] = [
     *_plate_checks(0, "A1"), *_plate_checks(1, "A2"),
+    Check("tilted_plate", "granular_model rft: vertical stress vs RFT max(alpha_z, 0), tilted plates", "-",
+          _const(0.0), lambda r: r["max_error_rft_vertical"], "max", 0.01, "Li, Zhang & Goldman 2013",
+          "largest error over beta -60..60 deg x gamma 0..90 deg (agrees by construction); the paper"
+          " model differs from RFT by up to max_difference_paper_vs_rft_vertical (in the JSON)"),
+    Check("tilted_plate", "horizontal stress vs RFT |alpha_x|, tilted plates moving (gamma < 90 deg)", "-",
+          _const(0.0), lambda r: r["max_error_horizontal"], "max", 0.01, "Li, Zhang & Goldman 2013",
+          "both models share the horizontal law; for straight-down motion it gives 0, RFT a sideways"
+          " alpha_x(beta, pi/2) (a simplification)"),
     Check("workloop", "hind-limb resilience R (mean of trials)", "-",
           _const(_TEN["hind_limb_resilience"][0]), lambda r: r["resilience_mean"], "abs", 0.05,
           "Fig. 8, Results", "paper 0.44 ± 0.12 (64 trials); torque about the ankle vs foot angle"),
