@@ -4,7 +4,7 @@ terrainrun/LizardSolid-v0:
     gamma: 0.995
   policy: MlpPolicy
   policy_kwargs:
-    log_std_init: -1.5
+    log_std_init: -2.0
     net_arch:
       pi:
       - 256
@@ -25,7 +25,7 @@ terrainrun/LizardSolid-v0:
     cpg_gait: solid
     fall_penalty: 10.0
     upright_cost_weight: 1.0
-    work_baseline_cot: 1.0
+    work_baseline_cot: 2.0
   eval_freq: 25000
   n_eval_episodes: 3
   eval_episode_steps: 400

@@ -1,8 +1,9 @@
-# Foot area x individual on sand, with the shipped granular agent (terrainrun sweep --config ...).
+# Foot area x individual on sand with the shipped granular agent (terrainrun sweep --config ...):
+# 3 individuals x 3 foot areas = 9 evaluation jobs of 2 s.
 kind: evaluate
 agent: agents/LizardGranular-v0
-terrains: [granular, solid]
-individuals: [0, 1, 2, 3, 4, 5, 6]
+terrains: [granular]
+individuals: [0, 1, 2]
 individual_seed: 0
 seeds: [0]
 morphology:

@@ -40,6 +40,9 @@ def write_agent_readme(agent_dir: Path, res: dict) -> Path:
     meta = json.loads((agent_dir / "training_meta.json").read_text()) if (agent_dir / "training_meta.json").is_file() else {}
     status = json.loads((agent_dir / "training_status.json").read_text()) if (agent_dir / "training_status.json").is_file() else {}
     cfg = yaml.safe_load((agent_dir / "config.yaml").read_text())
+    shipped = json.loads((agent_dir / "shipped.json").read_text()) if (agent_dir / "shipped.json").is_file() else {}
+    model_text = {"best": "the EvalCallback's best model", "final": "the model at the end of training"}.get(
+        shipped.get("which"), "model")
     env_id = res["env_id"]
     lines = [f"# {env_id.split('/')[-1]} agent", "",
              f"PPO (stable-baselines3) policy for `{env_id}`, trained with `configs/ppo/lizard.yaml`.", "",
@@ -48,7 +51,7 @@ def write_agent_readme(agent_dir: Path, res: dict) -> Path:
              f"* git commit of the code that trained it: `{meta.get('git_commit')}`; seed {meta.get('seed')}",
              f"* timesteps: {status.get('num_timesteps')} of {status.get('total_timesteps')} configured",
              f"* wall clock: {status.get('wall_clock_s')} s on the 2-core CPU machine (two trainings side by side)",
-             "* files: `model.zip` (the EvalCallback's best model), `vecnormalize.pkl` (its observation statistics),"
+             f"* files: `model.zip` ({model_text}), `vecnormalize.pkl` (its observation statistics),"
              " `config.yaml` (the resolved training block; env kwargs used for evaluation), `training_*.{json,csv}`", "",
              f"## Evaluation (`terrainrun evaluate {agent_dir}`: {res['episodes']} deterministic episodes of "
              f"{res['seconds']} s, individuals sampled from Table 1, seed 1000)", "",
@@ -100,6 +103,8 @@ def ship(run_dir: Path, out: Path, which: str) -> Path:
     for extra in ("meta.json", "evaluations.csv", "status.json"):
         if (run_dir / extra).is_file():
             shutil.copyfile(run_dir / extra, dest / f"training_{extra}")
+    (dest / "shipped.json").write_text(json.dumps({"run_dir": str(run_dir), "which": which,
+                                                   "model": str(model)}, indent=2) + "\n")
     return dest
 
 

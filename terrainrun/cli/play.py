@@ -8,7 +8,7 @@ from pathlib import Path
 def add_parser(sub) -> None:
     p = sub.add_parser("play", help="run an agent, write an MP4/GIF and print speed, stride frequency, work")
     p.add_argument("agent", help="agent directory (model.zip, vecnormalize.pkl, config.yaml)")
-    p.add_argument("--terrain", choices=["solid", "granular"], help="terrain (default: the agent's own)")
+    p.add_argument("--terrain", choices=["solid", "granular", "transition"], help="terrain (default: the agent's own)")
     p.add_argument("--seconds", type=float, default=2.0)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--video", default=None, help="output .mp4 or .gif (default: <agent>/play_<terrain>.gif)")
@@ -26,8 +26,9 @@ def run(args) -> int:
     overrides = {"terrain": args.terrain} if args.terrain else {}
     env_id = None
     if args.terrain:
-        env_id = "terrainrun/LizardSolid-v0" if args.terrain == "solid" else "terrainrun/LizardGranular-v0"
-    terrain = args.terrain or agent.env_kwargs.get("terrain") or ("granular" if "Granular" in agent.env_id else "solid")
+        env_id = f"terrainrun/Lizard{args.terrain.capitalize()}-v0"
+    own = next(t for t in ("granular", "transition", "solid") if t.capitalize() in agent.env_id + "Solid")
+    terrain = args.terrain or agent.env_kwargs.get("terrain") or own
     res = run_episode(agent, args.seconds, args.seed, env_id, overrides, render=not args.no_video)
     print(f"agent {agent.path} on {terrain}: {res['seconds']:.2f} s simulated, "
           f"{'FELL' if res['fell'] else 'no fall'}")

@@ -24,6 +24,8 @@ def add_parser(sub) -> None:
     p.add_argument("--out", default="reports", help="output directory (default reports/)")
     p.add_argument("--rollout", nargs="+", metavar="FILE.npz", help="analyse saved rollouts instead of agents")
     p.add_argument("--save-rollouts", action="store_true", help="also write the recordings to OUT/rollouts/")
+    p.add_argument("--granular-model", choices=["paper", "rft"],
+                   help="run the agents on this granular force law (default: the one each agent trained on)")
     p.add_argument("--transition", metavar="AGENT_DIR",
                    help="transition agent (default: <agents>/LizardTransition-v0 if present; 'none' to skip)")
     p.add_argument("--transition-seconds", type=float, default=2.5, help="recorded time on the transition track, s")
@@ -75,6 +77,8 @@ def record_agents(args, out: Path) -> tuple[dict, dict, dict]:
         agent = agents[terrain]
         kwargs = dict(agent.env_kwargs)
         kwargs.update(morphology=ind, randomize_morphology=False)
+        if args.granular_model:
+            kwargs["granular_model"] = args.granular_model
         env = gym.make(agent.env_id, max_episode_steps=None, **kwargs)
         try:
             arrays, meta = record_policy(env.unwrapped, agent.act, seconds, seed=args.seed + k)
@@ -86,7 +90,8 @@ def record_agents(args, out: Path) -> tuple[dict, dict, dict]:
             save_rollout(out / "rollouts" / f"{label}.npz", arrays, meta)
         results.setdefault(terrain, []).append(
             analyse_individual(arrays, meta, label, args.warmup, args.strides))
-    info = {"source": "agents " + ", ".join(f"{t}: {a.path}" for t, a in agents.items()),
+    info = {"source": "agents " + ", ".join(f"{t}: {a.path}" for t, a in agents.items())
+            + (f" (granular_model={args.granular_model})" if args.granular_model else ""),
             "individuals": args.individuals, "seed": args.seed, "recorded_s": seconds,
             "warmup_s": args.warmup, "max_strides": args.strides}
     return results, missing, info
