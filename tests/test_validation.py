@@ -284,3 +284,19 @@ def test_tilted_plate_rft_model_follows_rft_and_paper_model_does_not():
     assert res["max_difference_paper_vs_rft_vertical"] > 0.3    # e.g. a plate moving sideways
     flat_side = next(r for r in res["rows"] if r["beta_deg"] == 0.0 and r["gamma_deg"] == 0.0)
     assert flat_side["paper_Fz_norm"] == pytest.approx(1.0) and flat_side["rft_Fz_norm"] == pytest.approx(0.375, abs=1e-3)
+
+
+def test_foot_rotation_and_hydrostatic_run_on_the_rft_model():
+    from terrainrun.validation.foot_rotation import run_foot_rotation
+    from terrainrun.validation.hydrostatic import run_hydrostatic
+    paper = run_foot_rotation(n_steps=400)
+    rft = run_foot_rotation(n_steps=400, granular_model="rft")
+    assert rft["granular_model"] == "rft"
+    # the rotating foot gets alpha_z(beta, pi/2) < cos(beta) at mid rotation: it sinks deeper ...
+    assert rft["z_max_m"] > 1.1 * paper["z_max_m"]
+    # ... and the paper's 1/(alpha A) scaling still holds (the law stays linear in A)
+    assert rft["E_substrate_ratio_double_area"] == pytest.approx(0.5, rel=0.02)
+    assert run_hydrostatic(granular_model="rft")["sand_to_water_force_ratio"] > \
+        run_hydrostatic()["sand_to_water_force_ratio"]
+    with pytest.raises(ValueError, match="granular_model"):
+        run_foot_rotation(granular_model="dem")

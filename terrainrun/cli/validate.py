@@ -84,6 +84,8 @@ OPTIONS: dict[str, tuple[str, list[Opt]]] = {
         Opt("--com-height-cm", 2.2, "com_height_m", 1e-2, "nonnegative",
             help="CoM height for E_touchdown, cm (Table 2 granular)"),
         Opt("--steps", 2000, "n_steps", check="count", help="time steps per stance"),
+        Opt("--granular-model", "paper", "granular_model", check="choice", choices=("paper", "rft"),
+            help="vertical law: the paper's Eqn 1 or resistive force theory"),
     ]),
     "tendon": ("tendon", [
         Opt("--ground-force", 0.3, "ground_force_N", help="mid-stance ground reaction force F_max, N"),
@@ -100,6 +102,8 @@ OPTIONS: dict[str, tuple[str, list[Opt]]] = {
         Opt("--rho-g", 1.0e4, "rho_g_N_per_m3", help="water density times g, N/m^3"),
         Opt("--speed", 0.01, "speed_m_per_s", help="penetration speed, m/s"),
         Opt("--dt", 1e-3, "dt_s", help="time step of the law's update, s"),
+        Opt("--granular-model", "paper", "granular_model", check="choice", choices=("paper", "rft"),
+            help="vertical law: the paper's Eqn 1 or resistive force theory"),
     ]),
 }
 

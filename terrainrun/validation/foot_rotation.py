@@ -38,7 +38,7 @@ COM_HEIGHT_M = 0.022           # Table 2, granular mean CoM height
 
 
 def stance_forces(z_max_m: float, foot_area_m2: float, omega_rad_per_s: float,
-                  stance_s: float, alpha_N_per_m3: float, n_steps: int) -> dict:
+                  stance_s: float, alpha_N_per_m3: float, n_steps: int, granular_model: str = "paper") -> dict:
     """F_z(t) (N) on the rotating foot plate for one stance, from the project's law."""
     t = np.linspace(0.0, stance_s, n_steps + 1)
     theta = omega_rad_per_s * t
@@ -47,12 +47,17 @@ def stance_forces(z_max_m: float, foot_area_m2: float, omega_rad_per_s: float,
     frontier = np.zeros(1)
     anchor = np.full((1, 2), np.nan)
     area = np.array([foot_area_m2])
+    coef = np.zeros(1)
     fz = np.empty_like(t)
     for k in range(len(t)):
         pos = np.array([[0.0, 0.0, -depth[k]]])
         nrm = np.array([[math.sin(theta[k]), 0.0, math.cos(theta[k])]])   # toe pointing down-forward
         vel = np.array([[0.0, 0.0, -depth_rate[k]]])
-        force, frontier, anchor = G.granular_forces(pos, nrm, vel, area, alpha_N_per_m3, frontier, anchor)
+        out = G.granular_forces(pos, nrm, vel, area, alpha_N_per_m3, frontier, anchor,
+                                model=granular_model, coef_z=coef)
+        force, frontier, anchor = out[:3]
+        if granular_model == "rft":
+            coef = out[3]
         fz[k] = force[0, 2]
     return {"t_s": t, "theta_rad": theta, "depth_m": depth, "depth_rate_m_per_s": depth_rate, "F_z_N": fz}
 
@@ -66,17 +71,18 @@ def _sinusoid_r2(t, f, omega):
     return a, 1.0 - ss_res / ss_tot
 
 
-def _solve_stance(foot_area_m2, mass_kg, duty_factor, stride_period_s, alpha_N_per_m3, n_steps):
+def _solve_stance(foot_area_m2, mass_kg, duty_factor, stride_period_s, alpha_N_per_m3, n_steps,
+                  granular_model="paper"):
     omega = math.pi / (2 * duty_factor * stride_period_s)
     stance = duty_factor * stride_period_s
     half_weight = 0.5 * mass_kg * G_M_PER_S2
 
     def excess(z_max):   # mean F_z over a stride minus half the body weight, N
-        s = stance_forces(z_max, foot_area_m2, omega, stance, alpha_N_per_m3, n_steps)
+        s = stance_forces(z_max, foot_area_m2, omega, stance, alpha_N_per_m3, n_steps, granular_model)
         return np.trapezoid(s["F_z_N"], s["t_s"]) / stride_period_s - half_weight
 
     z_max = brentq(excess, 1e-6, 1.0, xtol=1e-12, rtol=1e-10)
-    s = stance_forces(z_max, foot_area_m2, omega, stance, alpha_N_per_m3, n_steps)
+    s = stance_forces(z_max, foot_area_m2, omega, stance, alpha_N_per_m3, n_steps, granular_model)
     e_sub = float(np.trapezoid(s["F_z_N"] * s["depth_rate_m_per_s"], s["t_s"]))
     return omega, z_max, s, e_sub
 
@@ -85,7 +91,8 @@ def run_foot_rotation(foot_area_m2: float = FOOT_AREA_M2, mass_kg: float = MASS_
                       duty_factor: float = DUTY_FACTOR, stride_period_s: float = STRIDE_PERIOD_S,
                       alpha_N_per_m3: float = G.ALPHA_GLASS_BEADS_N_PER_M3,
                       forward_speed_m_per_s: float = FORWARD_SPEED_M_PER_S,
-                      com_height_m: float = COM_HEIGHT_M, n_steps: int = 2000) -> dict:
+                      com_height_m: float = COM_HEIGHT_M, n_steps: int = 2000,
+                      granular_model: str = "paper") -> dict:
     """Appendix stance model on the project's law; also the run with the foot area doubled."""
     O.positive("foot_area_m2", foot_area_m2, "m^2")
     O.positive("mass_kg", mass_kg, "kg")
@@ -95,17 +102,19 @@ def run_foot_rotation(foot_area_m2: float = FOOT_AREA_M2, mass_kg: float = MASS_
     O.nonnegative("forward_speed_m_per_s", forward_speed_m_per_s, "m/s")
     O.nonnegative("com_height_m", com_height_m, "m")
     O.count("n_steps", n_steps, 20)
+    if granular_model not in G.GRANULAR_MODELS:
+        raise ValueError(f"granular_model has value {granular_model!r}; allowed: {G.GRANULAR_MODELS}")
     omega, z_max, s, e_sub = _solve_stance(foot_area_m2, mass_kg, duty_factor, stride_period_s,
-                                           alpha_N_per_m3, n_steps)
+                                           alpha_N_per_m3, n_steps, granular_model)
     _, z_max2, _, e_sub2 = _solve_stance(2 * foot_area_m2, mass_kg, duty_factor, stride_period_s,
-                                         alpha_N_per_m3, n_steps)
+                                         alpha_N_per_m3, n_steps, granular_model)
     weight = mass_kg * G_M_PER_S2
     fz_max_expected = math.pi * weight / (4 * duty_factor)
     z_max_expected = 2 * fz_max_expected / (alpha_N_per_m3 * foot_area_m2)
     amp, r2 = _sinusoid_r2(s["t_s"], s["F_z_N"], omega)
     e_touchdown = 0.5 * mass_kg * forward_speed_m_per_s ** 2 + weight * com_height_m
     return {
-        "experiment": "foot_rotation", "omega_rad_per_s": omega,
+        "experiment": "foot_rotation", "granular_model": granular_model, "omega_rad_per_s": omega,
         "stance_duration_s": duty_factor * stride_period_s,
         "F_z_max_N": float(s["F_z_N"].max()), "F_z_max_expected_N": fz_max_expected,
         "t_of_F_z_max_over_stance": float(s["t_s"][np.argmax(s["F_z_N"])] / (duty_factor * stride_period_s)),

@@ -21,8 +21,10 @@ def run_hydrostatic(length_m: float = PAPER_PLATES_M[0][0], width_m: float = PAP
                     thickness_m: float = THICKNESS_M, depth_m: float = DEPTH_M,
                     alpha_N_per_m3: float = G.ALPHA_GLASS_BEADS_N_PER_M3,
                     rho_g_N_per_m3: float = RHO_G_WATER_N_PER_M3,
-                    speed_m_per_s: float = SPEED_M_PER_S, dt_s: float = DT_S) -> dict:
-    """Sand/water force ratio at ``depth_m`` (and over the whole penetration)."""
+                    speed_m_per_s: float = SPEED_M_PER_S, dt_s: float = DT_S,
+                    granular_model: str = "paper") -> dict:
+    """Sand/water force ratio at ``depth_m`` (and over the whole penetration); ``granular_model``
+    "paper" (Eqn 1) or "rft"."""
     for name, v, unit in (("length_m", length_m, "m"), ("width_m", width_m, "m"),
                           ("thickness_m", thickness_m, "m"), ("depth_m", depth_m, "m"),
                           ("alpha_N_per_m3", alpha_N_per_m3, "N/m^3"),
@@ -32,14 +34,16 @@ def run_hydrostatic(length_m: float = PAPER_PLATES_M[0][0], width_m: float = PAP
     if speed_m_per_s * dt_s > depth_m / 20:
         raise ValueError(f"dt_s has value {dt_s!r}; allowed: dt <= {depth_m / 20 / speed_m_per_s:g} s"
                          " (speed*dt <= depth/20)")
+    if granular_model not in G.GRANULAR_MODELS:
+        raise ValueError(f"granular_model has value {granular_model!r}; allowed: {G.GRANULAR_MODELS}")
     s = push_pull(length_m, width_m, thickness_m, speed_m_per_s, depth_m, alpha_N_per_m3, dt_s,
-                  extract=False)
+                  extract=False, granular_model=granular_model)
     area = length_m * width_m
     f_sand = s["F_z_N"]
     f_water = rho_g_N_per_m3 * s["depth_m"] * area
     sub = s["depth_m"] > 0
     ratio = f_sand[sub] / f_water[sub]
-    return {"experiment": "hydrostatic", "area_m2": area, "depth_m": float(s["depth_m"][-1]),
+    return {"experiment": "hydrostatic", "granular_model": granular_model, "area_m2": area, "depth_m": float(s["depth_m"][-1]),
             "sand_force_N": float(f_sand[-1]), "water_force_N": float(f_water[-1]),
             "sand_to_water_force_ratio": float(f_sand[-1] / f_water[-1]),
             "ratio_min_over_depth": float(ratio.min()), "ratio_max_over_depth": float(ratio.max()),
