@@ -26,6 +26,7 @@ terrainrun/LizardSolid-v0:
     fall_penalty: 10.0
     upright_cost_weight: 1.0
     work_baseline_cot: 2.0
+    cpg_frequency_range: 0.6
   eval_freq: 25000
   n_eval_episodes: 3
   eval_episode_steps: 400

@@ -3,8 +3,9 @@
 # 30-50 steps of running reward) is added because flipping over is the main failure early in training.
 # Solid: tuned oscillator prior (cpg_gait: solid), upright cost 1 * (1 - cos tilt) per step, work
 # baseline c0 = 2.0 (the efficiency reward's work term weighs half as much as with 1.0) and a smaller
-# initial action noise (log_std -2.0): 0.76 m/s, no falls after 1M steps; c0 = 1.0 with log_std -1.5
-# gave 0.68 m/s (docs/training.md).
+# initial action noise (log_std -2.0), and a +-60% stride-frequency action (with +-30% the policy held it
+# at the lower limit): 0.83 m/s, no falls after 1M steps; +-30% gave 0.76 m/s, and c0 = 1.0 with
+# log_std -1.5 gave 0.68 m/s (docs/training.md).
 # n_envs 1 per run: on the 2-core machine two runs (one per terrain) train side by side, one core
 # each, which gives the same total throughput as one run with 2 subprocess envs.
 terrainrun/LizardSolid-v0:
@@ -16,7 +17,7 @@ terrainrun/LizardSolid-v0:
   ppo: {n_steps: 2048, batch_size: 256, gamma: 0.995, gae_lambda: 0.95, learning_rate: 3.0e-4,
         n_epochs: 10, clip_range: 0.2}
   env_kwargs: {randomize_morphology: true, cpg_gait: solid, fall_penalty: 10.0, upright_cost_weight: 1.0,
-               work_baseline_cot: 2.0}
+               work_baseline_cot: 2.0, cpg_frequency_range: 0.6}
   eval_freq: 25000
   n_eval_episodes: 3
   eval_episode_steps: 400
