@@ -7,11 +7,9 @@ import pandas as pd
 
 
 def plot_learning_curves(runs: dict[str, Path], out_png: Path, title: str = "") -> Path:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from terrainrun.validation.output import new_figure, save_figure
 
-    fig, axes = plt.subplots(1, 4, figsize=(16, 3.4))
+    fig, axes = new_figure(4, width_in=4.0, height_in=3.4)
     for label, run in runs.items():
         df = pd.read_csv(Path(run) / "evaluations.csv")
         x = df["timesteps"] / 1e6
@@ -28,9 +26,4 @@ def plot_learning_curves(runs: dict[str, Path], out_png: Path, title: str = "") 
     axes[0].legend(fontsize=8)
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
-    out_png = Path(out_png)
-    out_png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out_png, dpi=110)
-    plt.close(fig)
-    return out_png
+    return save_figure(fig, Path(out_png))

@@ -219,11 +219,9 @@ def save_gait(result: dict, path: str | Path) -> Path:
 
 def plot_history(histories: dict[str, list], out_png: str | Path) -> Path:
     """Generation-best and held-out (CMA mean) fitness and speeds of one or more searches."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from terrainrun.validation.output import new_figure, save_figure
 
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 3.6))
+    fig, (ax, ax2) = new_figure(2, height_in=3.6)
     for label, hist in histories.items():
         g = [r["generation"] for r in hist]
         ax.plot(g, [r["gen_best_fitness"] for r in hist], alpha=0.5, label=f"{label}: generation best")
@@ -240,9 +238,4 @@ def plot_history(histories: dict[str, list], out_png: str | Path) -> Path:
     for a in (ax, ax2):
         a.grid(alpha=0.3)
         a.legend(fontsize=7)
-    fig.tight_layout()
-    out_png = Path(out_png)
-    out_png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out_png, dpi=110)
-    plt.close(fig)
-    return out_png
+    return save_figure(fig, Path(out_png))
