@@ -91,6 +91,7 @@ def run_transition(agent, individuals, seconds: float, seed: int = 0, steady_sec
     import gymnasium as gym
 
     from terrainrun.analysis.recording import record_policy
+    from terrainrun.envs.registration import TERRAIN_ENV_ID
     from terrainrun.analysis.report import analyse_individual
 
     kw = dict(agent.env_kwargs)
@@ -98,7 +99,7 @@ def run_transition(agent, individuals, seconds: float, seed: int = 0, steady_sec
     new_terrain = order.split("_to_")[1]
     per_ind = []
     for k, ind in enumerate(individuals):
-        env = gym.make("terrainrun/LizardTransition-v0", max_episode_steps=None,
+        env = gym.make(TERRAIN_ENV_ID["transition"], max_episode_steps=None,
                        **dict(kw, morphology=ind, randomize_morphology=False))
         try:
             arrays, meta = record_policy(env.unwrapped, agent.act, seconds, seed=seed + k)
@@ -109,8 +110,7 @@ def run_transition(agent, individuals, seconds: float, seed: int = 0, steady_sec
             env.close()
         steps = transition_steps(arrays, meta, bed_range, new_terrain)
         pure_kw = {k2: v for k2, v in kw.items() if k2 not in ("transition_order", "transition_distance_m")}
-        pure_id = {"solid": "terrainrun/LizardSolid-v0", "granular": "terrainrun/LizardGranular-v0"}[new_terrain]
-        env = gym.make(pure_id, max_episode_steps=None,
+        env = gym.make(TERRAIN_ENV_ID[new_terrain], max_episode_steps=None,
                        **dict(pure_kw, terrain=new_terrain, morphology=ind, randomize_morphology=False))
         try:
             s_arrays, s_meta = record_policy(env.unwrapped, agent.act, steady_seconds, seed=seed + k)

@@ -16,7 +16,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-TERRAIN_ENV = {"solid": "terrainrun/LizardSolid-v0", "granular": "terrainrun/LizardGranular-v0"}
+from terrainrun.envs.registration import PURE_TERRAINS, TERRAIN_ENV_ID
+
+TERRAIN_ENV = {t: TERRAIN_ENV_ID[t] for t in PURE_TERRAINS}
 
 
 def add_parser(sub) -> None:

@@ -18,6 +18,7 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     os.environ.setdefault("MUJOCO_GL", "egl")
+    from terrainrun.envs.registration import TERRAIN_ENV_ID
     from terrainrun.training.agents import load_agent, run_episode
 
     if not args.seconds > 0:
@@ -26,8 +27,8 @@ def run(args) -> int:
     overrides = {"terrain": args.terrain} if args.terrain else {}
     env_id = None
     if args.terrain:
-        env_id = f"terrainrun/Lizard{args.terrain.capitalize()}-v0"
-    own = next(t for t in ("granular", "transition", "solid") if t.capitalize() in agent.env_id + "Solid")
+        env_id = TERRAIN_ENV_ID[args.terrain]
+    own = next(t for t, e in TERRAIN_ENV_ID.items() if e == agent.env_id)
     terrain = args.terrain or agent.env_kwargs.get("terrain") or own
     res = run_episode(agent, args.seconds, args.seed, env_id, overrides, render=not args.no_video)
     print(f"agent {agent.path} on {terrain}: {res['seconds']:.2f} s simulated, "

@@ -9,6 +9,8 @@ ENV_IDS = {
     "terrainrun/LizardGranular-v0": {"terrain": "granular"},
     "terrainrun/LizardTransition-v0": {"terrain": "transition"},
 }
+TERRAIN_ENV_ID = {kw["terrain"]: env_id for env_id, kw in ENV_IDS.items()}   # "solid" -> its env id
+PURE_TERRAINS = ("solid", "granular")
 MAX_EPISODE_STEPS = 1000   # 5 s at the 200 Hz control rate
 
 

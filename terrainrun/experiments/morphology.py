@@ -114,7 +114,8 @@ def agent_sweep(experiment: str, agent, factors, terrain: str, individuals: int 
     from terrainrun.model.morphology import sample_individuals
 
     factors = _check_factors("factors", factors)
-    env_id = {"solid": "terrainrun/LizardSolid-v0", "granular": "terrainrun/LizardGranular-v0"}[terrain]
+    from terrainrun.envs.registration import TERRAIN_ENV_ID
+    env_id = TERRAIN_ENV_ID[terrain]
     inds = sample_individuals(individuals, seed=seed)
     rows = []
     for f in factors:

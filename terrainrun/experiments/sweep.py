@@ -29,9 +29,11 @@ from pathlib import Path
 
 import yaml
 
+from terrainrun.envs.registration import PURE_TERRAINS, TERRAIN_ENV_ID
+
 SWEEP_KEYS = {"kind", "agent", "terrains", "individuals", "individual_seed", "seeds", "morphology",
               "seconds", "n_timesteps", "config", "num_cpus_per_job"}
-ENV_BY_TERRAIN = {"solid": "terrainrun/LizardSolid-v0", "granular": "terrainrun/LizardGranular-v0"}
+ENV_BY_TERRAIN = {t: TERRAIN_ENV_ID[t] for t in PURE_TERRAINS}
 
 
 def load_sweep(path: str | Path) -> dict:
@@ -99,7 +101,6 @@ def _morphology(job: dict):
 def run_job(job: dict) -> dict:
     """Run one grid point in this process (what each Ray task calls)."""
     import gymnasium as gym
-    import numpy as np
 
     t0 = time.time()
     row = {k: job[k] for k in ("kind", "terrain", "individual", "seed")}
@@ -141,7 +142,6 @@ def run_job(job: dict) -> dict:
         row.update(forward_speed_m_per_s=float((env.sim.com()[0] - x0) / t), simulated_s=t, fell=fell,
                    muscle_positive_power_W=float((env.sim.ledger.actuator_positive_J.sum() - work0) / t))
         env.close()
-        del np
     row["wall_s"] = time.time() - t0
     return row
 

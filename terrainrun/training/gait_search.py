@@ -72,14 +72,13 @@ def handset_as_fourier(duty_factor: float = 0.45, frequency_Hz: float = 7.5) -> 
     basis = np.stack([np.ones_like(psi), np.cos(psi), np.sin(psi)], axis=1)
     joints = {}
     for j in cpg.GAIT_JOINTS:
-        limb_side = ("R",)
         # sample the hand-set target of the right-side joint over its own limb's psi
+        offset = cpg.LIMB_PHASE_OFFSET_RAD[("hind" if j in C.HIND_ACTUATED else "fore", "R")]
         vals = []
         for p in psi:
             # invert stance_phase: phase fraction giving psi for the right limb of this pair
             frac = (p / math.pi * duty_factor if p < math.pi
                     else duty_factor + (p - math.pi) / math.pi * (1 - duty_factor))
-            offset = cpg.LIMB_PHASE_OFFSET_RAD[("hind" if j in C.HIND_ACTUATED else "fore", limb_side[0])]
             vals.append(cpg.reference_targets(2 * math.pi * frac - offset, duty_factor)[C.joint(j, "R")])
         joints[j] = np.linalg.lstsq(basis, np.array(vals), rcond=None)[0].tolist()
     return {"frequency_Hz": frequency_Hz, "duty_factor": duty_factor, "joints": joints}
