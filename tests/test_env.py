@@ -1,4 +1,5 @@
 """Gymnasium / SB3 conformance, determinism, pickling, reward terms and info consistency."""
+import math
 import pickle
 import subprocess
 import sys
@@ -89,14 +90,15 @@ def test_pickle_round_trip(env_id):
 @pytest.mark.parametrize("env_id", IDS)
 @pytest.mark.parametrize("mode", ["efficiency", "additive", "forward", "target_speed"])
 def test_reward_equals_sum_of_terms_and_info_speed_matches_com(env_id, mode):
-    env = gym.make(env_id, reward_mode=mode, action_cost_weight=0.01, alive_reward=0.1)
+    env = gym.make(env_id, reward_mode=mode, action_cost_weight=0.01, alive_reward=0.1,
+                   upright_cost_weight=0.5, heading_cost_weight=0.5)
     _, info = env.reset(seed=0)
     x_prev = info["com_position_m"]
     rng = np.random.default_rng(0)
     for _ in range(40):
         _, r, term, trunc, info = env.step(rng.uniform(-1, 1, env.action_space.shape))
         terms = [v for k, v in info.items() if k.startswith("reward_")]
-        assert len(terms) == 7
+        assert len(terms) == 8
         assert r == sum(terms)
         fd = (info["com_position_m"] - x_prev) / env.unwrapped.dt
         assert info["x_velocity"] == pytest.approx(fd[0], abs=1e-12)
@@ -104,6 +106,28 @@ def test_reward_equals_sum_of_terms_and_info_speed_matches_com(env_id, mode):
         x_prev = info["com_position_m"]
         if term or trunc:
             break
+
+
+def test_heading_cost_is_one_minus_cos_yaw():
+    from terrainrun.envs import rewards as R
+    for yaw in (0.0, 0.3, -0.3, 1.5, math.pi):
+        for scale in (1.0, 0.2):     # only the direction of the projected axis matters
+            c = R.cost_heading(scale * math.cos(yaw), scale * math.sin(yaw), 2.0)
+            assert c == pytest.approx(-2.0 * (1.0 - math.cos(yaw)), abs=1e-12)
+    assert R.cost_heading(0.0, 0.0, 1.0) == 0.0
+
+
+def test_heading_cost_in_env_follows_trunk_yaw():
+    """A trunk turned by yaw at reset pays -w (1 - cos yaw) on its first step (it cannot turn back
+    in 50 ms); at yaw 0 the term is ~0."""
+    for yaw in (0.0, 0.6):
+        env = gym.make("terrainrun/LizardSolid-v0", heading_cost_weight=1.0, reset_noise_scale=0.0).unwrapped
+        env.reset(seed=0)
+        q, v = env.sim.data.qpos.copy(), env.sim.data.qvel.copy()
+        q[3:7] = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+        env.sim.reset_state(q, v)
+        _, _, _, _, info = env.step(np.zeros(env.action_space.shape))
+        assert info["reward_heading"] == pytest.approx(-(1.0 - math.cos(yaw)), abs=0.02)
 
 
 def test_standing_still_is_not_rewarded():

@@ -47,6 +47,7 @@ ENV_SCHEMA: dict[str, Setting] = {
     "alive_reward": non_negative(),
     "fall_penalty": non_negative(),
     "upright_cost_weight": non_negative(),
+    "heading_cost_weight": non_negative(),
     "target_speed_m_per_s": positive(),
     "init_forward_speed_m_per_s": non_negative(),
     "reset_noise_scale": non_negative(),
@@ -116,7 +117,7 @@ class LizardEnv(gym.Env, EzPickle):
 
     ## Rewards
     ``reward = reward_forward + reward_work + reward_lateral + reward_action + reward_alive + reward_fall
-    + reward_upright``
+    + reward_upright + reward_heading``
     (each term is in ``info``; their sum equals the reward exactly):
     * ``reward_forward``: ``f = forward_reward_weight * v_x / 1.1 m/s`` (modes ``"efficiency"``,
       ``"additive"``, ``"forward"``) or ``forward_reward_weight * (1 - |v_x - v_t| / v_t)``
@@ -130,7 +131,10 @@ class LizardEnv(gym.Env, EzPickle):
     * ``reward_lateral``: ``-lateral_cost_weight * (v_y / 1.1 m/s)^2`` (run straight).
     * ``reward_action``: ``-action_cost_weight * |a|^2``; ``reward_alive``: ``alive_reward`` (default 0);
       ``reward_fall``: ``-fall_penalty`` on the step the lizard flips (default 0);
-      ``reward_upright``: ``-upright_cost_weight * (1 - cos(trunk tilt))`` (default 0).
+      ``reward_upright``: ``-upright_cost_weight * (1 - cos(trunk tilt))`` (default 0);
+      ``reward_heading``: ``-heading_cost_weight * (1 - cos(yaw))``, yaw the angle between the
+      trunk's forward axis, projected on the ground, and +x (default 0; keeps the path straight,
+      which the v_y cost alone does not: a turned lizard runs straight along its new heading).
 
     ## Episode end
     Terminates when the trunk flips (trunk z-axis' vertical component < ``flip_cos_threshold``,
@@ -157,7 +161,9 @@ class LizardEnv(gym.Env, EzPickle):
 
     ## Version history
     * v0: first release. Later in v0 (pre-1.0, no agents outside this repository): foot-joint
-      damping set to 0 (work-loop validation); ``cpg_gait`` added.
+      damping set to 0 (work-loop validation); ``cpg_gait`` added. Passive flexion springs per
+      foot joint (ankle, MP, PP) instead of one on MP + PP together, which let the foot fold in a
+      zig-zag with the tendon unstretched; ``heading_cost_weight`` added.
     """
 
     metadata = {"render_modes": ["rgb_array", "depth_array"], "render_fps": 50}
@@ -175,6 +181,7 @@ class LizardEnv(gym.Env, EzPickle):
                  work_baseline_cot: float = 0.5,
                  lateral_cost_weight: float = 0.5, action_cost_weight: float = 0.0,
                  alive_reward: float = 0.0, fall_penalty: float = 0.0, upright_cost_weight: float = 0.0,
+                 heading_cost_weight: float = 0.0,
                  target_speed_m_per_s: float = 1.1,
                  init_forward_speed_m_per_s: float = 0.3, reset_noise_scale: float = 0.02,
                  flip_cos_threshold: float = 0.3, max_joint_speed_rad_per_s: float = 5000.0,
@@ -215,7 +222,7 @@ class LizardEnv(gym.Env, EzPickle):
         self.reward_mode = reward_mode
         self.w = dict(forward=forward_reward_weight, work=work_cost_weight, lateral=lateral_cost_weight,
                       action=action_cost_weight, alive=alive_reward, fall=fall_penalty,
-                      upright=upright_cost_weight)
+                      upright=upright_cost_weight, heading=heading_cost_weight)
         if reward_mode in ("forward", "target_speed"):
             self.w["work"] = 0.0
         self.work_baseline_cot = float(work_baseline_cot)
@@ -330,7 +337,8 @@ class LizardEnv(gym.Env, EzPickle):
         if unstable:
             info = self._info_base()
             terms = {k: 0.0 for k in ("reward_forward", "reward_work", "reward_lateral",
-                                      "reward_action", "reward_alive", "reward_fall", "reward_upright")}
+                                      "reward_action", "reward_alive", "reward_fall", "reward_upright",
+                                      "reward_heading")}
             info.update(terms, sim_unstable=True, flipped=False)
             return self._last_obs.copy(), 0.0, True, False, info
         if not settled:
@@ -356,6 +364,8 @@ class LizardEnv(gym.Env, EzPickle):
         flipped = bool(up_z < self.flip_cos_threshold)
         terms["reward_fall"] = -float(self.w["fall"]) if flipped else 0.0
         terms["reward_upright"] = -float(self.w["upright"]) * (1.0 - float(up_z))
+        fwd = d.xmat[sim.trunk_id]          # trunk x-axis in world: (xmat[0], xmat[3], xmat[6])
+        terms["reward_heading"] = float(R.cost_heading(float(fwd[0]), float(fwd[3]), self.w["heading"]))
         reward = sum(terms.values())
         obs = self._get_obs()
         self._last_obs = obs

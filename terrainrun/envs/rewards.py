@@ -19,6 +19,8 @@ r = 1 - |v - v_t| / v_t.
 """
 from __future__ import annotations
 
+import math
+
 REWARD_MODES = ("efficiency", "additive", "forward", "target_speed")
 V_REF_M_PER_S = 1.1          # paper's mean running speed (Table 2), m/s
 G_M_PER_S2 = 9.81
@@ -57,6 +59,14 @@ def cost_muscle_work_efficiency(forward_term: float, power_ratio: float, baselin
 def cost_lateral(v_y_m_per_s: float, weight: float, v_ref: float = V_REF_M_PER_S) -> float:
     """Penalizes sideways CoM speed (running straight)."""
     return -weight * (v_y_m_per_s / v_ref) ** 2
+
+
+def cost_heading(forward_axis_x: float, forward_axis_y: float, weight: float) -> float:
+    """-w (1 - cos yaw), yaw the heading of the trunk's forward axis (world x, y components) on the
+    ground relative to +x: 0 when running along +x, -2w when running backwards. An axis pointing
+    straight up or down (no heading) costs nothing; the upright cost and the flip end handle that."""
+    norm = math.hypot(forward_axis_x, forward_axis_y)
+    return 0.0 if norm < 1e-9 else -weight * (1.0 - forward_axis_x / norm)
 
 
 def cost_action(action_sq_sum: float, weight: float) -> float:

@@ -273,7 +273,12 @@ def build_lizard(morph: Morphology, terrain: str = "solid", timestep_s: float = 
     # ---- tendons: the strut-spring foot tendon (stretch only) and the weaker flexion spring
     r = m.joint_radii_m
     k_ext = m.tendon_stiffness_N_per_m
-    k_flex = 700.0  # N/m, foot stiffness in flexion (paper: 0.7e3 N/m), acts on MP and PP
+    # Foot stiffness in flexion (paper: 0.7e3 N/m), one spring per joint (ankle, MP, PP), each
+    # k_flex r_j^2 in torsion. One spring on r_MP th_MP + r_PP th_PP left zero-stiffness modes:
+    # under load the foot folded in a zig-zag (MP +0.6 rad, PP -0.7 rad; ankle flexed, MP extended)
+    # with the tendon barely stretched. The ankle's spring is ~10% of its servo gain when running
+    # and is the relaxed ankle's only resistance to flexion in the work-loop rig.
+    k_flex = 700.0  # N/m
     tendons = []
     for side in C.SIDES:
         tendons.append(f"""
@@ -283,8 +288,13 @@ def build_lizard(morph: Morphology, terrain: str = "solid", timestep_s: float = 
       <joint joint="mp_{side}" coef="{r['mp']:.7g}"/>
       <joint joint="pp_{side}" coef="{r['pp']:.7g}"/>
     </fixed>
-    <fixed name="foot_flexion_{side}" stiffness="{k_flex:.7g}" springlength="0 1">
+    <fixed name="foot_flexion_ankle_{side}" stiffness="{k_flex:.7g}" springlength="0 1">
+      <joint joint="ankle_{side}" coef="{r['ankle']:.7g}"/>
+    </fixed>
+    <fixed name="foot_flexion_mp_{side}" stiffness="{k_flex:.7g}" springlength="0 1">
       <joint joint="mp_{side}" coef="{r['mp']:.7g}"/>
+    </fixed>
+    <fixed name="foot_flexion_pp_{side}" stiffness="{k_flex:.7g}" springlength="0 1">
       <joint joint="pp_{side}" coef="{r['pp']:.7g}"/>
     </fixed>""")
 

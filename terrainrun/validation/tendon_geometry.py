@@ -54,8 +54,9 @@ class _TendonProbe:
         return float(self.data.ten_length[self.tendon_id])
 
     def tension_N(self) -> float:
-        """Spring tension from the ankle's passive generalized force (only this tendon spans it)."""
-        return float(-self.data.qfrc_spring[self.dof[1]] / self.morph.ankle_radius_m)
+        """Spring tension from the knee's passive generalized force (only this tendon spans the
+        knee; the ankle also carries its flexion spring)."""
+        return float(-self.data.qfrc_spring[self.dof[0]] / self.morph.knee_radius_m)
 
     def tension_at_stretch(self, dl_m: float) -> float:
         """Stretch by rotating knee and ankle equally (dl = (r_K + r_A) theta)."""
