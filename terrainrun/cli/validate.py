@@ -60,7 +60,7 @@ OPTIONS: dict[str, tuple[str, list[Opt]]] = {
     "workloop": ("workloop", [
         Opt("--press-depth-mm", [1.5, 3.0, 4.5], "press_depths_m", 1e-3, many=True,
             help="how far the clamped limb moves below first contact, mm (one trial per depth x speed)"),
-        Opt("--press-speed", [0.005, 0.02, 0.08], "press_speeds_m_per_s", many=True,
+        Opt("--press-speed", [0.005, 0.01, 0.02, 0.04, 0.08], "press_speeds_m_per_s", many=True,
             help="limb speed down and up, m/s (sets the loading rate)"),
         Opt("--friction", GROUND_FRICTION[0], "friction", help="plate-foot friction coefficient (sandpaper)"),
         Opt("--clearance-mm", 0.2, "clearance_m", 1e-3, "nonnegative", help="initial toe clearance, mm"),

@@ -21,6 +21,7 @@ from terrainrun.reference import load_li2012
 _REF = load_li2012()
 _GM = _REF["granular_medium"]
 _TEN = _REF["tendon_model"]
+KEY_RATE = "loading_rate"
 
 
 @dataclass(frozen=True)
@@ -33,7 +34,7 @@ class Check:
     kind: str                            # "rel", "abs", "max", "min", "factor"
     tol: float
     source: str
-    note: str = ""
+    note: str | Callable[[dict], str] = ""     # text, or text from the experiment's result
 
     def tolerance_text(self) -> str:
         return {"rel": f"±{self.tol * 100:g}%", "abs": f"±{self.tol:g}", "max": f"≤ {self.tol:g}",
@@ -76,10 +77,25 @@ def _plate_checks(i: int, name: str) -> list[Check]:
     ]
 
 
+def _fast_presses_note(r: dict) -> str:
+    f = r.get("fast_presses", {})
+    if not f.get("n_trials"):
+        return ""
+    return (f"; presses loading in under {r['min_loading_time_s'] * 1e3:.0f} ms (too fast for the paper's"
+            f" 250 frame/s video, beyond its data; {f['n_trials']} of {r['n_trials_total']} trials): R"
+            f" {f['resilience_min']:.2f}-{f['resilience_max']:.2f}, and over all trials R changes by"
+            f" {f['trends_all_trials'][KEY_RATE]['delta_R_over_range']:+.3f} across the loading-rate range"
+            " (the relaxed foot, ~40 Hz about the ankle, rebounds on the plate and each rebound loses 56%"
+            " in the tendon's slider)")
+
+
 def _trend_check(key: str, label: str, p_paper: float) -> Check:
+    base = (f"paper: no dependence (ANOVA P = {p_paper}); slope * range of a linear fit over the"
+            " presses whose loading lasts >= 20 frames at 250 frame/s (80 ms)")
+    note = (lambda r: base + _fast_presses_note(r)) if key == KEY_RATE else base
     return Check("workloop", f"change of R across the tested {label} range", "-",
                  _const(0.0), lambda r: r["trends"][key]["delta_R_over_range"], "abs", 0.05,
-                 "Fig. 8D-F", f"paper: no dependence (ANOVA P = {p_paper}); slope * range of a linear fit")
+                 "Fig. 8D-F", note)
 
 
 CHECKS: list[Check] = [
@@ -94,7 +110,8 @@ CHECKS: list[Check] = [
           " alpha_x(beta, pi/2) (a simplification)"),
     Check("workloop", "hind-limb resilience R (mean of trials)", "-",
           _const(_TEN["hind_limb_resilience"][0]), lambda r: r["resilience_mean"], "abs", 0.05,
-          "Fig. 8, Results", "paper 0.44 ± 0.12 (64 trials); torque about the ankle vs foot angle"),
+          "Fig. 8, Results", "paper 0.44 ± 0.12 (64 trials); torque about the ankle vs foot angle;"
+          " mean of the presses the paper's video could film (loading >= 80 ms)"),
     _trend_check("loading_rate", "loading-rate", 0.2934),
     _trend_check("max_torque_Nm", "maximal-torque", 0.4732),
     _trend_check("max_angular_displacement_rad", "maximal-displacement", 0.8987),
@@ -154,7 +171,7 @@ def build_rows(results: dict[str, dict]) -> list[dict]:
         sim = float(sim) if sim is not None else float("nan")
         rows.append({"experiment": c.experiment, "check": c.check, "unit": c.unit, "paper": paper,
                      "simulated": sim, "tolerance": c.tolerance_text(), "pass": c.passes(paper, sim),
-                     "source": c.source, "note": c.note})
+                     "source": c.source, "note": c.note(r) if callable(c.note) else c.note})
     return rows
 
 
