@@ -52,7 +52,8 @@ def write_agent_readme(agent_dir: Path, res: dict) -> Path:
              f"* command: `{' '.join(meta.get('command', ['terrainrun', 'train', '--env', env_id]))}`",
              f"* git commit of the code that trained it: `{meta.get('git_commit')}`; seed {meta.get('seed')}",
              f"* timesteps: {status.get('num_timesteps')} of {status.get('total_timesteps')} configured",
-             f"* wall clock: {status.get('wall_clock_s')} s on the 2-core CPU machine (two trainings side by side)",
+             f"* wall clock: {status.get('wall_clock_s')} s on the 2-core CPU machine (one env; the other core"
+             " was running another training, tests or evaluations)",
              f"* files: `model.zip` ({model_text}), `vecnormalize.pkl` (its observation statistics),"
              " `config.yaml` (the resolved training block; env kwargs used for evaluation), `training_*.{json,csv}`", "",
              f"## Evaluation (`terrainrun evaluate {agent_dir}`: {res['episodes']} deterministic episodes of "
