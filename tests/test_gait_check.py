@@ -2,9 +2,9 @@
 import numpy as np
 from types import SimpleNamespace
 
-from terrainrun.cli.evaluate import _gait_check
+from terrainrun.analysis.gait_check import gait_check
 
-ENV = SimpleNamespace(dt=0.005)
+ENV = SimpleNamespace(dt=0.005)    # control step, s
 W = 0.108
 
 
@@ -18,7 +18,7 @@ def _log(phase_offsets, n=400, period=26, duty=0.4, bounce=False):
 
 
 def test_trot_is_periodic_and_diagonal():
-    res = _gait_check(ENV, _log([0.0, 0.5, 0.5, 0.0]))     # RH+LF together, LH+RF half a cycle later
+    res = gait_check(ENV.dt, _log([0.0, 0.5, 0.5, 0.0]))     # RH+LF together, LH+RF half a cycle later
     assert res["periodic"] and res["stride_regularity"] == 1.0
     assert res["diagonal_overlap"] == 1.0 and res["lateral_overlap"] == 0.0
     assert abs(res["hind_phase_lag_stride_fraction"] - 0.5) < 0.05
@@ -27,12 +27,12 @@ def test_trot_is_periodic_and_diagonal():
 
 
 def test_pace_is_lateral_not_diagonal():
-    res = _gait_check(ENV, _log([0.0, 0.5, 0.0, 0.5]))     # RH with RF
+    res = gait_check(ENV.dt, _log([0.0, 0.5, 0.0, 0.5]))     # RH with RF
     assert res["lateral_overlap"] > res["diagonal_overlap"]
 
 
 def test_touchdown_bounces_are_not_extra_strides():
-    res = _gait_check(ENV, _log([0.0, 0.5, 0.5, 0.0], bounce=True))
+    res = gait_check(ENV.dt, _log([0.0, 0.5, 0.5, 0.0], bounce=True))
     assert res["periodic"] and abs(res["stride_period_s"] - 0.13) < 1e-9
 
 
@@ -43,4 +43,4 @@ def test_irregular_contacts_are_not_periodic():
     for start in np.cumsum(gaps)[:-1]:
         rh[start:start + 5] = 2 * W
     log = [{"foot_forces_N": np.array([f, f, 0.0, f]), "weight_N": W} for f in rh]
-    assert not _gait_check(ENV, log)["periodic"]
+    assert not gait_check(ENV.dt, log)["periodic"]

@@ -54,11 +54,11 @@ def test_gait_with_a_missing_joint_names_it():
         LizardEnv(cpg_gait=gait)
 
 
-@pytest.mark.parametrize("preset", ["solid", "granular"])
+@pytest.mark.parametrize("preset", ["solid", "granular", "granular_diagonal"])
 def test_presets_load_and_record_their_search(preset):
     gait = cpg.load_gait(preset)
     assert set(gait["joints"]) == set(cpg.GAIT_JOINTS)
-    assert gait["search"]["terrain"] == preset
+    assert gait["search"]["terrain"] == preset.split("_")[0]
 
 
 def test_tiny_search_is_never_worse_than_its_start(tmp_path):
@@ -74,3 +74,23 @@ def test_tiny_search_is_never_worse_than_its_start(tmp_path):
     assert len(res["history"]) == 2 and "holdout_fitness" in res["history"][-1]
     path = gs.save_gait(res, tmp_path / "g.json")
     assert cpg.load_gait(json.loads(path.read_text()))["frequency_Hz"] > 0
+
+
+def test_diagonal_penalty_subtracts_the_measured_deficit():
+    """The granular preset's fore feet are not diagonal (deficit > 0), the solid preset's are; the
+    penalty lowers the fitness by exactly penalty * mean deficit on the same episodes."""
+    from terrainrun.envs import cpg
+    from terrainrun.training import gait_search as gs
+
+    kw = dict(seeds=(0,), duration_s=0.6, action_noise_std=0.0)
+    for preset in ("granular", "solid"):
+        g = cpg.load_gait(preset)
+        plain = gs.evaluate_gait(g, preset, **kw)
+        pen = gs.evaluate_gait(g, preset, diagonal_penalty_m_per_s=2.0, **kw)
+        assert plain.diagonal_deficit == 0.0          # not measured when the penalty is off
+        assert 0.0 <= pen.diagonal_deficit <= gs.DIAGONAL_MARGIN + 1.0
+        assert pen.fitness == pytest.approx(plain.fitness - 2.0 * pen.diagonal_deficit, abs=1e-12)
+        if preset == "granular":
+            granular_deficit = pen.diagonal_deficit
+        else:
+            assert pen.diagonal_deficit < granular_deficit

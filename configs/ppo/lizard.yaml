@@ -6,6 +6,9 @@
 # initial action noise (log_std -2.0), and a +-60% stride-frequency action (with +-30% the policy held it
 # at the lower limit): 0.83 m/s, no falls after 1M steps; +-30% gave 0.76 m/s, and c0 = 1.0 with
 # log_std -1.5 gave 0.68 m/s (docs/training.md).
+# Granular (session 3): the diagonal prior (cpg_gait: granular_diagonal, gait search with a diagonal-gait
+# term) and residual_scale 0.25 (residuals +-0.25 of each joint's half range, so the policy keeps the
+# prior's coordination; the speed-only prior's agent was not diagonal).
 # heading_cost_weight 1 on granular (session 3) gave 0.90 m/s but a lateral, not diagonal, gait with up
 # to 53 cm drift, worse than without it, so it is not used (docs/training.md).
 # n_envs 1 per run: on the 2-core machine two runs (one per terrain) train side by side, one core
@@ -33,7 +36,7 @@ terrainrun/LizardGranular-v0:
   policy_kwargs: {log_std_init: -1.5, net_arch: {pi: [256, 256], vf: [256, 256]}}
   ppo: {n_steps: 2048, batch_size: 256, gamma: 0.995, gae_lambda: 0.95, learning_rate: 3.0e-4,
         n_epochs: 10, clip_range: 0.2}
-  env_kwargs: {randomize_morphology: true, cpg_gait: granular, fall_penalty: 10.0}
+  env_kwargs: {randomize_morphology: true, cpg_gait: granular_diagonal, residual_scale: 0.25, fall_penalty: 10.0}
   eval_freq: 25000
   n_eval_episodes: 3
   eval_episode_steps: 400

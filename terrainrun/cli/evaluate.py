@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from terrainrun.analysis.gait_check import gait_check, step_log
 from terrainrun.envs.registration import PURE_TERRAINS, TERRAIN_ENV_ID
 
 TERRAIN_ENV = {t: TERRAIN_ENV_ID[t] for t in PURE_TERRAINS}
@@ -77,7 +78,7 @@ def write_agent_readme(agent_dir: Path, res: dict) -> Path:
                      f" {e['periodic']} ({f2('stride_regularity')}) | {f2('duty_factor_RH')} |"
                      f" {f2('diagonal_overlap')} / {f2('lateral_overlap')} | {f2('hind_phase_lag_stride_fraction')} |"
                      f" {f2('stride_period_s', '.3f')} |")
-    lines += ["", "Gait check (`terrainrun.cli.evaluate._gait_check`, debounced foot contacts > 5% body weight):"
+    lines += ["", "Gait check (`terrainrun.analysis.gait_check.gait_check`, debounced foot contacts > 5% body weight):"
               " periodic = at least 70% of right-hind touchdown intervals within 30% of their median (regularity ="
               " that fraction); a diagonal gait has the left fore foot in stance with the right hind more often than"
               " the right fore (LF / RF columns); LH lag 0.5 = hind feet alternate. Env kwargs: "
@@ -111,51 +112,6 @@ def ship(run_dir: Path, out: Path, which: str) -> Path:
     return dest
 
 
-PERIOD_TOLERANCE = 0.3    # an RH touchdown interval within 30% of the median is a regular stride
-PERIODIC_FRACTION = 0.7   # periodic: at least 70% of the intervals are regular
-
-
-def _touchdowns(stance: np.ndarray) -> np.ndarray:
-    return np.flatnonzero(np.diff(stance.astype(int)) > 0) + 1
-
-
-def _gait_check(env, info_log: list) -> dict:
-    """Periodic diagonal gait from the foot forces logged each control step (stance: > 5% of
-    body weight, debounced). Periodic: >= 3 right-hind touchdowns, and at least
-    ``PERIODIC_FRACTION`` of their intervals within ``PERIOD_TOLERANCE`` of the median
-    (``stride_regularity``; an extra tap of the foot inside a stride splits one interval). Diagonal: while the right hind foot is in stance, the left fore foot is in
-    stance more often than the right fore (``diagonal_overlap`` vs ``lateral_overlap``, both
-    conditional on RH stance, so brief contacts do not inflate them). ``hind_phase_lag``: mean
-    stride fraction from a RH touchdown to the next LH touchdown (0.5 = hind feet alternate)."""
-    from terrainrun.analysis.gait import FORCE_THRESHOLD_BW, contact_mask
-
-    f = np.array([i["foot_forces_N"] for i in info_log])      # (n, 4): RH, LH, RF, LF
-    w = info_log[0]["weight_N"]
-    # debounced as the report's stride detection (a bounce on touchdown is not a new stride)
-    stance = np.stack([contact_mask(f[:, j], FORCE_THRESHOLD_BW * w, 1.0 / env.dt) for j in range(4)], axis=1)
-    none = {"periodic": False, "diagonal_overlap": None, "lateral_overlap": None,
-            "hind_phase_lag_stride_fraction": None, "stride_period_s": None, "duty_factor_RH": None,
-            "stride_regularity": None}
-    if len(stance) < 20 or not stance[:, 0].any() or stance[:, 0].all():
-        return none
-    rh = stance[:, 0]
-    td = _touchdowns(rh)
-    out = dict(none, duty_factor_RH=float(rh.mean()),
-               diagonal_overlap=float(stance[rh, 3].mean()), lateral_overlap=float(stance[rh, 2].mean()))
-    if len(td) < 3:
-        return out
-    intervals = np.diff(td)
-    period = float(np.median(intervals))
-    lh_td = _touchdowns(stance[:, 1])
-    lags = [((lh_td[(lh_td > a) & (lh_td < b)][0] - a) / (b - a)) for a, b in zip(td[:-1], td[1:])
-            if np.any((lh_td > a) & (lh_td < b))]
-    regular = float(np.mean(np.abs(intervals - period) <= PERIOD_TOLERANCE * period))
-    out.update(periodic=bool(regular >= PERIODIC_FRACTION), stride_regularity=regular,
-               stride_period_s=period * env.dt,
-               hind_phase_lag_stride_fraction=float(np.mean(lags)) if lags else None)
-    return out
-
-
 def evaluate_agent(agent_dir: str | Path, episodes: int, seconds: float, seed: int) -> dict:
     import gymnasium as gym
 
@@ -180,8 +136,7 @@ def evaluate_agent(agent_dir: str | Path, episodes: int, seconds: float, seed: i
             for _ in range(n):
                 obs, _, term, _, info = env.step(agent.act(obs))
                 sim = env.unwrapped.sim
-                log.append({"foot_forces_N": np.concatenate([info["hind_foot_force_N"], sim.fore_foot_forces_N()]),
-                            "weight_N": info["mass_kg"] * 9.81})
+                log.append(step_log(info, sim.fore_foot_forces_N()))
                 if term:
                     fell = True
                     break
@@ -191,7 +146,7 @@ def evaluate_agent(agent_dir: str | Path, episodes: int, seconds: float, seed: i
                                               1 - 2 * (quat[2] ** 2 + quat[3] ** 2))))
             rows.append({"speed_m_per_s": (info["x_position"] - x0) / t, "fell": fell, "seconds": t,
                          "lateral_drift_m": info["y_position"] - y0, "final_heading_deg": yaw,
-                         **_gait_check(env.unwrapped, log)})
+                         **gait_check(env.unwrapped.dt, log)})
             env.close()
         speeds = [r["speed_m_per_s"] for r in rows]
         out[terrain] = {"own_terrain": terrain == own, "mean_forward_speed_m_per_s": float(np.mean(speeds)),

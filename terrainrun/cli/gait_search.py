@@ -18,6 +18,8 @@ def add_parser(sub) -> None:
     p.add_argument("--duration-s", type=float, default=2.0, help="simulated time per episode, s")
     p.add_argument("--action-noise-std", type=float, default=0.2,
                    help="std of the Gaussian residual actions during evaluation (robustness)")
+    p.add_argument("--diagonal-penalty", type=float, default=0.0,
+                   help="m/s per unit of diagonal deficit (fore feet not diagonal with the right hind; 0: off)")
     p.add_argument("--out", required=True, help="gait JSON to write (history beside it)")
     p.set_defaults(func=run)
 
@@ -41,7 +43,8 @@ def run(args) -> int:
     result = gs.search(args.terrain, generations=args.generations, popsize=args.popsize,
                        sigma0=args.sigma0, seed=args.seed, start=start,
                        episodes=args.episodes, duration_s=args.duration_s,
-                       action_noise_std=args.action_noise_std, log=lambda s: print(s, flush=True))
+                       action_noise_std=args.action_noise_std, log=lambda s: print(s, flush=True),
+                       diagonal_penalty_m_per_s=args.diagonal_penalty)
     path = gs.save_gait(result, args.out)
     gs.plot_history({args.terrain: result["history"]}, path.with_suffix(".png"))
     s = result["gait"]["search"]

@@ -9,6 +9,12 @@ survives exploration noise:
 
     fitness = mean over episodes of  x_CoM(t_end) / T  -  flip_penalty * (1 - t_end / T)
               -  lateral_penalty * |y_CoM(t_end)| / T        (m/s; t_end = T unless it flipped)
+              -  diagonal_penalty * max(0, DIAGONAL_MARGIN - (LF|RH - RF|RH))
+
+the last term (off by default) asks for the diagonal coordination ``terrainrun evaluate`` checks:
+LF|RH and RF|RH are the fractions of right-hind stance during which the left and the right fore
+foot are in stance (``analysis.gait_check``); a gait with no right-hind stance pays the full
+``DIAGONAL_MARGIN + 1``. Speed alone found a granular prior whose fore feet are not diagonal.
 
 each episode run with Gaussian residual actions (std ``action_noise_std``, the scale PPO
 explores with) on randomized individuals (Table 1), with fixed seeds so the objective is
@@ -31,6 +37,7 @@ from terrainrun.model import constants as C
 FREQ_BOUNDS_HZ = (4.0, 12.0)
 DUTY_BOUNDS = (0.3, 0.7)
 AMPLITUDE_SHARE = 0.7      # |a|, |b| <= this share of the joint's half range
+DIAGONAL_MARGIN = 0.2      # LF|RH must exceed RF|RH by this much (stance fractions) to pay nothing
 
 
 def _joint_limits(joint: str) -> tuple[float, float]:
@@ -92,17 +99,20 @@ class GaitScore:
     lateral_m: float               # mean |y_CoM| at the end
     positive_work_J_per_s: float   # mean positive actuator power, W
     episodes: list = field(default_factory=list)
+    diagonal_deficit: float = 0.0  # mean max(0, DIAGONAL_MARGIN - (LF|RH - RF|RH)), stance fractions
 
 
 def evaluate_gait(gait: dict, terrain: str, seeds=(0, 1, 2), duration_s: float = 2.0,
                   action_noise_std: float = 0.2, flip_penalty_m_per_s: float = 1.0,
-                  lateral_penalty: float = 0.5, env_kwargs: dict | None = None) -> GaitScore:
+                  lateral_penalty: float = 0.5, diagonal_penalty_m_per_s: float = 0.0,
+                  env_kwargs: dict | None = None) -> GaitScore:
     """Run the open-loop gait (plus residual noise) for ``duration_s`` on each seed."""
+    from terrainrun.analysis.gait_check import gait_check, step_log
     from terrainrun.envs.lizard import LizardEnv
     kw = dict(terrain=terrain, randomize_morphology=True, cpg_gait=gait)
     kw.update(env_kwargs or {})
     env = LizardEnv(**kw)
-    fits, speeds, flips, lats, powers, eps = [], [], [], [], [], []
+    fits, speeds, flips, lats, powers, eps, deficits = [], [], [], [], [], [], []
     n_steps = int(round(duration_s / env.dt))
     for seed in seeds:
         rng = np.random.default_rng(10_000 + seed)
@@ -110,10 +120,13 @@ def evaluate_gait(gait: dict, terrain: str, seeds=(0, 1, 2), duration_s: float =
         com0 = env.sim.com().copy()
         work0 = float(env.sim.ledger.actuator_positive_J.sum())
         flipped, t_end = False, duration_s
+        steps = []
         for k in range(n_steps):
             a = np.zeros(env.action_space.shape)
             a[:-1] = rng.normal(0.0, action_noise_std, env.action_space.shape[0] - 1)
             _, _, term, _, info = env.step(a)
+            if diagonal_penalty_m_per_s:
+                steps.append(step_log(info, env.sim.fore_foot_forces_N()))
             if term:
                 flipped, t_end = bool(info.get("flipped", True)), (k + 1) * env.dt
                 break
@@ -123,18 +136,26 @@ def evaluate_gait(gait: dict, terrain: str, seeds=(0, 1, 2), duration_s: float =
         fit = dx / duration_s - lateral_penalty * abs(dy) / duration_s
         if t_end < duration_s:
             fit -= flip_penalty_m_per_s * (1.0 - t_end / duration_s)
+        deficit = 0.0
+        if diagonal_penalty_m_per_s:
+            g = gait_check(env.dt, steps)
+            diag, lat = g["diagonal_overlap"], g["lateral_overlap"]
+            deficit = DIAGONAL_MARGIN + 1.0 if diag is None else max(0.0, DIAGONAL_MARGIN - (diag - lat))
+            fit -= diagonal_penalty_m_per_s * deficit
+        deficits.append(deficit)
         fits.append(fit); speeds.append(dx / t_end); flips.append(int(t_end < duration_s))
         lats.append(abs(dy)); powers.append(power)
-        eps.append({"seed": int(seed), "t_end_s": t_end, "dx_m": dx, "dy_m": dy, "flipped": flipped})
+        eps.append({"seed": int(seed), "t_end_s": t_end, "dx_m": dx, "dy_m": dy, "flipped": flipped,
+                    "diagonal_deficit": deficit})
     env.close()
     return GaitScore(float(np.mean(fits)), float(np.mean(speeds)), int(sum(flips)),
-                     float(np.mean(lats)), float(np.mean(powers)), eps)
+                     float(np.mean(lats)), float(np.mean(powers)), eps, float(np.mean(deficits)))
 
 
 def search(terrain: str, generations: int = 40, popsize: int | None = None, sigma0: float = 0.25,
            seed: int = 0, start: dict | None = None, episodes: int = 4, duration_s: float = 2.0,
            action_noise_std: float = 0.2, holdout_seeds=tuple(range(100, 106)), holdout_every: int = 10,
-           log=print, env_kwargs: dict | None = None) -> dict:
+           log=print, env_kwargs: dict | None = None, diagonal_penalty_m_per_s: float = 0.0) -> dict:
     """CMA-ES over ``decode``'s 23 numbers.
 
     Each generation draws ``episodes`` fresh individuals (seeds), shared by all its candidates
@@ -152,7 +173,9 @@ def search(terrain: str, generations: int = 40, popsize: int | None = None, sigm
     es = cma.CMAEvolutionStrategy(x0, sigma0, opts)
     history = []
     t0 = time.time()
-    kw = dict(duration_s=duration_s, env_kwargs=env_kwargs)
+    if not diagonal_penalty_m_per_s >= 0:
+        raise ValueError(f"diagonal_penalty_m_per_s has value {diagonal_penalty_m_per_s!r}; allowed: >= 0 (m/s)")
+    kw = dict(duration_s=duration_s, env_kwargs=env_kwargs, diagonal_penalty_m_per_s=diagonal_penalty_m_per_s)
 
     def holdout(x):
         quiet = evaluate_gait(decode(x), terrain, seeds=holdout_seeds, action_noise_std=0.0, **kw)
@@ -185,7 +208,8 @@ def search(terrain: str, generations: int = 40, popsize: int | None = None, sigm
         if gen % holdout_every == 0 or es.stop():
             fit, q, n = holdout(es.mean)
             row.update(holdout_fitness=fit, holdout_speed_quiet_m_per_s=q.speed_m_per_s,
-                       holdout_speed_noisy_m_per_s=n.speed_m_per_s, holdout_flips=q.flips + n.flips)
+                       holdout_speed_noisy_m_per_s=n.speed_m_per_s, holdout_flips=q.flips + n.flips,
+                       holdout_diagonal_deficit_quiet=q.diagonal_deficit)
             if fit > best[0]:
                 best = (fit, np.array(es.mean), q, n, gen)
         history.append(row)
@@ -193,7 +217,8 @@ def search(terrain: str, generations: int = 40, popsize: int | None = None, sigm
                f" {scores[i][2].speed_m_per_s:.3f} noisy)")
         if "holdout_fitness" in row:
             msg += (f"  | mean held-out {row['holdout_fitness']:+.3f} (v {row['holdout_speed_quiet_m_per_s']:.3f},"
-                    f" {row['holdout_speed_noisy_m_per_s']:.3f}; flips {row['holdout_flips']})")
+                    f" {row['holdout_speed_noisy_m_per_s']:.3f}; flips {row['holdout_flips']};"
+                    f" diagonal deficit {row['holdout_diagonal_deficit_quiet']:.2f})")
         log(msg + f"  {row['wall_s']:.0f} s")
     fit, x, q, n, gen = best
     gait = decode(x)
@@ -204,6 +229,9 @@ def search(terrain: str, generations: int = 40, popsize: int | None = None, sigm
                       "holdout_fitness_m_per_s": fit,
                       "holdout_speed_quiet_m_per_s": q.speed_m_per_s, "holdout_speed_noisy_m_per_s": n.speed_m_per_s,
                       "holdout_flips": q.flips + n.flips,
+                      "diagonal_penalty_m_per_s": diagonal_penalty_m_per_s,
+                      "start_holdout_diagonal_deficit_quiet": q0.diagonal_deficit,
+                      "holdout_diagonal_deficit_quiet": q.diagonal_deficit,
                       "holdout_positive_power_quiet_W": q.positive_work_J_per_s}
     return {"gait": gait, "history": history}
 
