@@ -22,7 +22,8 @@ terrainrun/LizardGranular-v0:
     clip_range: 0.2
   env_kwargs:
     randomize_morphology: true
-    cpg_gait: granular
+    cpg_gait: granular_diagonal
+    residual_scale: 0.25
     fall_penalty: 10.0
   eval_freq: 25000
   n_eval_episodes: 3
