@@ -298,13 +298,10 @@ class LizardSim:
             pos, nrm, vel = self.element_kinematics()
             gp = self.granular
             p_prev = np.einsum("ij,ij->i", self._pend_el_force, vel)  # previous force, current velocity
-            out = G.granular_forces(
+            force, self.frontier, self.anchor, self.coef_z = G.granular_forces(
                 pos, nrm, vel, self.el_area, gp.alpha_N_per_m3, self.frontier, self.anchor,
                 surface_z_m=gp.surface_z_m, bed_x_range_m=(gp.bed_x_min_m, gp.bed_x_max_m),
                 horizontal=gp.horizontal, model=gp.model, coef_z=self.coef_z)
-            force, self.frontier, self.anchor = out[:3]
-            if gp.model == "rft":
-                self.coef_z = out[3]
             p_now = np.einsum("ij,ij->i", force, vel)
             p_el = half * (p_prev + p_now)
             led.substrate[0] += float(p_el.sum())

@@ -18,7 +18,7 @@ def plate(depth, v_z, area=1e-4, normal=(0, 0, 1), vx=0.0):
 def step(pos, nrm, vel, area, frontier=None, anchor=None, alpha=ALPHA, horizontal=True):
     frontier = np.zeros(len(pos)) if frontier is None else frontier
     anchor = np.full((len(pos), 2), np.nan) if anchor is None else anchor
-    return G.granular_forces(pos, nrm, vel, area, alpha, frontier, anchor, horizontal=horizontal)
+    return G.granular_forces(pos, nrm, vel, area, alpha, frontier, anchor, horizontal=horizontal)[:3]
 
 
 def test_rft_coefficients_match_eqn1_for_horizontal_plate_moving_down():
@@ -128,8 +128,8 @@ def test_no_grains_outside_the_bed_extent():
     nrm = np.array([[0.0, 0.0, 1.0]] * 2)
     vel = np.array([[0.0, 0.0, -0.01]] * 2)
     area = np.array([1e-4, 1e-4])
-    f, front, anchor = granular_forces(pos, nrm, vel, area, 3.5e5, np.zeros(2), np.full((2, 2), np.nan),
-                                       bed_x_range_m=(0.0, np.inf))
+    f, front, anchor, _ = granular_forces(pos, nrm, vel, area, 3.5e5, np.zeros(2), np.full((2, 2), np.nan),
+                                          bed_x_range_m=(0.0, np.inf))
     assert f[0].tolist() == [0.0, 0.0, 0.0] and front[0] == 0.0 and np.isnan(anchor[0]).all()
     assert f[1, 2] == pytest.approx(3.5e5 * 0.005 * 1e-4)
 

@@ -101,7 +101,8 @@ def granular_forces(pos_m, normal, vel_m_per_s, area_m2, alpha_N_per_m3, frontie
     area_m2 (n,) full plate areas (m^2); frontier_m (n,) deepest depth since entering the
     bed (m, 0 = none); anchor_m (n,2) horizontal anchor points (m; NaN = none). The bed
     spans ``bed_x_range_m`` along x (m; the whole track by default): elsewhere there are no grains.
-    Returns (force_N (n,3), new_frontier_m (n,), new_anchor_m (n,2)). Pure: inputs unchanged.
+    Returns (force_N (n,3), new_frontier_m (n,), new_anchor_m (n,2), new_coef_z (n,)). Pure:
+    inputs unchanged.
 
     ``model="rft"`` (resistive force theory, Li, Zhang & Goldman 2013, vertical component too):
     while an element penetrates (yields at its frontier) its vertical stress per unit depth is
@@ -109,8 +110,8 @@ def granular_forces(pos_m, normal, vel_m_per_s, area_m2, alpha_N_per_m3, frontie
     pushed straight down feels Eqn 1 exactly), instead of Eqn 1's ``alpha`` on the projected area;
     the coefficient is remembered (``coef_z``, (n,), 0 = none) and used unchanged while the element
     unloads, so the force stays continuous when the motion reverses. Extraction is 0 in both models
-    (the paper measured none; RFT's resistance to upward motion is not used). With ``model="rft"``
-    the return value has a fourth entry, the new ``coef_z``.
+    (the paper measured none; RFT's resistance to upward motion is not used). The paper model keeps
+    no coefficient: its ``coef_z`` is all zeros.
     """
     if model not in GRANULAR_MODELS:
         raise ValueError(f"model has value {model!r}; allowed: {GRANULAR_MODELS}")
@@ -132,6 +133,7 @@ def granular_forces(pos_m, normal, vel_m_per_s, area_m2, alpha_N_per_m3, frontie
         force[:, 2] = alpha_N_per_m3 * depth_pos * area * cz * unload
     else:
         force[:, 2] = alpha_N_per_m3 * depth_pos * area * np.abs(nrm[:, 2]) * unload
+        cz = np.zeros(len(pos))
     anchor = np.array(anchor_m, float, copy=True)
     if horizontal:
         ph = pos[:, :2]
@@ -152,9 +154,7 @@ def granular_forces(pos_m, normal, vel_m_per_s, area_m2, alpha_N_per_m3, frontie
         force[:, :2] = -k[:, None] * slip
     else:
         anchor[:] = np.nan
-    if model == "rft":
-        return force, front, anchor, cz
-    return force, front, anchor
+    return force, front, anchor, cz
 
 
 def substrate_power_W(force_N, vel_m_per_s) -> float:

@@ -53,11 +53,8 @@ def stance_forces(z_max_m: float, foot_area_m2: float, omega_rad_per_s: float,
         pos = np.array([[0.0, 0.0, -depth[k]]])
         nrm = np.array([[math.sin(theta[k]), 0.0, math.cos(theta[k])]])   # toe pointing down-forward
         vel = np.array([[0.0, 0.0, -depth_rate[k]]])
-        out = G.granular_forces(pos, nrm, vel, area, alpha_N_per_m3, frontier, anchor,
-                                model=granular_model, coef_z=coef)
-        force, frontier, anchor = out[:3]
-        if granular_model == "rft":
-            coef = out[3]
+        force, frontier, anchor, coef = G.granular_forces(pos, nrm, vel, area, alpha_N_per_m3, frontier, anchor,
+                                                          model=granular_model, coef_z=coef)
         fz[k] = force[0, 2]
     return {"t_s": t, "theta_rad": theta, "depth_m": depth, "depth_rate_m_per_s": depth_rate, "F_z_N": fz}
 

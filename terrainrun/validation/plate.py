@@ -65,11 +65,8 @@ def push_pull(length_m: float, width_m: float, thickness_m: float, speed_m_per_s
     for k, (zk, ph) in enumerate(zip(z, phase)):
         pos = rel + np.array([0.0, 0.0, zk])
         vel = np.tile([0.0, 0.0, -ph * speed_m_per_s], (len(area), 1))
-        out = G.granular_forces(pos, nrm, vel, area, alpha_N_per_m3, frontier, anchor,
-                                model=granular_model, coef_z=coef)
-        force, frontier, anchor = out[:3]
-        if granular_model == "rft":
-            coef = out[3]
+        force, frontier, anchor, coef = G.granular_forces(pos, nrm, vel, area, alpha_N_per_m3, frontier, anchor,
+                                                          model=granular_model, coef_z=coef)
         fz[k] = force[:, 2].sum()
     return {"t_s": np.arange(len(z)) * dt_s, "depth_m": -z, "velocity_m_per_s": -phase * speed_m_per_s,
             "F_z_N": fz, "phase": phase}

@@ -38,11 +38,8 @@ def drive(beta_rad: float, gamma_rad: float, model: str, alpha_N_per_m3: float =
     force = np.zeros((1, 3))
     for s in np.linspace(travel_m, 0.0, n_steps):
         pos = np.array([end - s * direction])
-        out = G.granular_forces(pos, normal, vel, np.array([area_m2]), alpha_N_per_m3, frontier, anchor,
-                                model=model, coef_z=coef)
-        force, frontier, anchor = out[:3]
-        if model == "rft":
-            coef = out[3]
+        force, frontier, anchor, coef = G.granular_forces(
+            pos, normal, vel, np.array([area_m2]), alpha_N_per_m3, frontier, anchor, model=model, coef_z=coef)
     return force[0], normal[0], vel[0]
 
 
