@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from terrainrun.analysis.gait import FORCE_THRESHOLD_BW, contact_mask
+from terrainrun.analysis.gait import FORCE_THRESHOLD_BW, G_M_PER_S2, contact_mask
 
 PERIOD_TOLERANCE = 0.3    # an RH touchdown interval within 30% of the median is a regular stride
 PERIODIC_FRACTION = 0.7   # periodic: at least 70% of the intervals are regular
@@ -56,4 +56,4 @@ def gait_check(dt_s: float, info_log: list) -> dict:
 def step_log(info: dict, fore_foot_forces_N) -> dict:
     """The per-step entry ``gait_check`` reads, from an env step's info and the fore-foot forces."""
     return {"foot_forces_N": np.concatenate([info["hind_foot_force_N"], fore_foot_forces_N]),
-            "weight_N": info["mass_kg"] * 9.81}
+            "weight_N": info["mass_kg"] * G_M_PER_S2}

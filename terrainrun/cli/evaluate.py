@@ -17,9 +17,7 @@ import numpy as np
 import yaml
 
 from terrainrun.analysis.gait_check import gait_check, step_log
-from terrainrun.envs.registration import PURE_TERRAINS, TERRAIN_ENV_ID
-
-TERRAIN_ENV = {t: TERRAIN_ENV_ID[t] for t in PURE_TERRAINS}
+from terrainrun.envs.registration import PURE_TERRAIN_ENV_ID
 
 
 def add_parser(sub) -> None:
@@ -60,7 +58,7 @@ def write_agent_readme(agent_dir: Path, res: dict) -> Path:
              f"## Evaluation (`terrainrun evaluate {agent_dir}`: {res['episodes']} deterministic episodes of "
              f"{res['seconds']} s, individuals sampled from Table 1, seed 1000)", "",
              "| terrain | mean forward CoM speed (m/s) | sd | falls | 0.8 m/s bar |", "|---|---|---|---|---|"]
-    for terrain in TERRAIN_ENV:
+    for terrain in PURE_TERRAIN_ENV_ID:
         r = res[terrain]
         tag = " (own)" if r["own_terrain"] else " (other)"
         lines.append(f"| {terrain}{tag} | {r['mean_forward_speed_m_per_s']:.3f} | {r['sd_forward_speed_m_per_s']:.3f} |"
@@ -123,7 +121,7 @@ def evaluate_agent(agent_dir: str | Path, episodes: int, seconds: float, seed: i
     own = "granular" if "Granular" in agent.env_id else "solid"
     out = {"agent": str(agent_dir), "env_id": agent.env_id, "episodes": episodes, "seconds": seconds}
     individuals = sample_individuals(episodes, seed)
-    for terrain, env_id in TERRAIN_ENV.items():
+    for terrain, env_id in PURE_TERRAIN_ENV_ID.items():
         kwargs = dict(agent.env_kwargs, terrain=terrain, randomize_morphology=False)
         rows = []
         for k, ind in enumerate(individuals):
@@ -171,7 +169,7 @@ def run(args) -> int:
     if args.json:
         print(json.dumps(res, indent=2))
         return 0
-    for terrain in TERRAIN_ENV:
+    for terrain in PURE_TERRAIN_ENV_ID:
         r = res[terrain]
         tag = "own terrain" if r["own_terrain"] else "other terrain"
         print(f"{terrain:9s} ({tag}): speed {r['mean_forward_speed_m_per_s']:.3f} +- "

@@ -11,6 +11,7 @@ ENV_IDS = {
 }
 TERRAIN_ENV_ID = {kw["terrain"]: env_id for env_id, kw in ENV_IDS.items()}   # "solid" -> its env id
 PURE_TERRAINS = ("solid", "granular")
+PURE_TERRAIN_ENV_ID = {t: TERRAIN_ENV_ID[t] for t in PURE_TERRAINS}
 MAX_EPISODE_STEPS = 1000   # 5 s at the 200 Hz control rate
 
 

@@ -29,11 +29,10 @@ from pathlib import Path
 
 import yaml
 
-from terrainrun.envs.registration import PURE_TERRAINS, TERRAIN_ENV_ID
+from terrainrun.envs.registration import PURE_TERRAIN_ENV_ID
 
 SWEEP_KEYS = {"kind", "agent", "terrains", "individuals", "individual_seed", "seeds", "morphology",
               "seconds", "n_timesteps", "config", "num_cpus_per_job"}
-ENV_BY_TERRAIN = {t: TERRAIN_ENV_ID[t] for t in PURE_TERRAINS}
 
 
 def load_sweep(path: str | Path) -> dict:
@@ -58,8 +57,8 @@ def validate_sweep(raw: dict, where: str = "sweep") -> dict:
     if cfg["kind"] == "evaluate" and not cfg.get("agent"):
         raise ValueError(f"{where}: key 'agent' is required for kind 'evaluate' (an agent directory)")
     for t in cfg["terrains"]:
-        if t not in ENV_BY_TERRAIN:
-            raise ValueError(f"{where}: key 'terrains' has value {t!r}; allowed: {list(ENV_BY_TERRAIN)}")
+        if t not in PURE_TERRAIN_ENV_ID:
+            raise ValueError(f"{where}: key 'terrains' has value {t!r}; allowed: {list(PURE_TERRAIN_ENV_ID)}")
     for key in ("individuals", "seeds"):
         vals = cfg[key]
         if not isinstance(vals, list) or not vals or not all(isinstance(v, int) and v >= 0 for v in vals):
@@ -111,7 +110,7 @@ def run_job(job: dict) -> dict:
 
         from terrainrun.training.config import load_config, validate_block
         from terrainrun.training.train import train
-        env_id = ENV_BY_TERRAIN[job["terrain"]]
+        env_id = PURE_TERRAIN_ENV_ID[job["terrain"]]
         cfg = load_config(job["config"], env_id)
         cfg.update(n_timesteps=job["n_timesteps"], n_envs=1, eval_freq=max(job["n_timesteps"] // 2, 1000),
                    checkpoint_freq=job["n_timesteps"])
@@ -127,7 +126,7 @@ def run_job(job: dict) -> dict:
         from terrainrun.training.agents import load_agent
         agent = load_agent(job["agent"])
         kwargs = dict(agent.env_kwargs, terrain=job["terrain"], morphology=morph, randomize_morphology=False)
-        env = gym.make(ENV_BY_TERRAIN[job["terrain"]], max_episode_steps=None, **kwargs).unwrapped
+        env = gym.make(PURE_TERRAIN_ENV_ID[job["terrain"]], max_episode_steps=None, **kwargs).unwrapped
         obs, _ = env.reset(seed=job["seed"])
         x0 = env.sim.com()[0]
         work0 = float(env.sim.ledger.actuator_positive_J.sum())

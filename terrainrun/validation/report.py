@@ -17,11 +17,14 @@ from dataclasses import dataclass
 from typing import Callable
 
 from terrainrun.reference import load_li2012
+from terrainrun.validation.workloop import MIN_LOADING_FRAMES, PAPER_VIDEO_FRAME_RATE_HZ
 
 _REF = load_li2012()
 _GM = _REF["granular_medium"]
 _TEN = _REF["tendon_model"]
 KEY_RATE = "loading_rate"
+_FILMABLE = (f"loading >= {MIN_LOADING_FRAMES} frames at {PAPER_VIDEO_FRAME_RATE_HZ:g} frame/s"
+             f" ({MIN_LOADING_FRAMES / PAPER_VIDEO_FRAME_RATE_HZ * 1e3:.0f} ms)")
 
 
 @dataclass(frozen=True)
@@ -82,7 +85,7 @@ def _fast_presses_note(r: dict) -> str:
     if not f.get("n_trials"):
         return ""
     return (f"; presses loading in under {r['min_loading_time_s'] * 1e3:.0f} ms (too fast for the paper's"
-            f" 250 frame/s video, beyond its data; {f['n_trials']} of {r['n_trials_total']} trials): R"
+            f" {PAPER_VIDEO_FRAME_RATE_HZ:g} frame/s video, beyond its data; {f['n_trials']} of {r['n_trials_total']} trials): R"
             f" {f['resilience_min']:.2f}-{f['resilience_max']:.2f}, and over all trials R changes by"
             f" {f['trends_all_trials'][KEY_RATE]['delta_R_over_range']:+.3f} across the loading-rate range"
             " (the relaxed foot, ~40 Hz about the ankle, rebounds on the plate and each rebound loses 56%"
@@ -91,7 +94,7 @@ def _fast_presses_note(r: dict) -> str:
 
 def _trend_check(key: str, label: str, p_paper: float) -> Check:
     base = (f"paper: no dependence (ANOVA P = {p_paper}); slope * range of a linear fit over the"
-            " presses whose loading lasts >= 20 frames at 250 frame/s (80 ms)")
+            f" presses with {_FILMABLE}")
     note = (lambda r: base + _fast_presses_note(r)) if key == KEY_RATE else base
     return Check("workloop", f"change of R across the tested {label} range", "-",
                  _const(0.0), lambda r: r["trends"][key]["delta_R_over_range"], "abs", 0.05,
@@ -111,7 +114,7 @@ CHECKS: list[Check] = [
     Check("workloop", "hind-limb resilience R (mean of trials)", "-",
           _const(_TEN["hind_limb_resilience"][0]), lambda r: r["resilience_mean"], "abs", 0.05,
           "Fig. 8, Results", "paper 0.44 ± 0.12 (64 trials); torque about the ankle vs foot angle;"
-          " mean of the presses the paper's video could film (loading >= 80 ms)"),
+          f" mean of the presses the paper's video could film ({_FILMABLE})"),
     _trend_check("loading_rate", "loading-rate", 0.2934),
     _trend_check("max_torque_Nm", "maximal-torque", 0.4732),
     _trend_check("max_angular_displacement_rad", "maximal-displacement", 0.8987),

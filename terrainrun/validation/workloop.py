@@ -60,17 +60,19 @@ def analyse_trial(s: dict, press_depth_m: float, speed_m_per_s: float) -> dict:
     contact = np.flatnonzero(s["F_z_N"] > 0)
     i_max = int(np.argmax(tau))
     t_load = t[i_max] - t[contact[0]] if len(contact) else float("nan")
+    i_peak = int(np.argmax(dth))      # end of the loading branch (largest displacement)
     # loading branch as filmed: first contact to the largest displacement
-    t_branch = t[int(np.argmax(dth))] - t[contact[0]] if len(contact) else float("nan")
-    load = slice(0, int(np.argmax(dth)) + 1)
+    t_branch = t[i_peak] - t[contact[0]] if len(contact) else float("nan")
+    frames = t_branch * PAPER_VIDEO_FRAME_RATE_HZ
+    load = slice(0, i_peak + 1)
     k = float(np.dot(tau[load], dth[load]) / np.dot(dth[load], dth[load]))
     return {"press_depth_m": press_depth_m, "press_speed_m_per_s": speed_m_per_s,
             "max_torque_Nm": float(tau.max()), "max_angular_displacement_rad": float(dth.max()),
             "loading_rate": float(tau.max() / t_load) if t_load > 0 else float("nan"),  # Nm/s
             "resilience": r, "work_in_J": w_in, "work_out_J": w_out,
             "loading_time_s": float(t_branch),
-            "loading_video_frames": float(t_branch * PAPER_VIDEO_FRAME_RATE_HZ),
-            "resolvable_at_paper_frame_rate": bool(t_branch * PAPER_VIDEO_FRAME_RATE_HZ >= MIN_LOADING_FRAMES),
+            "loading_video_frames": float(frames),
+            "resolvable_at_paper_frame_rate": bool(frames >= MIN_LOADING_FRAMES),
             "tendon_resilience": r_tendon,   # cross-check: the tendon's own loop (tension vs stretch)
             "ankle_stiffness_Nm_per_rad": k,  # least squares tau = k dtheta on loading
             "max_vertical_force_N": float(s["F_z_N"].max()),
