@@ -16,7 +16,7 @@ from terrainrun.envs.lizard import ENV_SCHEMA, LizardEnv
 from terrainrun.model.morphology import (MAX_CLIP_SD, MORPHOLOGY_FIELDS, Morphology, MorphologyError,
                                          animal_ranges, sample_morphology, table1_mean_sd)
 
-SOLID = "terrainrun/LizardSolid-v1"
+SOLID = "terrainrun/LizardSolid-v2"
 NUMERIC_KEYS = sorted(k for k, s in ENV_SCHEMA.items()
                       if float in (s.type if isinstance(s.type, tuple) else (s.type,)))
 

@@ -121,7 +121,7 @@ def test_joint_limits_hold_the_paper_tension_plus_two_body_weights():
 
 
 def test_swing_servos_act_only_in_the_air():
-    env = gym.make("terrainrun/LizardSolid-v1").unwrapped
+    env = gym.make("terrainrun/LizardSolid-v2").unwrapped
     env.reset(seed=0)
     sim, m = env.sim, env.sim.model
     ids = [m.actuator(C.actuator(j, "R")).id for j in C.SWING_SERVOS]

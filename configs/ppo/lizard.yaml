@@ -2,17 +2,17 @@
 # transition track) is the registered id's: terrainrun.envs.registration.TASK_KWARGS, which
 # gym.make(id) uses too. env_kwargs here only override it for training: randomize_morphology draws
 # a new individual from Table 1 at each reset.
-# Control is 200 Hz, so gamma 0.995 is a 1 s horizon (about 7 strides). Solid starts from a smaller
-# action noise (log_std -2.0) than granular and transition (-1.5). Why these settings, and what the
+# Control is 200 Hz, so gamma 0.995 is a 1 s horizon (about 8 strides). Every terrain uses the same
+# hyperparameters (as it uses the same prior and reward). Why these settings, and what the
 # alternatives gave: docs/training.md.
 # n_envs 1 per run: on the 2-core machine two runs (one per terrain) train side by side, one core
 # each, which gives the same total throughput as one run with 2 subprocess envs.
-terrainrun/LizardSolid-v1:
+terrainrun/LizardSolid-v2:
   n_timesteps: 1000000
   n_envs: 1
   normalize: {gamma: 0.995}
   policy: MlpPolicy
-  policy_kwargs: {log_std_init: -2.0, net_arch: {pi: [256, 256], vf: [256, 256]}}
+  policy_kwargs: {log_std_init: -1.5, net_arch: {pi: [256, 256], vf: [256, 256]}}
   ppo: {n_steps: 2048, batch_size: 256, gamma: 0.995, gae_lambda: 0.95, learning_rate: 3.0e-4,
         n_epochs: 10, clip_range: 0.2}
   env_kwargs: {randomize_morphology: true}
@@ -21,7 +21,7 @@ terrainrun/LizardSolid-v1:
   eval_episode_steps: 400
   checkpoint_freq: 50000
 
-terrainrun/LizardGranular-v1:
+terrainrun/LizardGranular-v2:
   n_timesteps: 1000000
   n_envs: 1
   normalize: {gamma: 0.995}
@@ -36,8 +36,8 @@ terrainrun/LizardGranular-v1:
   checkpoint_freq: 50000
 
 # Solid -> granular at 0.5 m (the lizard starts at x = 0 and crosses after ~0.6 s). Fine-tuned from the
-# solid agent: terrainrun train --env terrainrun/LizardTransition-v1 --init-from agents/LizardSolid-v1
-terrainrun/LizardTransition-v1:
+# solid agent: terrainrun train --env terrainrun/LizardTransition-v2 --init-from agents/LizardSolid-v2
+terrainrun/LizardTransition-v2:
   n_timesteps: 300000
   n_envs: 1
   normalize: {gamma: 0.995}

@@ -103,16 +103,18 @@ class ReferenceGait:
 
 
 # ---------------------------------------------------------------------------------------
-# Tuned gaits: one Fourier harmonic per joint in the stance-warped phase psi
-#   target_j(psi) = c_j + a_j cos(psi) + b_j sin(psi)          (rad)
+# Fourier gaits: one or two harmonics per joint in the stance-warped phase psi
+#   target_j(psi) = c_j + a_j cos(psi) + b_j sin(psi) [+ a2_j cos(2 psi) + b2_j sin(2 psi)]   (rad)
 # shared by the limbs of a pair (left and right joint axes are mirrored in the model, so the
-# same angles give mirror-image motion). Presets are found by ``terrainrun gait-search`` (an
-# open-loop CMA-ES search, ``terrainrun.training.gait_search``) and stored as JSON beside this
-# module; a gait is a mapping {"frequency_Hz", "duty_factor", "joints": {joint: [c, a, b]}}.
+# same angles give mirror-image motion). The ``animal`` preset is built from the paper's kinematics
+# by inverse kinematics on the model (``envs.animal_gait``); the speed-searched presets were found
+# by ``terrainrun gait-search`` (an open-loop CMA-ES search, ``terrainrun.training.gait_search``)
+# and are stored as JSON beside this module. A gait is a mapping
+# {"frequency_Hz", "duty_factor", "joints": {joint: [c, a, b] or [c, a, b, a2, b2]}}.
 GAIT_JOINTS = C.HIND_ACTUATED + C.FORE_ACTUATED
 # granular_diagonal: the granular preset searched on with --diagonal-penalty 1, whose
 # fore feet land with the diagonal hind foot; "granular" (speed only) is kept for its agent.
-GAIT_PRESETS = ("handset", "solid", "granular", "granular_diagonal")
+GAIT_PRESETS = ("handset", "animal", "animal_refined", "solid", "granular", "granular_diagonal")
 
 
 def _gait_dir():
@@ -126,6 +128,9 @@ def load_gait(spec) -> dict | None:
     import json
     if spec == "handset":
         return None
+    if spec == "animal":
+        from terrainrun.envs.animal_gait import animal_gait
+        return load_gait(animal_gait())
     if isinstance(spec, str):
         if spec not in GAIT_PRESETS:
             raise ValueError(f"cpg_gait has value {spec!r}; allowed: {GAIT_PRESETS} or a mapping")
@@ -142,8 +147,9 @@ def load_gait(spec) -> dict | None:
         raise ValueError(f"cpg_gait['joints']: missing {sorted(missing)}, unknown {sorted(unknown)};"
                          f" allowed joints: {GAIT_JOINTS}")
     for name, coef in joints.items():
-        if len(coef) != 3 or not all(math.isfinite(float(x)) for x in coef):
-            raise ValueError(f"cpg_gait['joints'][{name!r}] has value {coef!r}; allowed: [c, a, b], finite (rad)")
+        if len(coef) not in (3, 5) or not all(math.isfinite(float(x)) for x in coef):
+            raise ValueError(f"cpg_gait['joints'][{name!r}] has value {coef!r}; allowed: [c, a, b] or"
+                             " [c, a, b, a2, b2], finite (rad)")
     f, df = float(spec["frequency_Hz"]), float(spec["duty_factor"])
     if not f > 0:
         raise ValueError(f"cpg_gait['frequency_Hz'] has value {f!r}; allowed: > 0 Hz")
@@ -151,7 +157,7 @@ def load_gait(spec) -> dict | None:
         raise ValueError(f"cpg_gait['duty_factor'] has value {df!r}; allowed: in (0, 1)")
     out = {k: v for k, v in spec.items() if k != "joints"}
     out.update(frequency_Hz=f, duty_factor=df,
-               joints={k: [float(x) for x in joints[k]] for k in GAIT_JOINTS})
+               joints={k: [float(x) for x in joints[k]] + [0.0] * (5 - len(joints[k])) for k in GAIT_JOINTS})
     return out
 
 
@@ -161,17 +167,18 @@ class FourierGait:
     def __init__(self, actuator_joints: list[str], gait: dict):
         self.gait = gait
         self.limb = np.zeros(len(actuator_joints), dtype=int)
-        self.coef = np.zeros((len(actuator_joints), 3))
+        self.coef = np.zeros((len(actuator_joints), 5))
         limbs = list(LIMB_PHASE_OFFSET_RAD)
         for i, name in enumerate(actuator_joints):
             joint, side = name.rsplit("_", 1)
             self.limb[i] = limbs.index(("hind" if joint in C.HIND_ACTUATED else "fore", side))
-            self.coef[i] = gait["joints"][joint]
+            coef = gait["joints"][joint]
+            self.coef[i, :len(coef)] = coef
         self._offsets_list = [float(o) for o in LIMB_PHASE_OFFSET_RAD.values()]
 
     def __call__(self, phase_rad: float, duty_factor: float) -> np.ndarray:
         feats = []
         for off in self._offsets_list:
             psi = stance_phase(phase_rad + off, duty_factor)
-            feats.append((1.0, math.cos(psi), math.sin(psi)))
+            feats.append((1.0, math.cos(psi), math.sin(psi), math.cos(2 * psi), math.sin(2 * psi)))
         return np.einsum("ij,ij->i", self.coef, np.array(feats)[self.limb])

@@ -37,7 +37,7 @@ ENV_SCHEMA: dict[str, Setting] = {
     "timestep_s": number_in(1e-6, 0.002, "s"),
     "frame_skip": int_in(1, 1000, "physics substeps per control step"),
     "action_mode": one_of("cpg_residual", "direct"),
-    "cpg_gait": Setting((str, dict), "'handset', 'solid', 'granular' (tuned presets) or a gait mapping",
+    "cpg_gait": Setting((str, dict), "'animal' (the paper's gait), 'animal_refined', 'handset', 'solid', 'granular', 'granular_diagonal' (presets) or a gait mapping",
                         lambda v: isinstance(v, dict) or v in cpg.GAIT_PRESETS),
     "cpg_frequency_Hz": number_in(*_CPG_FREQUENCY_HZ, "Hz", lo_open=True, optional="the gait's"),
     "cpg_frequency_range": number_in(0, 1, hi_open=True),
@@ -48,6 +48,7 @@ ENV_SCHEMA: dict[str, Setting] = {
     "forward_reward_weight": _WEIGHT,
     "work_cost_weight": _WEIGHT,
     "work_baseline_cot": number_in(0, 100, lo_open=True),
+    "muscle_cost": one_of(*R.MUSCLE_COSTS),
     "lateral_cost_weight": _WEIGHT,
     "action_cost_weight": _WEIGHT,
     "alive_reward": _WEIGHT,
@@ -144,8 +145,11 @@ class LizardEnv(gym.Env, EzPickle):
     * ``reward_forward``: ``f = forward_reward_weight * v_x / 1.1 m/s`` (modes ``"efficiency"``,
       ``"additive"``, ``"forward"``) or ``forward_reward_weight * (1 - |v_x - v_t| / v_t)``
       (``"target_speed"``); v_x is the whole-body CoM forward speed over the control step.
-    * ``reward_work`` with P+ the positive mechanical power of all actuators and
-      c = P+ / (m g 1.1 m/s) its cost of transport:
+    * ``reward_work`` with P the muscle cost per second of all actuators and struts: the metabolic
+      power P+/0.25 + |P-|/1.2 (``muscle_cost="metabolic"``, default; Margaria 1968) or the positive
+      mechanical power P+ (``"positive_work"``), and c = P / (m g 1.1 m/s) its cost of transport;
+      ``work_baseline_cot`` defaults to 4.5, the minimum metabolic cost of transport of an 11 g
+      animal (Taylor et al. 1982):
       ``"efficiency"`` (default, speed per unit work with a baseline): ``f / (1 + c / work_baseline_cot) - f``
       (``f * (1 + c / work_baseline_cot) - f`` when f < 0), so the reward is ``f / (1 + c / c0)``:
       0 when standing still, >= 0 when moving forward, always better with less work;
@@ -183,7 +187,7 @@ class LizardEnv(gym.Env, EzPickle):
     energy and total mechanical energy (J), hind-foot vertical force (N), the reward terms.
 
     ## Arguments
-    ``gym.make("terrainrun/LizardGranular-v1", alpha=3.5e5, ...)``; every keyword of ``__init__``
+    ``gym.make("terrainrun/LizardGranular-v2", alpha=3.5e5, ...)``; every keyword of ``__init__``
     is listed in ``ENV_SCHEMA`` with its allowed values: numbers are finite and in a physical
     range (e.g. ``cpg_frequency_Hz`` in (0, 30] Hz, ``init_forward_speed_m_per_s`` in [0, 5] m/s).
     ``morphology`` must be a zebra-tailed lizard (``Morphology``'s animal ranges, e.g. mass
@@ -198,6 +202,13 @@ class LizardEnv(gym.Env, EzPickle):
     copy that silently lost the state.
 
     ## Version history
+    * v2: one prior and one reward for every task. The registered ids use the animal's gait
+      (Table 2 by inverse kinematics, ``envs.animal_gait``, refined on the task reward) with
+      residuals of 0.75 x each joint's half range and a stride frequency action of +-50%, and the
+      metabolic muscle cost (W+/0.25 + |W-|/1.2, baseline 4.5) with an upright cost 1 and fall
+      penalty 10 on every terrain. ``LizardEnv``'s defaults: ``muscle_cost="metabolic"``,
+      ``work_baseline_cot=4.5`` (was positive work with 0.5); ``info["metabolic_energy_J"]``;
+      Fourier gaits may carry a second harmonic.
     * v1: the strut-spring foot. The ankle servo is replaced by the lower-leg muscle strut in
       series with the tendon (action indices 3 and 7 set the strut; the tendon's slack length
       follows it, dl = 0 in the starting pose; the strut is speed- and force-limited) and by
@@ -225,7 +236,7 @@ class LizardEnv(gym.Env, EzPickle):
                  cpg_frequency_range: float = 0.3, cpg_duty_factor: float | None = None,
                  residual_scale: float = 0.5, reward_mode: str = "efficiency",
                  forward_reward_weight: float = 1.0, work_cost_weight: float = 0.25,
-                 work_baseline_cot: float = 0.5,
+                 work_baseline_cot: float = R.METABOLIC_BASELINE_COT, muscle_cost: str = "metabolic",
                  lateral_cost_weight: float = 0.5, action_cost_weight: float = 0.0,
                  alive_reward: float = 0.0, fall_penalty: float = 0.0, upright_cost_weight: float = 0.0,
                  heading_cost_weight: float = 0.0,
@@ -277,6 +288,7 @@ class LizardEnv(gym.Env, EzPickle):
         if reward_mode in ("forward", "target_speed"):
             self.w["work"] = 0.0
         self.work_baseline_cot = float(work_baseline_cot)
+        self.muscle_cost = muscle_cost
         self.target_speed = float(target_speed_m_per_s)
         self.init_speed = float(init_forward_speed_m_per_s)
         self.reset_noise_scale = float(reset_noise_scale)
@@ -495,6 +507,9 @@ class LizardEnv(gym.Env, EzPickle):
         vel = (com1 - com0) / self.dt
         after = led.snapshot()
         work_pos = after["actuator_positive_J"] - before["actuator_positive_J"]
+        work_neg = after["actuator_negative_J"] - before["actuator_negative_J"]
+        metabolic = R.metabolic_energy_J(float(work_pos.sum()), float(work_neg.sum()))
+        cost_J = metabolic if self.muscle_cost == "metabolic" else float(work_pos.sum())
         mass = float(sim.model.body_mass.sum())
         if self.reward_mode == "target_speed":
             r_fwd = R.reward_target_speed(vel[0], self.w["forward"], self.target_speed)
@@ -502,7 +517,7 @@ class LizardEnv(gym.Env, EzPickle):
             r_fwd = R.reward_forward(vel[0], self.w["forward"])
         terms = {
             "reward_forward": float(r_fwd),
-            "reward_work": float(self._work_term(r_fwd, work_pos.sum(), mass)),
+            "reward_work": float(self._work_term(r_fwd, cost_J, mass)),
             "reward_lateral": float(R.cost_lateral(vel[1], self.w["lateral"])),
             "reward_action": float(R.cost_action(float(np.dot(a, a)), self.w["action"])),
             "reward_alive": float(R.reward_alive(self.w["alive"])),
@@ -526,9 +541,10 @@ class LizardEnv(gym.Env, EzPickle):
             "x_velocity": float(vel[0]), "y_velocity": float(vel[1]), "z_velocity": float(vel[2]),
             "com_velocity_m_per_s": vel,
             "work_muscle_positive_J": float(work_pos.sum()),
-            "work_muscle_negative_J": float((after["actuator_negative_J"] - before["actuator_negative_J"]).sum()),
+            "work_muscle_negative_J": float(work_neg.sum()),
+            "metabolic_energy_J": metabolic,
             "work_muscle_positive_per_actuator_J": work_pos,
-            "work_muscle_negative_per_actuator_J": after["actuator_negative_J"] - before["actuator_negative_J"],
+            "work_muscle_negative_per_actuator_J": work_neg,
             "work_substrate_J": after["substrate_J"] - before["substrate_J"],
             "work_substrate_hind_J": after["hind_substrate_J"] - before["hind_substrate_J"],
             "work_contact_J": after["contact_J"] - before["contact_J"],
@@ -544,11 +560,12 @@ class LizardEnv(gym.Env, EzPickle):
     _DIVERGENCE_WARNINGS = [int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADQVEL),
                             int(mujoco.mjtWarning.mjWARN_BADQACC)]
 
-    def _work_term(self, forward_term: float, positive_work_J: float, mass_kg: float) -> float:
+    def _work_term(self, forward_term: float, cost_J: float, mass_kg: float) -> float:
+        """The muscle-cost term; ``cost_J`` is the step's metabolic energy or positive work."""
         if self.reward_mode == "efficiency":
-            ratio = R.muscle_power_ratio(positive_work_J, self.dt, mass_kg)
+            ratio = R.muscle_power_ratio(cost_J, self.dt, mass_kg)
             return R.cost_muscle_work_efficiency(forward_term, ratio, self.work_baseline_cot)
-        return R.cost_muscle_work(positive_work_J, self.dt, mass_kg, self.w["work"])
+        return R.cost_muscle_work(cost_J, self.dt, mass_kg, self.w["work"])
 
     def _hind_depths(self) -> np.ndarray:
         """Depth of the lowest hind-foot element (R, L), m; ``sim.settle`` refreshed the positions."""

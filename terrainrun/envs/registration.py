@@ -6,7 +6,7 @@ override (e.g. ``randomize_morphology``), and a loaded agent runs on them plus i
 ``PPO.load`` + ``VecNormalize.load`` on a plain ``gym.make(id)`` is the task the agent solves.
 
 Registration happens on ``import terrainrun`` (and on ``import gymnasium`` through the installed
-``terrainrun-gymnasium.pth``); ``gym.make("terrainrun:terrainrun/LizardSolid-v1")`` (Gymnasium's
+``terrainrun-gymnasium.pth``); ``gym.make("terrainrun:terrainrun/LizardSolid-v2")`` (Gymnasium's
 module-prefix form) imports terrainrun first and so works without either.
 """
 from __future__ import annotations
@@ -16,21 +16,22 @@ import copy
 # import from the submodule: this may run while ``gymnasium`` itself is still initializing
 from gymnasium.envs.registration import register, registry
 
-# The reward every task uses: the default efficiency reward plus a fall penalty of 10 on the step
-# the lizard flips over (about 30-50 steps of running reward; flipping is the main early failure).
-_FALL = {"fall_penalty": 10.0}
+# One prior and one reward for every task, so that every difference between terrains is learned:
+# the animal's gait (Table 2 by inverse kinematics, ``envs.animal_gait``; "animal_refined" is it
+# tuned on this reward, ``training.gait_search.refine``), residuals wide enough to reach the
+# paper's solid and granular postures (tests/test_animal_gait.py), stride frequency action
+# +-50% (Table 2: 7.5 +- 1.6 and 8.1 +- 2.0 Hz), the metabolic muscle cost (W+/0.25 + |W-|/1.2)
+# with the 11 g animal's metabolic cost of transport as baseline, an upright cost of
+# 1 * (1 - cos tilt) per step and a fall penalty of 10 on the step the lizard flips (about 30-50
+# steps of running reward; flipping is the main early failure).
+TASK_REWARD_AND_PRIOR = {"cpg_gait": "animal_refined", "residual_scale": 0.75, "cpg_frequency_range": 0.5,
+                         "reward_mode": "efficiency", "muscle_cost": "metabolic", "work_baseline_cot": 4.5,
+                         "upright_cost_weight": 1.0, "fall_penalty": 10.0}
 TASK_KWARGS: dict[str, dict] = {
-    # tuned solid oscillator prior, upright cost 1 * (1 - cos tilt) per step, work baseline c0 = 2.0
-    # (the work term weighs half as much as with 1.0), stride frequency action +-60%
-    "terrainrun/LizardSolid-v1": {"terrain": "solid", "cpg_gait": "solid", **_FALL, "upright_cost_weight": 1.0,
-                                  "work_baseline_cot": 2.0, "cpg_frequency_range": 0.6},
-    # the diagonal granular prior; residuals +-0.25 of each joint's half range keep its coordination
-    "terrainrun/LizardGranular-v1": {"terrain": "granular", "cpg_gait": "granular_diagonal",
-                                     "residual_scale": 0.25, **_FALL},
-    # board, then bed from x = 0.5 m, with the solid prior (it also runs on sand; the granular one
-    # rolls over on the board); agents are fine-tuned from the solid agent
-    "terrainrun/LizardTransition-v1": {"terrain": "transition", "cpg_gait": "solid", **_FALL,
-                                       "upright_cost_weight": 1.0, "work_baseline_cot": 1.0,
+    "terrainrun/LizardSolid-v2": {"terrain": "solid", **TASK_REWARD_AND_PRIOR},
+    "terrainrun/LizardGranular-v2": {"terrain": "granular", **TASK_REWARD_AND_PRIOR},
+    # board, then bed from x = 0.5 m
+    "terrainrun/LizardTransition-v2": {"terrain": "transition", **TASK_REWARD_AND_PRIOR,
                                        "transition_order": "solid_to_granular", "transition_distance_m": 0.5},
 }
 ENV_IDS = TASK_KWARGS                      # kept for callers that iterate over the ids

@@ -4,7 +4,11 @@ Speed is measured in units of the paper's running speed ``v_ref`` (1.1 m/s) and 
 power P+ in units of ``m g v_ref`` (the power to lift the body weight at v_ref), which makes the
 work term a cost of transport.
 
-``efficiency`` (default) is speed per unit muscle work with a baseline, well posed at zero work:
+The muscle cost C is either the metabolic energy of the actuators' work, W+/0.25 + |W-|/1.2
+(``muscle_cost="metabolic"``, Margaria 1968: muscle pays for negative work too), or the positive
+work W+ alone (``"positive_work"``); below, P+ is C per second.
+
+``efficiency`` (default) is speed per unit muscle cost with a baseline, well posed at zero work:
 
     r = (v / v_ref) / (1 + P+ / P0),   P0 = work_baseline_cot * m g v_ref   (for v >= 0)
     r = (v / v_ref) * (1 + P+ / P0)                                          (for v < 0)
@@ -22,6 +26,15 @@ from __future__ import annotations
 import math
 
 REWARD_MODES = ("efficiency", "additive", "forward", "target_speed")
+MUSCLE_COSTS = ("metabolic", "positive_work")
+# Muscle efficiencies: positive work at ~25%, negative work at ~120% (Margaria 1968, "Positive and
+# negative work performances and their efficiencies in human locomotion"; Abbott et al. 1952).
+POSITIVE_WORK_EFFICIENCY = 0.25
+NEGATIVE_WORK_EFFICIENCY = 1.2
+# Baseline of the efficiency reward with the metabolic cost: the minimum net metabolic cost of
+# transport of an 11 g animal, 10.7 M^-0.316 J/(kg m) (Taylor, Heglund & Maloiy 1982) = 44.5
+# J/(kg m), over g: 4.5. At this metabolic power the speed term is halved.
+METABOLIC_BASELINE_COT = 4.5
 V_REF_M_PER_S = 1.1          # paper's mean running speed (Table 2), m/s
 G_M_PER_S2 = 9.81
 
@@ -34,6 +47,11 @@ def reward_forward(v_x_m_per_s: float, weight: float, v_ref: float = V_REF_M_PER
 def reward_target_speed(v_x_m_per_s: float, weight: float, target_m_per_s: float) -> float:
     """1 at the target speed, falling linearly with the relative speed error (can go negative)."""
     return weight * (1.0 - abs(v_x_m_per_s - target_m_per_s) / target_m_per_s)
+
+
+def metabolic_energy_J(positive_work_J: float, negative_work_J: float) -> float:
+    """Metabolic energy of muscle work, J: W+ / 0.25 + |W-| / 1.2 (Margaria 1968)."""
+    return positive_work_J / POSITIVE_WORK_EFFICIENCY + abs(negative_work_J) / NEGATIVE_WORK_EFFICIENCY
 
 
 def muscle_power_ratio(positive_work_J: float, duration_s: float, mass_kg: float,

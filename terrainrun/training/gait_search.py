@@ -65,7 +65,7 @@ def encode(gait: dict) -> np.ndarray:
     for j in cpg.GAIT_JOINTS:
         lo, hi = _joint_limits(j)
         mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
-        c, a, b = gait["joints"][j]
+        c, a, b = gait["joints"][j][:3]   # gait search tunes the first harmonic only
         x += [(c - mid) / half, a / (AMPLITUDE_SHARE * half), b / (AMPLITUDE_SHARE * half)]
     f_lo, f_hi = FREQ_BOUNDS_HZ
     d_lo, d_hi = DUTY_BOUNDS
@@ -266,3 +266,90 @@ def plot_history(histories: dict[str, list], out_png: str | Path) -> Path:
         a.grid(alpha=0.3)
         a.legend(fontsize=7)
     return save_figure(fig, Path(out_png))
+
+
+# ---------------------------------------------------------------------------------------
+# Refinement of the animal prior against the task's own reward (issue: "a CMA-ES refinement may
+# tune it only against the same cost as the reward"). The stride frequency and duty factor stay
+# the paper's; each joint's first harmonic (c, a, b) may move by at most REFINE_SHARE of the
+# joint's half range, so the refined prior stays near the inverse-kinematics one.
+REFINE_SHARE = 0.3
+
+
+def _refined(base: dict, x: np.ndarray) -> dict:
+    x = np.clip(np.asarray(x, float), -1.0, 1.0)
+    joints = {}
+    for i, j in enumerate(cpg.GAIT_JOINTS):
+        lo, hi = _joint_limits(j)
+        step = REFINE_SHARE * 0.5 * (hi - lo)
+        coef = list(base["joints"][j])
+        joints[j] = [coef[k] + step * x[3 * i + k] if k < 3 else coef[k] for k in range(len(coef))]
+    return {"frequency_Hz": base["frequency_Hz"], "duty_factor": base["duty_factor"], "joints": joints}
+
+
+def reward_fitness(gait: dict, task: dict, seeds, duration_s: float = 2.0, action_noise_std: float = 0.2,
+                   terrains=("solid", "granular")) -> float:
+    """Mean reward per control step of the open-loop gait (plus residual noise) on each terrain,
+    with the task's reward keywords (``task``, e.g. ``TASK_KWARGS`` of an id without terrain);
+    an episode that ends early scores 0 for its remaining steps."""
+    from terrainrun.envs.lizard import LizardEnv
+    total, n = 0.0, 0
+    for terrain in terrains:
+        env = LizardEnv(**{**task, "terrain": terrain, "cpg_gait": gait, "randomize_morphology": True})
+        n_steps = int(round(duration_s / env.dt))
+        for seed in seeds:
+            rng = np.random.default_rng(20_000 + seed)
+            env.reset(seed=int(seed))
+            for _ in range(n_steps):
+                a = np.zeros(env.action_space.shape)
+                a[:-1] = rng.normal(0.0, action_noise_std, env.action_space.shape[0] - 1)
+                _, r, term, _, _ = env.step(a)
+                total += r
+                if term:
+                    break
+            n += n_steps
+        env.close()
+    return total / n
+
+
+def refine(base: dict, task: dict, generations: int = 12, popsize: int = 10, sigma0: float = 0.3,
+           seed: int = 0, episodes: int = 2, log=print) -> dict:
+    """CMA-ES on ``_refined``'s 21 numbers maximizing ``reward_fitness`` (fresh individuals per
+    generation, common to its candidates); the held-out best (the start included) is returned."""
+    import cma
+    es = cma.CMAEvolutionStrategy(np.zeros(3 * len(cpg.GAIT_JOINTS)), sigma0,
+                                  {"bounds": [-1.0, 1.0], "seed": seed + 1, "verbose": -9,
+                                   "maxiter": generations, "popsize": popsize})
+    holdout = tuple(range(100, 104))
+
+    def held(x):
+        return 0.5 * (reward_fitness(_refined(base, x), task, holdout, action_noise_std=0.0)
+                      + reward_fitness(_refined(base, x), task, holdout))
+
+    best = (held(es.mean), es.mean.copy(), 0)
+    start = best[0]
+    log(f"start: held-out reward per step {start:+.4f}")
+    rng = np.random.default_rng(seed)
+    history = []
+    t0 = time.time()
+    while not es.stop():
+        seeds = tuple(int(s) for s in rng.integers(1000, 10**9, episodes))
+        xs = es.ask()
+        fits = [reward_fitness(_refined(base, x), task, seeds) for x in xs]
+        es.tell(xs, [-f for f in fits])
+        gen = len(history) + 1
+        h = held(es.mean)
+        if h > best[0]:
+            best = (h, es.mean.copy(), gen)
+        history.append({"generation": gen, "gen_best": max(fits), "gen_mean": float(np.mean(fits)),
+                        "holdout": h, "wall_s": time.time() - t0})
+        log(f"gen {gen:3d} best {max(fits):+.4f} mean {np.mean(fits):+.4f} held-out {h:+.4f}"
+            f"  {time.time() - t0:.0f} s")
+    fit, x, gen = best
+    gait = _refined(base, x)
+    gait["source"] = base.get("source", "") + "; refined by CMA-ES on the task reward (gait_search.refine)"
+    gait["refine"] = {"generations": len(history), "popsize": popsize, "seed": seed, "share": REFINE_SHARE,
+                      "selected_generation": gen, "holdout_seeds": list(holdout),
+                      "start_holdout_reward_per_step": start, "holdout_reward_per_step": fit,
+                      "x": [float(v) for v in x], "history": history}
+    return gait

@@ -1,0 +1,83 @@
+"""The animal prior: built from Table 2 by inverse kinematics, shared by every task, and wide
+enough (with the task's residual) to reach the paper's solid and granular postures."""
+import math
+
+import numpy as np
+import pytest
+
+from terrainrun.envs import animal_gait as ag
+from terrainrun.envs import cpg
+from terrainrun.envs.registration import TASK_KWARGS
+from terrainrun.model.builder import JOINT_RANGE, SERVO_RANGE_INSET_RAD
+from terrainrun.reference import load_li2012
+
+
+def _value(coef, psi):
+    basis = (1.0, math.cos(psi), math.sin(psi), math.cos(2 * psi), math.sin(2 * psi))
+    return sum(c * b for c, b in zip(coef, basis))
+
+
+def test_every_task_uses_one_prior_and_one_reward():
+    shared = [{k: v for k, v in kw.items() if not k.startswith("transition") and k != "terrain"}
+              for kw in TASK_KWARGS.values()]
+    assert all(s == shared[0] for s in shared)
+
+
+def test_the_prior_keeps_the_papers_timing():
+    t2 = load_li2012()["gait_table2"]
+    g = cpg.load_gait(TASK_KWARGS["terrainrun/LizardSolid-v2"]["cpg_gait"])
+    assert g["frequency_Hz"] == pytest.approx(0.5 * (t2["stride_frequency_Hz"][0][0] + t2["stride_frequency_Hz"][1][0]))
+    assert g["duty_factor"] == pytest.approx(0.5 * (t2["duty_factor"][0][0] + t2["duty_factor"][1][0]))
+
+
+def test_stance_keyframes_put_the_tip_on_the_ground_at_the_sprawl_angle():
+    """Mechanics of the model decide this: pose the solid keyframes and measure."""
+    h = ag.hind_keyframes("solid")
+    p, t = ag._poser(), h["targets"]
+    for frame in h["frames"][:2]:               # touchdown and mid-stance are reachable exactly
+        p.pose(t["pelvis_height_m"], t["trunk_pitch_rad"], frame)
+        hip, tip = p.data.site_xpos[p.site["H"]], p.data.site_xpos[p.site["T"]]
+        assert tip[2] - p.tip_r == pytest.approx(0.0, abs=2e-3)
+        assert math.degrees(ag._sprawl(hip, tip)) == pytest.approx(40.0, abs=15.0)
+    p.pose(t["pelvis_height_m"], t["trunk_pitch_rad"], h["frames"][1])
+    assert p.data.xpos[p.hip_body, 2] == pytest.approx(0.031, abs=1e-6)
+
+
+@pytest.mark.parametrize("substrate", ["solid", "granular"])
+def test_the_papers_postures_are_reachable_with_the_task_residual(substrate):
+    """Each substrate's keyframe targets lie within prior +- residual_scale x half range."""
+    kw = TASK_KWARGS["terrainrun/LizardSolid-v2"]
+    shared = cpg.load_gait(kw["cpg_gait"])
+    h = ag.hind_keyframes(substrate)
+    for k, psi in enumerate(ag._KEYFRAME_PSI):
+        for j in ("hip_add", "hip_flex", "knee", "ankle"):
+            target = h["frames"][0]["ankle"] if j == "ankle" else h["targets_rad"][k][j]
+            lo, hi = JOINT_RANGE[j]
+            half = 0.5 * (hi - lo) - SERVO_RANGE_INSET_RAD
+            ref = _value(shared["joints"][j], psi)
+            assert abs(target - ref) <= kw["residual_scale"] * half + 1e-9, (substrate, k, j, target, ref)
+
+
+def test_metabolic_cost_charges_negative_work():
+    from terrainrun.envs import rewards as R
+    assert R.metabolic_energy_J(1.0, 0.0) == pytest.approx(4.0)
+    assert R.metabolic_energy_J(0.0, -1.2) == pytest.approx(1.0)
+    assert R.metabolic_energy_J(0.5, -0.6) == pytest.approx(2.5)
+
+
+def test_reward_work_uses_the_metabolic_energy_in_info():
+    from terrainrun.envs import rewards as R
+    from terrainrun.envs.lizard import LizardEnv
+    env = LizardEnv(terrain="solid", cpg_gait="animal")
+    env.reset(seed=3)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        _, reward, term, _, info = env.step(rng.uniform(-1, 1, env.action_space.shape))
+        met = R.metabolic_energy_J(info["work_muscle_positive_J"], info["work_muscle_negative_J"])
+        assert info["metabolic_energy_J"] == pytest.approx(met, rel=1e-12)
+        ratio = R.muscle_power_ratio(met, env.dt, float(env.sim.model.body_mass.sum()))
+        expected = R.cost_muscle_work_efficiency(info["reward_forward"], ratio, env.work_baseline_cot)
+        assert info["reward_work"] == pytest.approx(expected, rel=1e-9, abs=1e-15)
+        if term:
+            break
+    env.close()
