@@ -18,9 +18,11 @@ def _value(coef, psi):
 
 
 def test_every_task_uses_one_prior_and_one_reward():
-    shared = [{k: v for k, v in kw.items() if not k.startswith("transition") and k != "terrain"}
-              for kw in TASK_KWARGS.values()]
-    assert all(s == shared[0] for s in shared)
+    course = {"terrain", "transition_order", "transition_distance_m", "course_weights",
+              "transition_distance_range_m"}      # where the lizard runs, not how it is rewarded
+    shared = [{k: v for k, v in kw.items() if k not in course} for kw in TASK_KWARGS.values()]
+    assert len(shared) == 4 and all(s == shared[0] for s in shared)
+    assert shared[0]["muscle_cost"] == "metabolic" and shared[0]["cpg_gait"] == "animal_refined"
 
 
 def test_the_prior_keeps_the_papers_timing():

@@ -192,8 +192,10 @@ def test_render_rgb_array_headless():
     assert frame.shape == (48, 64, 3) and frame.std() > 0
 
 
-@pytest.mark.parametrize("name", ["LizardSolid", "LizardGranular", "LizardTransition"])
-def test_v0_id_raises_an_error_naming_v1(name):
-    """v1 changed the foot's dynamics and the meaning of the ankle action (strut, not servo)."""
-    with pytest.raises(gym.error.DeprecatedEnv, match=f"terrainrun/{name}-v1"):
-        gym.make(f"terrainrun/{name}-v0")
+@pytest.mark.parametrize("old", ["v0", "v1"])
+@pytest.mark.parametrize("name", ["LizardSolid", "LizardGranular", "LizardTransition", "LizardMultiTerrain"])
+def test_old_ids_raise_an_error_naming_v2(name, old):
+    """v1 changed the foot (strut, not servo); v2 the prior (the animal's, shared) and the reward
+    (metabolic cost, shared), so the actions mean something else."""
+    with pytest.raises(gym.error.DeprecatedEnv, match=f"terrainrun/{name}-v2"):
+        gym.make(f"terrainrun/{name}-{old}")

@@ -160,7 +160,7 @@ def test_strut_is_strength_and_speed_limited():
 
 @pytest.mark.parametrize("terrain", ["Solid", "Granular"])
 def test_random_and_bang_bang_actions_keep_hinges_within_0_05_rad(terrain):
-    env = gym.make(f"terrainrun/Lizard{terrain}-v1", max_episode_steps=None, flip_cos_threshold=-1.0).unwrapped
+    env = gym.make(f"terrainrun/Lizard{terrain}-v2", max_episode_steps=None, flip_cos_threshold=-1.0).unwrapped
     env.reset(seed=11)
     m, d = env.sim.model, env.sim.data
     hinges = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]

@@ -50,3 +50,20 @@ terrainrun/LizardTransition-v2:
   n_eval_episodes: 3
   eval_episode_steps: 400
   checkpoint_freq: 50000
+
+# Every episode draws solid, granular or a transition either way (TASK_KWARGS). Trained as a
+# curriculum: fine-tuned from the solid agent (it starts with a gait),
+# terrainrun train --env terrainrun/LizardMultiTerrain-v2 --init-from agents/LizardSolid-v2
+terrainrun/LizardMultiTerrain-v2:
+  n_timesteps: 1000000
+  n_envs: 1
+  normalize: {gamma: 0.995}
+  policy: MlpPolicy
+  policy_kwargs: {log_std_init: -1.5, net_arch: {pi: [256, 256], vf: [256, 256]}}
+  ppo: {n_steps: 2048, batch_size: 256, gamma: 0.995, gae_lambda: 0.95, learning_rate: 3.0e-4,
+        n_epochs: 10, clip_range: 0.2}
+  env_kwargs: {randomize_morphology: true}
+  eval_freq: 25000
+  n_eval_episodes: 4
+  eval_episode_steps: 400
+  checkpoint_freq: 50000

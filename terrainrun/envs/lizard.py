@@ -24,8 +24,28 @@ _WEIGHT = number_in(0, 1000)         # reward weights (dimensionless, per contro
 # touchdown threshold): its ankle swing servo is off for the next control step.
 SWING_LOAD_THRESHOLD_BW = 0.05
 
+# terrain="multi": each episode draws one of these courses (weights ``course_weights``); a
+# transition's boundary is drawn uniformly from ``transition_distance_range_m``.
+COURSES = ("solid", "granular", "solid_to_granular", "granular_to_solid")
+
+
+def _valid_course_weights(v) -> bool:
+    if not isinstance(v, dict) or set(v) - set(COURSES):
+        return False
+    w = list(v.values())
+    return all(isinstance(x, (int, float)) and math.isfinite(x) and x >= 0 for x in w) and sum(w) > 0
+
+
 ENV_SCHEMA: dict[str, Setting] = {
-    "terrain": one_of("solid", "granular", "transition"),
+    "terrain": one_of("solid", "granular", "transition", "multi"),
+    "course_weights": Setting((dict, type(None)), "None (all courses equally likely) or a mapping"
+                              " {course: weight >= 0} over 'solid', 'granular', 'solid_to_granular',"
+                              " 'granular_to_solid' with a positive sum",
+                              lambda v: v is None or _valid_course_weights(v)),
+    "transition_distance_range_m": Setting((tuple, list), "(lo, hi) with 0 < lo <= hi <= 50, m",
+                                           lambda v: len(v) == 2 and all(isinstance(x, (int, float)) and
+                                                                         math.isfinite(x) for x in v)
+                                           and 0 < v[0] <= v[1] <= 50),
     "transition_distance_m": number_in(-50, 50, "m", lo_open=True, hi_open=True),
     "transition_order": one_of("solid_to_granular", "granular_to_solid"),
     "alpha": number_in(0, 1e8, "N/m^3 (glass beads: 3.5e5)", lo_open=True),
@@ -89,6 +109,10 @@ class LizardEnv(gym.Env, EzPickle):
     whose stretch is sum_i r_i dtheta_i over the knee, ankle, MP and PP joints. On granular terrain
     the paper's penetration law F_z = alpha |z| A (penetration only) with a resistive-force-theory
     horizontal component acts every physics substep on every foot and body element below the surface.
+    ``terrain="multi"`` draws the course at every reset: solid, granular, ``solid_to_granular`` or
+    ``granular_to_solid`` (probabilities ``course_weights``, equal by default), a transition's
+    boundary uniformly in ``transition_distance_range_m``; the observation does not say which
+    (``info["course"]`` and ``info["transition_distance_m"]`` do, for analysis).
     ``granular_model="rft"`` replaces Eqn 1's vertical stress by resistive force theory's
     alpha_z(beta, gamma) (plate tilt and direction of motion; see ``physics.granular``).
 
@@ -229,6 +253,8 @@ class LizardEnv(gym.Env, EzPickle):
     def __init__(self, terrain: str = "solid", alpha: float = 3.5e5, granular_horizontal: bool = True,
                  granular_model: str = "paper",
                  transition_distance_m: float = 0.5, transition_order: str = "solid_to_granular",
+                 course_weights: dict | None = None,
+                 transition_distance_range_m: tuple[float, float] = (0.3, 1.0),
                  morphology: Morphology | dict | None = None, randomize_morphology: bool = False,
                  morphology_clip_sd: float = 2.0, timestep_s: float = 5e-4, frame_skip: int = 10,
                  action_mode: str = "cpg_residual", cpg_gait: str | dict = "handset",
@@ -254,6 +280,10 @@ class LizardEnv(gym.Env, EzPickle):
         self.terrain = terrain
         self.transition_distance_m = float(transition_distance_m)
         self.transition_order = transition_order
+        self.course_weights = dict(course_weights or {c: 1.0 for c in COURSES})
+        self.transition_distance_range_m = tuple(float(x) for x in transition_distance_range_m)
+        # the episode's course: for terrain="multi" drawn at each reset, else fixed by the keywords
+        self.course = (terrain if terrain != "transition" else transition_order) if terrain != "multi" else "solid"
         self.alpha = float(alpha)
         self.granular_horizontal = granular_horizontal
         self.granular_model = granular_model
@@ -319,8 +349,21 @@ class LizardEnv(gym.Env, EzPickle):
         self._last_obs = np.zeros(55)
 
     # ------------------------------------------------------------------ model
+    def _course_terrain(self) -> str:
+        """The simulated terrain of the episode's course (LizardSim's ``terrain``)."""
+        return self.course if self.course in ("solid", "granular") else "transition"
+
+    def _draw_course(self) -> None:
+        """terrain="multi": draw the episode's course and, for a transition, its boundary."""
+        names = [c for c in COURSES if self.course_weights.get(c, 0.0) > 0]
+        w = np.array([self.course_weights[c] for c in names], float)
+        self.course = names[int(self.np_random.choice(len(names), p=w / w.sum()))]
+        if self.course not in ("solid", "granular"):
+            self.transition_order = self.course
+            self.transition_distance_m = float(self.np_random.uniform(*self.transition_distance_range_m))
+
     def _build(self, morph: Morphology) -> None:
-        self.sim = LizardSim(morph, self.terrain, self.timestep_s,
+        self.sim = LizardSim(morph, self._course_terrain(), self.timestep_s,
                              GranularParams(alpha_N_per_m3=self.alpha, horizontal=self.granular_horizontal,
                                             model=self.granular_model),
                              transition_x_m=self.transition_distance_m, transition_order=self.transition_order)
@@ -393,8 +436,12 @@ class LizardEnv(gym.Env, EzPickle):
                                  f" {sorted(RESET_OPTIONS)} (LizardEnv takes no reset options; set env"
                                  " keywords in gymnasium.make)")
         super().reset(seed=seed)
+        if self.terrain == "multi":
+            self._draw_course()
         if self.randomize_morphology:
             self._build(sample_morphology(self.np_random, self.morphology_clip_sd))
+        elif self.terrain == "multi":
+            self._build(self.base_morphology)
         m = self.sim.model
         qpos = self._init_qpos.copy()
         noise = self.reset_noise_scale
@@ -600,6 +647,8 @@ class LizardEnv(gym.Env, EzPickle):
             "hind_foot_force_N": self._foot_forces.copy(),
             "cpg_phase_rad": self.phase,
             "mass_kg": mass, "control_dt_s": self.dt,
+            "course": self.course,
+            "transition_distance_m": None if self.course in ("solid", "granular") else self.transition_distance_m,
         }
 
     # ------------------------------------------------------------------ rendering

@@ -33,6 +33,13 @@ TASK_KWARGS: dict[str, dict] = {
     # board, then bed from x = 0.5 m
     "terrainrun/LizardTransition-v2": {"terrain": "transition", **TASK_REWARD_AND_PRIOR,
                                        "transition_order": "solid_to_granular", "transition_distance_m": 0.5},
+    # every episode draws its course: solid, granular, or a transition either way with its boundary
+    # 0.3-1.0 m ahead (the lizard crosses it after 0.3-1 s); the policy senses the ground only
+    # through its feet and body, never a terrain label (the observation is the other ids')
+    "terrainrun/LizardMultiTerrain-v2": {"terrain": "multi", **TASK_REWARD_AND_PRIOR,
+                                         "course_weights": {"solid": 1.0, "granular": 1.0,
+                                                            "solid_to_granular": 1.0, "granular_to_solid": 1.0},
+                                         "transition_distance_range_m": (0.3, 1.0)},
 }
 ENV_IDS = TASK_KWARGS                      # kept for callers that iterate over the ids
 TERRAIN_ENV_ID = {kw["terrain"]: env_id for env_id, kw in TASK_KWARGS.items()}   # "solid" -> its env id
