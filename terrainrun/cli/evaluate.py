@@ -9,8 +9,8 @@ statistics and config into the agents layout first.
 from __future__ import annotations
 
 import json
-import sys
 import shutil
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +18,6 @@ import yaml
 
 from terrainrun.analysis.gait_check import gait_check, step_log
 from terrainrun.envs.registration import PURE_TERRAIN_ENV_ID
-
 
 
 def _n_envs(cfg: dict):
@@ -64,20 +63,21 @@ def write_agent_readme(agent_dir: Path, res: dict) -> Path:
              "* `model.zip` and `vecnormalize.pkl` are pickles, which can run code when loaded (as stable-baselines3"
              " documents for `load`); `load_agent` checks them against `../SHA256SUMS` first and prints a notice"
              " for agents it does not list (docs/reliability.md)", "",
-             f"## Evaluation (`terrainrun evaluate {agent_dir}`: {res['episodes']} deterministic episodes of "
-             f"{res['seconds']} s, individuals sampled from Table 1, seed 1000)", "",
-             "| terrain | mean forward CoM speed (m/s) | sd | falls | 0.8 m/s bar |", "|---|---|---|---|---|"]
-    for terrain in PURE_TERRAIN_ENV_ID:
+             f"## Evaluation (`terrainrun evaluate {agent_dir} --episodes {res['episodes']} --seconds {res['seconds']:g}"
+             f" --seed {res.get('seed', 1000)}`: {res['episodes']} deterministic episodes of "
+             f"{res['seconds']} s, individuals sampled from Table 1, seed {res.get('seed', 1000)})", "",
+             "| course | mean forward CoM speed (m/s) | sd | falls | bar (m/s) | bar met |",
+             "|---|---|---|---|---|---|"]
+    for terrain in res["courses"]:
         r = res[terrain]
         tag = " (own)" if r["own_terrain"] else " (other)"
         lines.append(f"| {terrain}{tag} | {r['mean_forward_speed_m_per_s']:.3f} | {r['sd_forward_speed_m_per_s']:.3f} |"
-                     f" {r['falls']}/{len(r['episodes'])} | {'met' if r['meets_0.8_m_per_s_bar'] else 'NOT met'} |")
-    lines += ["", "Per episode (own terrain):", "",
+                     f" {r['falls']}/{len(r['episodes'])} | {r['bar_m_per_s']} | {'met' if r['meets_bar'] else 'NOT met'} |")
+    lines += ["", f"Per episode ({res['own_courses'][0]}):", "",
               "| speed (m/s) | fell | lateral drift (cm) | final heading (deg) | periodic (regularity) | RH duty factor |"
               " LF / RF in stance with RH | LH lag (stride) | stride period (s) |",
               "|---|---|---|---|---|---|---|---|---|"]
-    own = "granular" if "Granular" in env_id else "solid"
-    for e in res[own]["episodes"]:
+    for e in res[res["own_courses"][0]]["episodes"]:
         def f2(key, fmt=".2f"):
             v = e.get(key)
             return "-" if v is None else format(v, fmt)
@@ -133,47 +133,88 @@ def ship(run_dir: Path, out: Path, which: str) -> Path:
     return dest
 
 
-def evaluate_agent(agent_dir: str | Path, episodes: int, seconds: float, seed: int) -> dict:
+# What an agent is evaluated on: both pure terrains always; the transition agent also its track,
+# the multi-terrain agent both transition orders. A transition course puts the boundary at
+# EVAL_TRANSITION_X_M (the transition id's own), so the lizard crosses it within the first second.
+TRANSITION_COURSES = ("solid_to_granular", "granular_to_solid")
+EVAL_TRANSITION_X_M = 0.5
+BAR_M_PER_S = {"solid": 0.8, "granular": 0.8, "solid_to_granular": 0.6, "granular_to_solid": 0.6}
+
+
+def agent_courses(env_id: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """(courses evaluated, the agent's own courses) for an agent trained on ``env_id``."""
+    from terrainrun.envs.registration import TASK_KWARGS
+    terrain = TASK_KWARGS.get(env_id, {}).get("terrain", "solid")
+    if terrain == "multi":
+        return tuple(PURE_TERRAIN_ENV_ID) + TRANSITION_COURSES, tuple(PURE_TERRAIN_ENV_ID) + TRANSITION_COURSES
+    if terrain == "transition":
+        order = TASK_KWARGS[env_id].get("transition_order", "solid_to_granular")
+        return tuple(PURE_TERRAIN_ENV_ID) + (order,), (order,)
+    return tuple(PURE_TERRAIN_ENV_ID), (terrain,)
+
+
+def _course_env(agent, course: str, individual):
     import gymnasium as gym
 
+    from terrainrun.envs.registration import TERRAIN_ENV_ID
+    kwargs = {a: b for a, b in agent.env_kwargs.items() if a != "morphology"}
+    if course in TRANSITION_COURSES:
+        kwargs.update(terrain="transition", transition_order=course, transition_distance_m=EVAL_TRANSITION_X_M)
+        env_id = TERRAIN_ENV_ID["transition"]
+    else:
+        kwargs.update(terrain=course)
+        env_id = PURE_TERRAIN_ENV_ID[course]
+    kwargs["randomize_morphology"] = False
+    return gym.make(env_id, max_episode_steps=None, morphology=individual, **kwargs)
+
+
+def _episode(agent, env, seed: int, seconds: float) -> dict:
+    obs, info = env.reset(seed=seed)
+    x0, y0 = info["x_position"], info["y_position"]
+    log, fell = [], False
+    n = max(1, int(round(seconds / env.unwrapped.dt)))
+    for _ in range(n):
+        obs, _, term, _, info = env.step(agent.act(obs))
+        sim = env.unwrapped.sim
+        log.append(step_log(info, sim.fore_foot_forces_N()))
+        if term:
+            fell = True
+            break
+    t = len(log) * env.unwrapped.dt
+    quat = sim.data.qpos[3:7]
+    yaw = float(np.degrees(np.arctan2(2 * (quat[0] * quat[3] + quat[1] * quat[2]),
+                                      1 - 2 * (quat[2] ** 2 + quat[3] ** 2))))
+    return {"speed_m_per_s": (info["x_position"] - x0) / t, "fell": fell, "seconds": t,
+            "final_x_m": info["x_position"], "lateral_drift_m": info["y_position"] - y0,
+            "final_heading_deg": yaw, **gait_check(env.unwrapped.dt, log)}
+
+
+def evaluate_agent(agent_dir: str | Path, episodes: int, seconds: float, seed: int) -> dict:
+    """Deterministic episodes on every course of ``agent_courses``: one individual (Table 1) and
+    seed ``seed + k`` per episode k, the same individuals on every course."""
     from terrainrun.analysis.recording import RolloutRecorder  # noqa: F401  (same env stack)
     from terrainrun.model.morphology import sample_individuals
     from terrainrun.training.agents import load_agent
 
     agent = load_agent(agent_dir)
-    own = "granular" if "Granular" in agent.env_id else "solid"
-    out = {"agent": str(agent_dir), "env_id": agent.env_id, "episodes": episodes, "seconds": seconds}
+    courses, own = agent_courses(agent.env_id)
+    out = {"agent": str(agent_dir), "env_id": agent.env_id, "episodes": episodes, "seconds": seconds, "seed": seed,
+           "courses": list(courses), "own_courses": list(own)}
     individuals = sample_individuals(episodes, seed)
-    for terrain, env_id in PURE_TERRAIN_ENV_ID.items():
-        kwargs = dict(agent.env_kwargs, terrain=terrain, randomize_morphology=False)
+    for course in courses:
         rows = []
         for k, ind in enumerate(individuals):
-            env = gym.make(env_id, max_episode_steps=None, morphology=ind,
-                           **{a: b for a, b in kwargs.items() if a != "morphology"})
-            obs, info = env.reset(seed=seed + k)
-            x0, y0 = info["x_position"], info["y_position"]
-            log, fell = [], False
-            n = max(1, int(round(seconds / env.unwrapped.dt)))
-            for _ in range(n):
-                obs, _, term, _, info = env.step(agent.act(obs))
-                sim = env.unwrapped.sim
-                log.append(step_log(info, sim.fore_foot_forces_N()))
-                if term:
-                    fell = True
-                    break
-            t = len(log) * env.unwrapped.dt
-            quat = sim.data.qpos[3:7]
-            yaw = float(np.degrees(np.arctan2(2 * (quat[0] * quat[3] + quat[1] * quat[2]),
-                                              1 - 2 * (quat[2] ** 2 + quat[3] ** 2))))
-            rows.append({"speed_m_per_s": (info["x_position"] - x0) / t, "fell": fell, "seconds": t,
-                         "lateral_drift_m": info["y_position"] - y0, "final_heading_deg": yaw,
-                         **gait_check(env.unwrapped.dt, log)})
+            env = _course_env(agent, course, ind)
+            rows.append(_episode(agent, env, seed + k, seconds))
             env.close()
         speeds = [r["speed_m_per_s"] for r in rows]
-        out[terrain] = {"own_terrain": terrain == own, "mean_forward_speed_m_per_s": float(np.mean(speeds)),
-                        "sd_forward_speed_m_per_s": float(np.std(speeds)), "falls": int(sum(r["fell"] for r in rows)),
-                        "meets_0.8_m_per_s_bar": bool(np.mean(speeds) >= 0.8 and not any(r["fell"] for r in rows)),
-                        "episodes": rows}
+        bar = BAR_M_PER_S[course]
+        out[course] = {"own_terrain": course in own, "mean_forward_speed_m_per_s": float(np.mean(speeds)),
+                       "sd_forward_speed_m_per_s": float(np.std(speeds)), "falls": int(sum(r["fell"] for r in rows)),
+                       "bar_m_per_s": bar,
+                       f"meets_{bar}_m_per_s_bar": bool(np.mean(speeds) >= bar and not any(r["fell"] for r in rows)),
+                       "meets_bar": bool(np.mean(speeds) >= bar and not any(r["fell"] for r in rows)),
+                       "episodes": rows}
     return out
 
 
@@ -198,12 +239,12 @@ def run(args) -> int:
     if args.json:
         print(json.dumps(res, indent=2))
         return 0
-    for terrain in PURE_TERRAIN_ENV_ID:
+    for terrain in res["courses"]:
         r = res[terrain]
-        tag = "own terrain" if r["own_terrain"] else "other terrain"
-        print(f"{terrain:9s} ({tag}): speed {r['mean_forward_speed_m_per_s']:.3f} +- "
+        tag = "own" if r["own_terrain"] else "other"
+        print(f"{terrain:17s} ({tag}): speed {r['mean_forward_speed_m_per_s']:.3f} +- "
               f"{r['sd_forward_speed_m_per_s']:.3f} m/s, falls {r['falls']}/{len(r['episodes'])}, "
-              f"bar 0.8 m/s {'MET' if r['meets_0.8_m_per_s_bar'] else 'not met'}")
+              f"bar {r['bar_m_per_s']} m/s {'MET' if r['meets_bar'] else 'not met'}")
         for e in r["episodes"]:
             print(f"    {e['speed_m_per_s']:.3f} m/s  fell={e['fell']}  drift {e['lateral_drift_m'] * 100:.1f} cm"
                   f"  heading {e['final_heading_deg']:.0f} deg  periodic={e['periodic']}"
