@@ -36,7 +36,7 @@ class _RegisterAfterLoad(importlib.abc.Loader):
             register_envs()
         except Exception as err:  # never break ``import gymnasium``
             import warnings
-            warnings.warn(f"terrainrun: could not register Gymnasium envs: {err!r}")
+            warnings.warn(f"terrainrun: could not register Gymnasium envs: {err!r}", stacklevel=2)
 
 
 class _Finder(importlib.abc.MetaPathFinder):

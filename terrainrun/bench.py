@@ -93,8 +93,8 @@ def measure_ppo(n_envs_list=(1, 2, 4), timesteps: int = 2048) -> dict:
 
 
 def run_bench(rounds: int = 5, ppo: bool = True, ppo_timesteps: int = 2048) -> dict:
-    import platform
     import os
+    import platform
 
     env = measure_env(rounds=rounds)
     result = {

@@ -11,14 +11,20 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
 from terrainrun.model import constants as C
-from terrainrun.model.builder import (STRUT_MAX_FORCE_N, STRUT_MAX_SPEED_M_PER_S,
-                                     STRUT_TIME_CONSTANT_S, LizardSpec, build_lizard, compile_lizard)
+from terrainrun.model.builder import (
+    STRUT_MAX_FORCE_N,
+    STRUT_MAX_SPEED_M_PER_S,
+    STRUT_TIME_CONSTANT_S,
+    LizardSpec,
+    build_lizard,
+    compile_lizard,
+)
 from terrainrun.model.morphology import Morphology
 from terrainrun.physics import granular as G
 from terrainrun.physics import kernels as K
@@ -286,7 +292,8 @@ class LizardSim:
             self.strut_target_m, self.strut_gain, self.strut_max_step_m, self.strut_max_force_N,
             self._act_dof64, self.act_kv, self._act_fmax, self._el_body64, self._el_root64, self.el_pos,
             self.el_normal, self.el_area, self._el_side, gp.alpha_N_per_m3, gp.surface_z_m,
-            gp.bed_x_min_m, gp.bed_x_max_m, gp.horizontal, gp.model == "rft", self.coef_z, self.slider_anchor, self._prev_f_loss, self._prev_e_el, self.frontier,
+            gp.bed_x_min_m, gp.bed_x_max_m, gp.horizontal, gp.model == "rft", self.coef_z, self.slider_anchor,
+            self._prev_f_loss, self._prev_e_el, self.frontier,
             self.anchor, self._pend_el_force, self._el_force_buf, led.tendon, led.substrate,
             led.generalized, led.actuator_positive_J, led.actuator_negative_J, self._v0,
             settle and True, self.el_world_pos, self._el_force_obs, self._nrm_tmp, self._vel_tmp)

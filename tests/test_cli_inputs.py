@@ -39,7 +39,8 @@ def test_out_that_is_a_file_fails_before_any_work(argv, a_file, tmp_path, capsys
 
 
 def test_file_outputs_are_checked_before_any_work(tmp_path, capsys):
-    _fails(["gait-search", "--terrain", "solid", "--out", str(tmp_path)], capsys, "is a directory; allowed: a file path")
+    _fails(["gait-search", "--terrain", "solid", "--out", str(tmp_path)], capsys,
+           "is a directory; allowed: a file path")
     _fails(["gait-search", "--terrain", "solid", "--out", str(tmp_path / "g.txt")], capsys, "allowed: .json")
 
 

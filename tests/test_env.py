@@ -142,7 +142,10 @@ def test_standing_still_is_not_rewarded():
     assert R.cost_muscle_work(0.0, 0.005, 0.011, 1.0) == 0.0
     # efficiency form: zero at standstill whatever the work; monotone in speed and in work
     assert R.cost_muscle_work_efficiency(0.0, 5.0, 0.5) == 0.0
-    tot = lambda f, c: f + R.cost_muscle_work_efficiency(f, c, 0.5)
+
+    def tot(f, c):
+        return f + R.cost_muscle_work_efficiency(f, c, 0.5)
+
     assert tot(1.0, 0.1) > tot(1.0, 0.2) > 0.0
     assert tot(1.0, 0.2) > tot(0.5, 0.2)
     assert tot(-0.5, 0.2) < tot(-0.5, 0.1) < 0.0

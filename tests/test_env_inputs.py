@@ -13,8 +13,15 @@ import pytest
 
 from terrainrun.config import ConfigError
 from terrainrun.envs.lizard import ENV_SCHEMA, LizardEnv
-from terrainrun.model.morphology import (MAX_CLIP_SD, MORPHOLOGY_FIELDS, Morphology, MorphologyError,
-                                         animal_ranges, sample_morphology, table1_mean_sd)
+from terrainrun.model.morphology import (
+    MAX_CLIP_SD,
+    MORPHOLOGY_FIELDS,
+    Morphology,
+    MorphologyError,
+    animal_ranges,
+    sample_morphology,
+    table1_mean_sd,
+)
 
 SOLID = "terrainrun/LizardSolid-v2"
 NUMERIC_KEYS = sorted(k for k, s in ENV_SCHEMA.items()

@@ -1,19 +1,19 @@
 """Morphology experiments (issue 8): the paper's scaling predictions on the prescribed models,
 and the agent sweep's plumbing (scaled body part reaches the simulator)."""
 import json
+from pathlib import Path
 
 import pytest
-from pathlib import Path
+
+from terrainrun.cli.main import main
+from terrainrun.experiments import morphology as M
+from terrainrun.model.morphology import Morphology
 
 # The agents in agents/ were trained on the v0 foot; these run an agent, so they wait for the
 # v1 agents (trained on the strut-spring foot) rather than run a v0 policy on v1 physics.
 NEEDS_V1_AGENT = pytest.mark.skipif(
     not (Path(__file__).resolve().parents[1] / "agents" / "LizardGranular-v2").is_dir(),
     reason="no agents/LizardGranular-v2 yet (agents are retrained on the v1 foot)")
-
-from terrainrun.cli.main import main
-from terrainrun.experiments import morphology as M
-from terrainrun.model.morphology import Morphology
 
 
 def test_substrate_energy_scales_as_one_over_foot_area():

@@ -72,6 +72,7 @@ def test_module_prefix_form_works_in_a_fresh_interpreter():
     assert out.stdout.split() == ["0.75", "animal_refined"]
 
 
+@pytest.mark.integration
 def test_training_records_env_id_full_kwargs_and_versions(agent_dir):
     from terrainrun.versions import NUMERICAL_PACKAGES
 
@@ -85,6 +86,7 @@ def test_training_records_env_id_full_kwargs_and_versions(agent_dir):
     assert block["env_kwargs"] == {"randomize_morphology": True}
 
 
+@pytest.mark.integration
 def test_loaded_agent_runs_on_its_own_task_keywords(agent_dir):
     from terrainrun.training.agents import load_agent
 
@@ -92,6 +94,7 @@ def test_loaded_agent_runs_on_its_own_task_keywords(agent_dir):
     assert agent.env_kwargs == task_kwargs(ENV_ID, {"randomize_morphology": True})
 
 
+@pytest.mark.integration
 def test_plain_sb3_loading_acts_like_terrainrun(agent_dir):
     """PPO.load + VecNormalize.load on plain gym.make(id) gives the actions terrainrun's loader gives."""
     from stable_baselines3 import PPO
@@ -120,6 +123,7 @@ def _readme_snippet() -> str:
     return m.group(1)
 
 
+@pytest.mark.integration
 def test_readme_loading_snippet_is_the_generated_one_and_runs(agent_dir):
     from terrainrun.training.agents import loading_snippet
 
@@ -132,6 +136,7 @@ def test_readme_loading_snippet_is_the_generated_one_and_runs(agent_dir):
     assert re.fullmatch(r"mean forward speed -?\d+\.\d\d m/s\n", out.stdout), out.stdout
 
 
+@pytest.mark.integration
 def test_agent_readme_shows_the_snippet(agent_dir, tmp_path):
     import shutil
 
@@ -157,6 +162,7 @@ def test_short_run_warns_that_no_evaluation_runs():
     assert not warn_no_evaluation(25000, 25000, said.append) and len(said) == 1
 
 
+@pytest.mark.integration
 def test_evaluate_prints_rounded_figures(agent_dir, capsys):
     from terrainrun.cli.main import main
 
@@ -206,6 +212,7 @@ def test_play_default_video_is_outside_the_agent(tmp_path, monkeypatch):
     assert "agents" not in path.parts
 
 
+@pytest.mark.integration
 def test_play_writes_a_real_time_gif_in_the_current_directory(agent_dir, tmp_path, monkeypatch, capsys):
     from PIL import Image
 
@@ -227,9 +234,8 @@ def test_play_writes_a_real_time_gif_in_the_current_directory(agent_dir, tmp_pat
 
 
 def test_gif_slow_motion_and_mp4(tmp_path):
-    from PIL import Image
-
     import imageio.v2 as imageio
+    from PIL import Image
 
     from terrainrun.video import write_video
 

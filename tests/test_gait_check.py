@@ -1,6 +1,7 @@
 """The shipping bar's gait check (terrainrun evaluate) on synthetic foot-force patterns."""
-import numpy as np
 from types import SimpleNamespace
+
+import numpy as np
 
 from terrainrun.analysis.gait_check import gait_check
 

@@ -65,8 +65,10 @@ def test_tiny_search_is_never_worse_than_its_start(tmp_path):
     start = gs.handset_as_fourier()
     res = gs.search("solid", generations=2, popsize=4, start=start, episodes=2, duration_s=0.1,
                     holdout_seeds=(0,), holdout_every=1, log=lambda s: None)
-    score = lambda noise: gs.evaluate_gait(start, "solid", seeds=(0,), duration_s=0.1,
-                                           action_noise_std=noise).fitness
+
+    def score(noise):
+        return gs.evaluate_gait(start, "solid", seeds=(0,), duration_s=0.1, action_noise_std=noise).fitness
+
     start_fit = 0.5 * (score(0.0) + score(0.2))
     found = res["gait"]["search"]
     assert found["start_holdout_fitness_m_per_s"] == pytest.approx(start_fit)

@@ -1,10 +1,8 @@
 """The compiled kernels reproduce the pure NumPy reference implementation (to 1e-9)."""
-import mujoco
 import numpy as np
 import pytest
 
 from terrainrun.sim import LizardSim, standing_qpos
-
 
 TERRAINS = ["solid", "granular", "transition", "granular_rft"]
 
@@ -94,7 +92,7 @@ def test_fused_control_step_equals_substeps(terrain):
         s.reset_state(q0, np.zeros(a.model.nv))
     rng = np.random.default_rng(1)
     lo, hi = a.model.actuator_ctrlrange.T
-    for k in range(30):
+    for _ in range(30):
         ctrl = rng.uniform(lo, hi) * 0.5
         a.data.ctrl[:] = b.data.ctrl[:] = ctrl
         for _ in range(7):

@@ -1,6 +1,5 @@
 """Failure modes: bad config, unstable physics, interrupted training, corrupt checkpoints, soak."""
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -89,6 +88,7 @@ def test_divergence_terminates_with_sim_unstable_and_reset_recovers(env_id):
     assert not info["sim_unstable"]
 
 
+@pytest.mark.integration
 def test_unstable_episode_inside_subproc_vec_env_does_not_raise():
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import SubprocVecEnv
@@ -116,6 +116,7 @@ TINY = {"n_timesteps": 6000, "n_envs": 2, "normalize": {"gamma": 0.98},
         "eval_freq": 100000, "n_eval_episodes": 1, "eval_episode_steps": 20, "checkpoint_freq": 256}
 
 
+@pytest.mark.integration
 def test_sigterm_saves_checkpoint_and_resume_completes(tmp_path):
     cfg = tmp_path / "tiny.yaml"
     cfg.write_text(yaml.safe_dump({"terrainrun/LizardSolid-v2": TINY}))
@@ -151,6 +152,7 @@ def test_sigterm_saves_checkpoint_and_resume_completes(tmp_path):
 
 def test_truncated_checkpoint_gives_clear_error(tmp_path):
     from stable_baselines3 import PPO
+
     from terrainrun.training.checkpoints import save_checkpoint
 
     model = PPO("MlpPolicy", gym.make("terrainrun/LizardSolid-v2"), n_steps=64, batch_size=32)
@@ -168,6 +170,7 @@ def test_truncated_checkpoint_gives_clear_error(tmp_path):
 
 def test_mismatched_agent_gives_clear_error(tmp_path):
     from stable_baselines3 import PPO
+
     from terrainrun.training.agents import load_agent
 
     model = PPO("MlpPolicy", gym.make("CartPole-v1"), n_steps=64, batch_size=32)

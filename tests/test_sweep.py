@@ -1,14 +1,15 @@
 """terrainrun sweep: config validation, the job grid, and two tiny jobs on a local Ray."""
-import pytest
 from pathlib import Path
+
+import pytest
+
+from terrainrun.experiments import sweep as S
 
 # The agents in agents/ were trained on the v0 foot; these run an agent, so they wait for the
 # v1 agents (trained on the strut-spring foot) rather than run a v0 policy on v1 physics.
 NEEDS_V1_AGENT = pytest.mark.skipif(
     not (Path(__file__).resolve().parents[1] / "agents" / "LizardGranular-v2").is_dir(),
     reason="no agents/LizardGranular-v2 yet (agents are retrained on the v1 foot)")
-
-from terrainrun.experiments import sweep as S
 
 
 def test_grid_is_the_product_of_its_axes():

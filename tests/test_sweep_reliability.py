@@ -99,6 +99,7 @@ def test_cli_checks_out_before_any_job(tmp_path, monkeypatch, capsys):
     assert "exists and is not a directory" in capsys.readouterr().err
 
 
+@pytest.mark.integration
 def test_failed_ray_job_does_not_discard_the_others():
     pytest.importorskip("ray", reason="Ray is the optional extra terrainrun[ray] (part of [dev])")
     cfg = S.validate_sweep({"agent": "a", "terrains": ["solid", "granular"], "seeds": [0, 1]})

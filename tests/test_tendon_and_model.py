@@ -96,7 +96,10 @@ def test_segment_lengths_follow_table1():
     sim = LizardSim(morph, "solid")
     d = sim.data
     mujoco.mj_forward(sim.model, d)
-    s = lambda n: d.site(n).xpos
+
+    def s(n):
+        return d.site(n).xpos
+
     assert np.linalg.norm(s("K_R") - s("H_R")) == pytest.approx(morph.femur_length_m)
     assert np.linalg.norm(s("A_R") - s("K_R")) == pytest.approx(morph.tibia_length_m)
     assert np.linalg.norm(s("MP_R") - s("A_R")) == pytest.approx(morph.tarsals_metatarsals_length_m)
@@ -124,7 +127,8 @@ def test_bad_morphology_names_key_and_value(changes, key):
 
 def test_vectorized_reference_gait_equals_scalar_definition():
     from terrainrun.envs import cpg
-    names = [f"{j}_{s}" for s in C.SIDES for j in C.HIND_ACTUATED] + [f"{j}_{s}" for s in C.SIDES for j in C.FORE_ACTUATED]
+    names = ([f"{j}_{s}" for s in C.SIDES for j in C.HIND_ACTUATED]
+             + [f"{j}_{s}" for s in C.SIDES for j in C.FORE_ACTUATED])
     gait = cpg.ReferenceGait(names)
     for phase in np.linspace(0, 4 * np.pi, 37):
         np.testing.assert_allclose(gait(phase, 0.45), cpg.reference_vector(phase, names, 0.45), atol=1e-12)

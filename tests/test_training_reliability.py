@@ -70,8 +70,9 @@ def test_resume_replaces_best_only_when_better(run):
 
 
 def test_best_score_without_best_json_comes_from_the_history(run):
-    from stable_baselines3.common.vec_env import DummyVecEnv
     import gymnasium as gym
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
     from terrainrun.training.callbacks import LizardEvalCallback
 
     (run / "best" / "best.json").unlink()
@@ -232,6 +233,7 @@ def test_malformed_agent_config_is_a_clear_error(agents, text, fragment):
 def test_bad_agent_pickles_are_clear_errors(agents):
     import pickle
     import zipfile
+
     from terrainrun.training.agents import load_agent
 
     (agents / "vecnormalize.pkl").write_bytes(pickle.dumps({"not": "stats"}))

@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 import terrainrun  # noqa: F401  (registers the environments)
-
 import terrainrun.validation as V
 from terrainrun.cli.main import main
 from terrainrun.model.morphology import Morphology
@@ -20,8 +19,12 @@ from terrainrun.validation.hydrostatic import run_hydrostatic
 from terrainrun.validation.plate import run_plate
 from terrainrun.validation.tendon_geometry import run_tendon
 from terrainrun.validation.workloop import run_workloop
-from terrainrun.validation.workloop_rig import (PRESS_CLEARANCE_M, PassiveFootRig, relaxed_muscle_stiffness_N_per_m,
-                                                series_stiffness_N_per_m)
+from terrainrun.validation.workloop_rig import (
+    PRESS_CLEARANCE_M,
+    PassiveFootRig,
+    relaxed_muscle_stiffness_N_per_m,
+    series_stiffness_N_per_m,
+)
 
 REF = load_li2012()
 TEN = REF["tendon_model"]
@@ -228,6 +231,7 @@ def _fast_experiments(monkeypatch):
         monkeypatch.setitem(V.EXPERIMENTS, name, (fn, V.EXPERIMENTS[name][1]))
 
 
+@pytest.mark.integration
 def test_validate_all_json_has_every_key_and_the_checks_pass(monkeypatch, tmp_path, capsys):
     _fast_experiments(monkeypatch)
     assert main(["validate", "all", "--json", "--out", str(tmp_path)]) == 0
@@ -266,6 +270,7 @@ def test_validate_all_json_has_every_key_and_the_checks_pass(monkeypatch, tmp_pa
     assert "| check | paper | simulated |" in (tmp_path / "validation.md").read_text()
 
 
+@pytest.mark.integration
 def test_validate_all_is_deterministic(monkeypatch, tmp_path, capsys):
     _fast_experiments(monkeypatch)
     docs = []
@@ -310,7 +315,8 @@ def test_tilted_plate_rft_model_follows_rft_and_paper_model_does_not():
     assert res["max_error_rft_vertical"] < 1e-6 and res["max_error_horizontal"] < 1e-6
     assert res["max_difference_paper_vs_rft_vertical"] > 0.3    # e.g. a plate moving sideways
     flat_side = next(r for r in res["rows"] if r["beta_deg"] == 0.0 and r["gamma_deg"] == 0.0)
-    assert flat_side["paper_Fz_norm"] == pytest.approx(1.0) and flat_side["rft_Fz_norm"] == pytest.approx(0.375, abs=1e-3)
+    assert flat_side["paper_Fz_norm"] == pytest.approx(1.0)
+    assert flat_side["rft_Fz_norm"] == pytest.approx(0.375, abs=1e-3)
 
 
 def test_foot_rotation_and_hydrostatic_run_on_the_rft_model():

@@ -141,6 +141,7 @@ def test_run_plate_rejects_bad_inputs_before_any_work(kwargs, name, monkeypatch)
     assert "allowed" in str(err.value)
 
 
+@pytest.mark.integration
 def test_validate_all_checks_the_rft_bed_and_a_custom_plate():
     """``validate all`` runs the issue's two cases: the paper's plates on the RFT bed (3.77e5,
     +7.6%, before the calibration) and a 5.0 x 3.3 cm plate configured with alpha = 2.2e5."""

@@ -15,7 +15,6 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     from terrainrun.bench import run_bench
-
     from terrainrun.cli import checks
     checks.numbers(args, {"rounds": ("integer", 1, 1000),
                           "ppo_timesteps": ("integer", 512, 10**7)})     # >= one 512-step PPO rollout

@@ -26,11 +26,10 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     from tqdm import tqdm
 
-    from terrainrun.experiments import morphology as M
-    from terrainrun.validation.output import to_jsonable
-
     from terrainrun.cli import checks
+    from terrainrun.experiments import morphology as M
     from terrainrun.outputs import check_output_dir
+    from terrainrun.validation.output import to_jsonable
 
     checks.numbers(args, {"individuals": ("integer", 1, 1000), "seed": ("seed",),
                           "seconds": ("number", 1, 3600, {"lo_open": True, "unit": "s (1 s warm-up is discarded)"})})
@@ -46,7 +45,8 @@ def run(args) -> int:
         factors = args.factors or list(M.TENDON_STIFFNESS_FACTORS)
         result = {"experiment": args.name, "prescribed": M.tendon_stiffness_prescribed(factors)}
     pre = result["prescribed"]
-    print(f"{args.name}, prescribed model: log-log slope {pre['loglog_slope']:+.3f} (predicted -1: {pre['prediction']})")
+    print(f"{args.name}, prescribed model: log-log slope {pre['loglog_slope']:+.3f}"
+          f" (predicted -1: {pre['prediction']})")
     agent_dir = args.agent or default_agent
     if agent_dir.lower() != "none":
         from terrainrun.training.agents import load_agent
@@ -56,7 +56,8 @@ def run(args) -> int:
             result["agent"] = M.agent_sweep(args.name, agent, factors, terrain, args.individuals,
                                             args.seconds, seed=args.seed, progress=bar.update)
         for r in result["agent"]["rows"]:
-            print(f"  x{r['factor']:<5g} speed {_fmt(r['mean_forward_speed_m_per_s'])} m/s  E_substrate {_fmt(r['E_substrate'])}"
+            print(f"  x{r['factor']:<5g} speed {_fmt(r['mean_forward_speed_m_per_s'])} m/s"
+                  f"  E_substrate {_fmt(r['E_substrate'])}"
                   f"  E_storage {_fmt(r['E_storage'])}  W_muscle {_fmt(r['W_muscle'])}  falls {r['falls']}")
     if args.out:
         out = Path(args.out)

@@ -27,11 +27,10 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     import json
 
-    from terrainrun.envs import cpg
-    from terrainrun.training import gait_search as gs
-
     from terrainrun.cli import checks
+    from terrainrun.envs import cpg
     from terrainrun.outputs import check_output_file
+    from terrainrun.training import gait_search as gs
 
     checks.numbers(args, {"generations": ("integer", 1, 10000), "popsize": ("integer", 2, 10000),
                           "sigma0": ("number", 0, 10, {"lo_open": True}), "seed": ("seed",),

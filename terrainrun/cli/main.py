@@ -4,15 +4,15 @@ from __future__ import annotations
 import argparse
 import sys
 
-from terrainrun.cli import rollout as rollout_cmd
 from terrainrun.cli import bench as bench_cmd
 from terrainrun.cli import evaluate as evaluate_cmd
 from terrainrun.cli import experiment as experiment_cmd
 from terrainrun.cli import gait_search as gait_search_cmd
 from terrainrun.cli import manifest as manifest_cmd
-from terrainrun.cli import sweep as sweep_cmd
 from terrainrun.cli import play as play_cmd
 from terrainrun.cli import report as report_cmd
+from terrainrun.cli import rollout as rollout_cmd
+from terrainrun.cli import sweep as sweep_cmd
 from terrainrun.cli import train as train_cmd
 from terrainrun.cli import validate as validate_cmd
 
@@ -25,7 +25,7 @@ SUBCOMMANDS = {"rollout": rollout_cmd, "train": train_cmd, "play": play_cmd, "be
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="terrainrun", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
-    for name, module in SUBCOMMANDS.items():
+    for module in SUBCOMMANDS.values():
         module.add_parser(sub)
     from terrainrun.cli import help as help_format
     help_format.apply(parser)

@@ -11,7 +11,8 @@ from pathlib import Path
 
 def add_parser(sub) -> None:
     p = sub.add_parser("manifest", help="write or check AGENTS_DIR/SHA256SUMS (sha256 of the shipped agents' files)")
-    p.add_argument("agents", nargs="?", default="agents", help="directory holding the agent directories (default agents/)")
+    p.add_argument("agents", nargs="?", default="agents",
+                   help="directory holding the agent directories (default agents/)")
     p.add_argument("--agent", action="append", metavar="NAME",
                    help="only this agent subdirectory (repeatable; the other agents' lines are kept)")
     p.add_argument("--check", action="store_true", help="verify every agent against the manifest instead of writing it")
@@ -31,7 +32,8 @@ def run(args) -> int:
         if not names:
             raise ValueError(f"{agents / MANIFEST} does not exist or lists no agent")
         for name in names:
-            print(f"{name}: {'ok' if verify_agent(agents / name) else 'ok (listed files match; a pickle file is not listed)'}")
+            verdict = "ok" if verify_agent(agents / name) else "ok (listed files match; a pickle file is not listed)"
+            print(f"{name}: {verdict}")
         return 0
     for name in args.agent or []:
         if not (agents / name / "model.zip").is_file():

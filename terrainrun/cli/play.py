@@ -28,11 +28,10 @@ def default_video_path(agent_dir: str | Path, terrain: str) -> Path:
 
 
 def run(args) -> int:
-    from terrainrun.envs.registration import TERRAIN_ENV_ID
-    from terrainrun.training.agents import load_agent, run_episode
-
     from terrainrun.cli import checks
+    from terrainrun.envs.registration import TERRAIN_ENV_ID
     from terrainrun.outputs import check_output_file
+    from terrainrun.training.agents import load_agent, run_episode
     from terrainrun.video import SUFFIXES, check_writer, write_video
 
     checks.numbers(args, {"seconds": ("number", 0, 600, {"lo_open": True, "unit": "s"}), "seed": ("seed",),

@@ -75,12 +75,14 @@ def run(args) -> int:
     print(f"{len(jobs)} jobs ({cfg['kind']}) on Ray {'at ' + args.address if args.address else 'locally'};"
           f" results as they arrive: {out / (name + '.jsonl')}")
     out.mkdir(parents=True, exist_ok=True)
-    rows, failures = run_sweep(cfg, address=args.address, num_cpus=args.num_cpus, on_result=_JsonLines(out / f"{name}.jsonl"))
+    rows, failures = run_sweep(cfg, address=args.address, num_cpus=args.num_cpus,
+                               on_result=_JsonLines(out / f"{name}.jsonl"))
     _write_tables(out, name, cfg, rows, failures)
     print(f"results: {out / (name + '.csv')}, {out / (name + '.md')}" if rows else f"results: {out / (name + '.json')}")
     if failures:
         print(f"terrainrun sweep: {len(failures)} of {len(jobs)} jobs failed:", file=sys.stderr)
         for f in failures:
-            print(f"  job {f['job']} ({f['terrain']}, individual {f['individual']}, seed {f['seed']}): {f['error']}", file=sys.stderr)
+            print(f"  job {f['job']} ({f['terrain']}, individual {f['individual']}, seed {f['seed']}):"
+                  f" {f['error']}", file=sys.stderr)
         return EXIT_JOBS_FAILED
     return 0

@@ -52,7 +52,8 @@ def reference_targets(phase_rad: float, duty_factor: float = 0.45) -> dict[str, 
         if limb == "hind":
             out[C.joint("hip_flex", side)] = HIND_HIP_SWING_RAD * hip
             out[C.joint("hip_add", side)] = -HIND_LIFT_RAD * swing + HIND_PRESS_RAD * stance_push
-            out[C.joint("knee", side)] = HIND_KNEE_PUSH_RAD * stance_push * (psi / math.pi) - HIND_KNEE_SWING_RAD * swing
+            out[C.joint("knee", side)] = (HIND_KNEE_PUSH_RAD * stance_push * (psi / math.pi)
+                                          - HIND_KNEE_SWING_RAD * swing)
             out[C.joint("ankle", side)] = HIND_ANKLE_PUSH_RAD * stance_push * (psi / math.pi)
         else:
             out[C.joint("shoulder_flex", side)] = FORE_SHOULDER_SWING_RAD * hip

@@ -57,7 +57,8 @@ ENV_SCHEMA: dict[str, Setting] = {
     "timestep_s": number_in(1e-6, 0.002, "s"),
     "frame_skip": int_in(1, 1000, "physics substeps per control step"),
     "action_mode": one_of("cpg_residual", "direct"),
-    "cpg_gait": Setting((str, dict), "'animal' (the paper's gait), 'animal_refined', 'handset', 'solid', 'granular', 'granular_diagonal' (presets) or a gait mapping",
+    "cpg_gait": Setting((str, dict), "'animal' (the paper's gait), 'animal_refined', 'handset', 'solid',"
+                        " 'granular', 'granular_diagonal' (presets) or a gait mapping",
                         lambda v: isinstance(v, dict) or v in cpg.GAIT_PRESETS),
     "cpg_frequency_Hz": number_in(*_CPG_FREQUENCY_HZ, "Hz", lo_open=True, optional="the gait's"),
     "cpg_frequency_range": number_in(0, 1, hi_open=True),
@@ -124,7 +125,8 @@ class LizardEnv(gym.Env, EzPickle):
 
     | index | actuator (position servo, target angle) | joint range (rad) |
     |-------|------------------------------------------|-------------------|
-    | 0-3   | right hind: hip adduction, hip flexion (protraction), knee extension (servo targets); muscle strut (the ankle angle at which the foot tendon becomes taut) | see ``model.builder.JOINT_RANGE`` |
+    | 0-3   | right hind: hip adduction, hip flexion (protraction), knee extension (servo targets); | see   |
+    |       | muscle strut (the ankle angle at which the foot tendon becomes taut)  | ``model.builder.JOINT_RANGE`` |
     | 4-7   | left hind, same order | |
     | 8-10  | right fore: shoulder adduction, shoulder flexion, elbow | |
     | 11-13 | left fore, same order | |
@@ -153,7 +155,8 @@ class LizardEnv(gym.Env, EzPickle):
     |-------|-------------|------|
     | 0 | trunk height (z of the trunk frame) | m |
     | 1-4 | trunk orientation quaternion (w, x, y, z) | - |
-    | 5-22 | hinge angles: per hind limb (R, L) hip_add, hip_flex, knee, ankle, mp, pp; per fore limb shoulder_add, shoulder_flex, elbow | rad |
+    | 5-22 | hinge angles: per hind limb (R, L) hip_add, hip_flex, knee, ankle, mp, pp; | rad |
+    |      | per fore limb shoulder_add, shoulder_flex, elbow | |
     | 23-25 | trunk linear velocity (world frame) | m/s |
     | 26-28 | trunk angular velocity (trunk frame) | rad/s |
     | 29-46 | hinge angular velocities (order of 5-22) | rad/s |

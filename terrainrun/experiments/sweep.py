@@ -84,7 +84,8 @@ def _check_scalars(cfg: dict, where: str) -> None:
     if not (_is_int(cfg["n_timesteps"]) and 1 <= cfg["n_timesteps"] <= 10**9):
         raise _bad(where, "n_timesteps", cfg["n_timesteps"], "an integer in [1, 1e9]")
     if not (_is_number(cfg["num_cpus_per_job"]) and 0 < cfg["num_cpus_per_job"] <= 1024):
-        raise _bad(where, "num_cpus_per_job", cfg["num_cpus_per_job"], "a finite number in (0, 1024] (Ray CPUs per job)")
+        raise _bad(where, "num_cpus_per_job", cfg["num_cpus_per_job"],
+                   "a finite number in (0, 1024] (Ray CPUs per job)")
     if not (isinstance(cfg["config"], str) and cfg["config"]):
         raise _bad(where, "config", cfg["config"], "a path to a training YAML")
     if not isinstance(cfg["allow_unphysical"], bool):
@@ -95,7 +96,8 @@ def _check_scalars(cfg: dict, where: str) -> None:
 def _check_lists(cfg: dict, where: str) -> None:
     terrains = cfg["terrains"]
     if not isinstance(terrains, list) or not terrains or len(set(map(str, terrains))) != len(terrains):
-        raise _bad(where, "terrains", terrains, f"a non-empty list of distinct terrains from {list(PURE_TERRAIN_ENV_ID)}")
+        raise _bad(where, "terrains", terrains,
+                   f"a non-empty list of distinct terrains from {list(PURE_TERRAIN_ENV_ID)}")
     for t in terrains:
         if t not in PURE_TERRAIN_ENV_ID:
             raise _bad(where, "terrains", t, f"one of {list(PURE_TERRAIN_ENV_ID)}")
@@ -207,7 +209,8 @@ def _train_block(block: dict, job: dict) -> dict:
     """A training job's block: the config's, one env, this individual's morphology fixed."""
     block = {**block, "n_timesteps": job["n_timesteps"], "n_envs": 1,
              "eval_freq": max(job["n_timesteps"] // 2, 1000), "checkpoint_freq": job["n_timesteps"]}
-    block["env_kwargs"] = {**block["env_kwargs"], "morphology": _morphology(job).to_dict(), "randomize_morphology": False}
+    block["env_kwargs"] = {**block["env_kwargs"], "morphology": _morphology(job).to_dict(),
+                           "randomize_morphology": False}
     return block
 
 

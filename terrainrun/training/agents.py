@@ -72,7 +72,8 @@ def inspect_agent(directory: str | Path, log=None) -> AgentFiles:
 
     d = Path(directory)
     if not d.is_dir():
-        raise CheckpointError(f"agent directory {str(d)!r} " + ("is not a directory" if d.exists() else "does not exist"))
+        raise CheckpointError(f"agent directory {str(d)!r} "
+                              + ("is not a directory" if d.exists() else "does not exist"))
     env_id, block = _agent_block(d)
     check_model_file(d / "model.zip")
     normalized = bool(block["normalize"])
@@ -109,7 +110,8 @@ def _check_spaces(files: AgentFiles, model) -> None:
     finally:
         probe.close()
     if model.observation_space.shape != obs_shape:
-        raise CheckpointError(f"agent {str(files.directory)!r} expects observations of shape {model.observation_space.shape},"
+        raise CheckpointError(f"agent {str(files.directory)!r} expects observations of shape"
+                              f" {model.observation_space.shape},"
                               f" {files.env_id} gives {obs_shape}")
     if model.action_space.shape != act_shape:
         raise CheckpointError(f"agent {str(files.directory)!r} outputs actions of shape {model.action_space.shape},"
@@ -126,7 +128,8 @@ def load_agent(directory: str | Path, log=None) -> Agent:
     if files.vecnormalize is not None:
         vn = load_vecnormalize_stats(files.vecnormalize)
         if vn.obs_rms.mean.shape != model.observation_space.shape:
-            raise CheckpointError(f"{files.vecnormalize}: statistics of shape {vn.obs_rms.mean.shape} do not match the model")
+            raise CheckpointError(f"{files.vecnormalize}: statistics of shape {vn.obs_rms.mean.shape}"
+                                  " do not match the model")
         obs_rms, clip_obs, eps = (vn.obs_rms if vn.norm_obs else None), vn.clip_obs, vn.epsilon
     return Agent(files.env_id, agent_env_kwargs(files), model, obs_rms, clip_obs, eps, files.directory)
 
@@ -192,7 +195,7 @@ def run_episode(agent: Agent, seconds: float, seed: int, env_id: str | None = No
             break
     t = steps * dt
     env.close()
-    from terrainrun.analysis.gait import contact_events   # debounced, as the report does
+    from terrainrun.analysis.gait import contact_events  # debounced, as the report does
 
     times = np.arange(1, steps + 1) * dt
     td, _ = contact_events(times, np.array(forces), 0.05 * info["mass_kg"] * 9.81, 1.0 / dt)

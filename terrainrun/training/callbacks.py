@@ -12,7 +12,6 @@ import csv
 import json
 import os
 import signal
-import sys
 import time
 from pathlib import Path
 

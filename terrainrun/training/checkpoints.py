@@ -170,7 +170,8 @@ def check_model_file(path: str | Path) -> None:
     if bad is not None:
         raise CheckpointError(f"model file {str(path)!r} is corrupt (member {bad!r} fails its CRC)")
     if "data" not in names or "policy.pth" not in names:
-        raise CheckpointError(f"model file {str(path)!r} is truncated or corrupt, or not a stable-baselines3 model (members {sorted(names)})")
+        raise CheckpointError(f"model file {str(path)!r} is truncated or corrupt, or not a stable-baselines3"
+                              f" model (members {sorted(names)})")
 
 
 def load_vecnormalize_stats(path: str | Path):

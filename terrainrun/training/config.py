@@ -31,7 +31,16 @@ from pathlib import Path
 
 import yaml
 
-from terrainrun.config import ConfigError, Setting, boolean, check_settings, non_negative, one_of, positive, positive_int
+from terrainrun.config import (
+    ConfigError,
+    Setting,
+    boolean,
+    check_settings,
+    non_negative,
+    one_of,
+    positive,
+    positive_int,
+)
 from terrainrun.envs.lizard import ENV_SCHEMA
 from terrainrun.envs.registration import ENV_IDS
 
@@ -47,7 +56,8 @@ def _unit_interval() -> Setting:
 
 
 def _none_or_positive() -> Setting:
-    return Setting((int, float, type(None)), "null or a finite number > 0", lambda v: v is None or (_finite(v) and v > 0))
+    return Setting((int, float, type(None)), "null or a finite number > 0",
+                   lambda v: v is None or (_finite(v) and v > 0))
 
 
 BLOCK_SCHEMA = {
@@ -133,7 +143,8 @@ def load_yaml(path: str | Path, what: str = "config file"):
     """Parse a YAML file safely (no Python objects), rejecting duplicate keys; errors name the file."""
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"{what} {str(path)!r} does not exist" + (" (it is a directory)" if path.is_dir() else ""))
+        raise FileNotFoundError(f"{what} {str(path)!r} does not exist"
+                                + (" (it is a directory)" if path.is_dir() else ""))
     try:
         return yaml.load(path.read_text(encoding="utf-8"), Loader=_UniqueKeyLoader)
     except UnicodeDecodeError as err:
@@ -244,7 +255,8 @@ def _check_sections(out: dict, where: str) -> None:
     if "net_arch" in out["policy_kwargs"]:
         _check_net_arch(out["policy_kwargs"]["net_arch"], f"{where}: policy_kwargs")
     if out["policy_kwargs"].get("squash_output") and not out["ppo"].get("use_sde"):
-        raise ConfigError(f"{where}: policy_kwargs key 'squash_output' has value True; allowed only with ppo use_sde: true")
+        raise ConfigError(f"{where}: policy_kwargs key 'squash_output' has value True;"
+                          " allowed only with ppo use_sde: true")
     if isinstance(out["normalize"], dict):
         _check(out["normalize"], NORMALIZE_SCHEMA, f"{where}: normalize")
     _check_rollout_sizes(out, where)

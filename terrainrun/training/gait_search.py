@@ -143,8 +143,11 @@ def evaluate_gait(gait: dict, terrain: str, seeds=(0, 1, 2), duration_s: float =
             deficit = DIAGONAL_MARGIN + 1.0 if diag is None else max(0.0, DIAGONAL_MARGIN - (diag - lat))
             fit -= diagonal_penalty_m_per_s * deficit
         deficits.append(deficit)
-        fits.append(fit); speeds.append(dx / t_end); flips.append(int(t_end < duration_s))
-        lats.append(abs(dy)); powers.append(power)
+        fits.append(fit)
+        speeds.append(dx / t_end)
+        flips.append(int(t_end < duration_s))
+        lats.append(abs(dy))
+        powers.append(power)
         eps.append({"seed": int(seed), "t_end_s": t_end, "dx_m": dx, "dy_m": dy, "flipped": flipped,
                     "diagonal_deficit": deficit})
     env.close()

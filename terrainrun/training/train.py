@@ -15,7 +15,6 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import gymnasium as gym
@@ -31,9 +30,15 @@ import terrainrun
 from terrainrun.config import ConfigError
 from terrainrun.outputs import check_output_dir
 from terrainrun.training.callbacks import CheckpointEvery, LizardEvalCallback, ProgressBar, StopOnSignal
-from terrainrun.training.checkpoints import (CheckpointError, atomic_write_json, check_checkpoint,
-                                             checkpoint_candidates, load_vecnormalize_stats,
-                                             remove_stale_temp_files, save_checkpoint)
+from terrainrun.training.checkpoints import (
+    CheckpointError,
+    atomic_write_json,
+    check_checkpoint,
+    checkpoint_candidates,
+    load_vecnormalize_stats,
+    remove_stale_temp_files,
+    save_checkpoint,
+)
 from terrainrun.training.config import check_env_builds, validate_block
 from terrainrun.training.runlock import RunLock
 
@@ -117,8 +122,9 @@ def _learn(model, run: Path, cfg: dict, eval_env, total: int, wall_clock_offset_
                         f"checkpoint_{model.num_timesteps}", {"wall_clock_s": round(eval_cb.wall_clock_s(), 1)})
     interrupted = stop.received is not None
     if not interrupted:
-        from terrainrun.training.checkpoints import atomic_save_model, atomic_write_bytes
         import pickle
+
+        from terrainrun.training.checkpoints import atomic_save_model, atomic_write_bytes
 
         atomic_save_model(model, run / "model.zip")
         vn = model.get_vec_normalize_env()
@@ -232,7 +238,8 @@ def _finetune_model(files, cfg: dict, venv, run: Path, seed: int):
     return model
 
 
-def _learn_then_close(model, run: Path, cfg: dict, venv, eval_env, total: int, wall_clock_offset_s: float = 0.0) -> dict:
+def _learn_then_close(model, run: Path, cfg: dict, venv, eval_env, total: int,
+                      wall_clock_offset_s: float = 0.0) -> dict:
     try:
         return _learn(model, run, cfg, eval_env, total, wall_clock_offset_s)
     finally:
@@ -262,7 +269,8 @@ def _check_new_total(run: Path, n_timesteps, have: int) -> int:
     total = int(n_timesteps)
     if total < have:
         raise ConfigError(f"--n-timesteps has value {n_timesteps!r}, less than the {have} timesteps run"
-                          f" {str(run)!r} already has; allowed: a new total >= {have} (it is the total, not an increment)")
+                          f" {str(run)!r} already has; allowed: a new total >= {have} (it is the total,"
+                          " not an increment)")
     return total
 
 
@@ -279,7 +287,8 @@ def _load_checkpoint(meta: dict, env_id: str, cfg: dict, seed: int, run: Path):
         try:
             model = PPO.load(meta["model"], env=venv, tensorboard_log=str(run))
         except Exception as err:  # noqa: BLE001  a zip that passes CRC but does not deserialize
-            raise CheckpointError(f"checkpoint {meta['model']!r} could not be loaded: {type(err).__name__}: {err}") from err
+            raise CheckpointError(f"checkpoint {meta['model']!r} could not be loaded:"
+                                  f" {type(err).__name__}: {err}") from err
         if model.num_timesteps != meta["num_timesteps"]:
             raise CheckpointError(f"checkpoint {meta['model']!r} holds {model.num_timesteps} timesteps,"
                                   f" its metadata says {meta['num_timesteps']}")
@@ -301,7 +310,8 @@ def _latest_valid(run: Path, env_id: str, cfg: dict, seed: int, log):
         except CheckpointError as err:
             problems.append(str(err))
             log(f"terrainrun train: warning: skipping broken checkpoint: {err}")
-    raise CheckpointError(f"no usable checkpoint in {str(run / 'checkpoints')!r}: " + "; ".join(problems or ["none written"]))
+    raise CheckpointError(f"no usable checkpoint in {str(run / 'checkpoints')!r}: "
+                          + "; ".join(problems or ["none written"]))
 
 
 def _wall_clock_before(run: Path, meta: dict) -> float:
@@ -326,7 +336,8 @@ def _record_resume(run: Path, env_id: str, cfg: dict, seed: int, meta: dict, tot
         run_meta = json.loads((run / "meta.json").read_text())
     except (OSError, ValueError):
         run_meta = {}
-    run_meta.setdefault("resumes", []).append({"from_timesteps": meta["num_timesteps"], "checkpoint": Path(meta["model"]).name,
+    run_meta.setdefault("resumes", []).append({"from_timesteps": meta["num_timesteps"],
+                                               "checkpoint": Path(meta["model"]).name,
                                                "total_timesteps": total, "command": command or sys.argv,
                                                "git_commit": git_commit()})
     atomic_write_json(run / "meta.json", run_meta)
@@ -351,7 +362,8 @@ def resume(run: Path, n_timesteps: float | None = None, command: list[str] | Non
         torch.set_num_threads(cfg["torch_threads"])
         model, venv, eval_env, meta = _latest_valid(run, env_id, cfg, seed, log)
         try:
-            total = cfg["n_timesteps"] if n_timesteps is None else _check_new_total(run, n_timesteps, model.num_timesteps)
+            total = (cfg["n_timesteps"] if n_timesteps is None
+                     else _check_new_total(run, n_timesteps, model.num_timesteps))
             if model.num_timesteps >= total and _finished(run):
                 log(f"terrainrun train: {run} already has {model.num_timesteps} of {total} timesteps; nothing to do"
                     " (--n-timesteps TOTAL with --resume extends it)")
@@ -363,5 +375,6 @@ def resume(run: Path, n_timesteps: float | None = None, command: list[str] | Non
             venv.close()
             eval_env.close()
             raise
-        _learn_then_close(model, run, {**cfg, "n_timesteps": total}, venv, eval_env, total, _wall_clock_before(run, meta))
+        _learn_then_close(model, run, {**cfg, "n_timesteps": total}, venv, eval_env, total,
+                          _wall_clock_before(run, meta))
     return run

@@ -101,7 +101,8 @@ def _fast_presses_note(r: dict) -> str:
     if not f.get("n_trials"):
         return ""
     return (f"; presses loading in under {r['min_loading_time_s'] * 1e3:.0f} ms (too fast for the paper's"
-            f" {PAPER_VIDEO_FRAME_RATE_HZ:g} frame/s video, beyond its data; {f['n_trials']} of {r['n_trials_total']} trials): R"
+            f" {PAPER_VIDEO_FRAME_RATE_HZ:g} frame/s video, beyond its data; {f['n_trials']} of"
+            f" {r['n_trials_total']} trials): R"
             f" {f['resilience_min']:.2f}-{f['resilience_max']:.2f}, and over all trials R changes by"
             f" {f['trends_all_trials'][KEY_RATE]['delta_R_over_range']:+.3f} across the loading-rate range"
             " (the row below)")

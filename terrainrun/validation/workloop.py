@@ -170,7 +170,7 @@ def plot_workloop(result: dict, path) -> None:
     c = result["series"]["loops"]
     trial = np.asarray(c["trial"])
     fig, (ax, ax2) = new_figure(2)
-    for i, tr in enumerate(result["trials"]):
+    for i in range(len(result["trials"])):
         m = trial == i
         ax.plot(np.asarray(c["dtheta_rad"])[m], np.asarray(c["torque_Nm"])[m] * 1e3, lw=0.8)
     ax.set_xlabel("angular displacement dtheta (rad)")
