@@ -6,9 +6,10 @@ so a misspelled key or a non-physical value fails at once instead of silently de
 from __future__ import annotations
 
 import difflib
-import math
 from dataclasses import dataclass
 from typing import Any, Callable
+
+from terrainrun.common import is_finite_number
 
 
 class ConfigError(ValueError):
@@ -22,20 +23,12 @@ class Setting:
     check: Callable[[Any], bool] = lambda v: True
 
 
-def _finite(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-
-
 def positive() -> Setting:
-    return Setting((int, float), "a finite number > 0", lambda v: _finite(v) and v > 0)
+    return Setting((int, float), "a finite number > 0", lambda v: is_finite_number(v) and v > 0)
 
 
 def non_negative() -> Setting:
-    return Setting((int, float), "a finite number >= 0", lambda v: _finite(v) and v >= 0)
-
-
-def open_unit() -> Setting:
-    return Setting((int, float), "a number in (0, 1)", lambda v: _finite(v) and 0 < v < 1)
+    return Setting((int, float), "a finite number >= 0", lambda v: is_finite_number(v) and v >= 0)
 
 
 def one_of(*choices) -> Setting:
@@ -61,7 +54,7 @@ def number_in(lo: float, hi: float, unit: str = "", *, lo_open: bool = False, hi
     def check(v) -> bool:
         if v is None:
             return optional is not None
-        return (_finite(v) and (lo < v if lo_open else lo <= v) and (v < hi if hi_open else v <= hi))
+        return (is_finite_number(v) and (lo < v if lo_open else lo <= v) and (v < hi if hi_open else v <= hi))
     text = f"a finite number in {_interval(lo, hi, lo_open, hi_open)}" + (f" {unit}" if unit else "")
     if optional is not None:
         return Setting((int, float, type(None)), f"None ({optional}) or {text}", check)

@@ -27,9 +27,9 @@ def run(args) -> int:
     from tqdm import tqdm
 
     from terrainrun.cli import checks
+    from terrainrun.common import to_jsonable
     from terrainrun.experiments import morphology as M
     from terrainrun.outputs import check_output_dir
-    from terrainrun.validation.output import to_jsonable
 
     checks.numbers(args, {"individuals": ("integer", 1, 1000), "seed": ("seed",),
                           "seconds": ("number", 1, 3600, {"lo_open": True, "unit": "s (1 s warm-up is discarded)"})})
@@ -75,7 +75,7 @@ def _fmt(v):
 def plot(result: dict, path: Path) -> None:
     import numpy as np
 
-    from terrainrun.validation.output import new_figure, save_figure
+    from terrainrun.common import new_figure, save_figure
     pre = result["prescribed"]["rows"]
     agent = result.get("agent")
     fig, axes = new_figure(2 if agent else 1)

@@ -9,6 +9,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
+from terrainrun.common import GRAVITY_M_PER_S2
 from terrainrun.config import ConfigError, Setting, boolean, check_settings, int_in, number_in, one_of
 from terrainrun.envs import cpg
 from terrainrun.envs import rewards as R
@@ -392,7 +393,7 @@ class LizardEnv(gym.Env, EzPickle):
         lo, hi = ranges[:, 0].copy(), ranges[:, 1].copy()
         self._ctrl_lo, self._ctrl_hi = lo, hi
         self._ctrl_mid, self._ctrl_half = 0.5 * (lo + hi), 0.5 * (hi - lo)
-        self._weight_N = float(m.body_mass.sum()) * R.G_M_PER_S2
+        self._weight_N = float(m.body_mass.sum()) * GRAVITY_M_PER_S2
         self._hind_el = [np.where(self.sim.el_hind_side == s)[0] for s in (0, 1)]
         self._init_qpos = standing_qpos(self.sim)
         if self._renderer is not None:
@@ -643,7 +644,7 @@ class LizardEnv(gym.Env, EzPickle):
             "time_s": self.time_s, "x_position": float(com[0]), "y_position": float(com[1]),
             "com_position_m": com,
             "com_kinetic_energy_J": 0.5 * mass * float(np.dot(v_com, v_com)),
-            "com_potential_energy_J": mass * R.G_M_PER_S2 * float(com[2]),
+            "com_potential_energy_J": mass * GRAVITY_M_PER_S2 * float(com[2]),
             "mechanical_energy_J": float(d.energy[0] + d.energy[1]),
             "tendon_stretch_m": np.maximum(stretch, 0.0),
             "tendon_elastic_energy_J": sim.tendon_energy_J(),

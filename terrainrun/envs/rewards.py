@@ -25,6 +25,8 @@ from __future__ import annotations
 
 import math
 
+from terrainrun.common import GRAVITY_M_PER_S2
+
 REWARD_MODES = ("efficiency", "additive", "forward", "target_speed")
 MUSCLE_COSTS = ("metabolic", "positive_work")
 # Muscle efficiencies: positive work at ~25%, negative work at ~120% (Margaria 1968, "Positive and
@@ -36,7 +38,6 @@ NEGATIVE_WORK_EFFICIENCY = 1.2
 # J/(kg m), over g: 4.5. At this metabolic power the speed term is halved.
 METABOLIC_BASELINE_COT = 4.5
 V_REF_M_PER_S = 1.1          # paper's mean running speed (Table 2), m/s
-G_M_PER_S2 = 9.81
 
 
 def reward_forward(v_x_m_per_s: float, weight: float, v_ref: float = V_REF_M_PER_S) -> float:
@@ -57,7 +58,7 @@ def metabolic_energy_J(positive_work_J: float, negative_work_J: float) -> float:
 def muscle_power_ratio(positive_work_J: float, duration_s: float, mass_kg: float,
                        v_ref: float = V_REF_M_PER_S) -> float:
     """P+ / (m g v_ref): positive muscle power as a dimensionless cost of transport at v_ref."""
-    return positive_work_J / duration_s / (mass_kg * G_M_PER_S2 * v_ref)
+    return positive_work_J / duration_s / (mass_kg * GRAVITY_M_PER_S2 * v_ref)
 
 
 def cost_muscle_work(positive_work_J: float, duration_s: float, mass_kg: float, weight: float,

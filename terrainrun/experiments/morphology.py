@@ -23,12 +23,13 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
+from terrainrun.common import finite_mean
 from terrainrun.model.morphology import Morphology
 from terrainrun.physics import granular as G
 from terrainrun.physics import tendon as T
 from terrainrun.sim import LizardSim
 from terrainrun.validation.foot_rotation import FOOT_AREA_M2, run_foot_rotation
-from terrainrun.validation.tendon_geometry import ANKLE_TO_TIP_M, GROUND_FORCE_N, _TendonProbe
+from terrainrun.validation.tendon_geometry import ANKLE_TO_TIP_M, GROUND_FORCE_N, TendonProbe
 
 FOOT_AREA_FACTORS = (0.5, 0.75, 1.0, 1.5, 2.0)
 TENDON_STIFFNESS_FACTORS = (0.25, 0.5, 1.0, 2.0, 4.0)
@@ -43,11 +44,6 @@ def _check_factors(name: str, factors) -> list[float]:
     if not out or not all(math.isfinite(f) and f > 0 for f in out):
         raise ValueError(f"{name} has value {list(factors)!r}; allowed: one or more finite numbers > 0")
     return out
-
-
-def _finite_mean(values) -> float:
-    v = [float(x) for x in values if x is not None and math.isfinite(float(x))]
-    return float(np.mean(v)) if v else float("nan")
 
 
 def loglog_slope(x, y) -> float:
@@ -83,9 +79,10 @@ def tendon_stiffness_prescribed(factors=TENDON_STIFFNESS_FACTORS, ground_force_N
     for f in factors:
         morph = dataclasses.replace(base, tendon_stiffness_N_per_m=f * base.tendon_stiffness_N_per_m,
                                     allow_unphysical=True)   # any --factors: beyond the animal on purpose
-        probe = _TendonProbe(LizardSim(morph, terrain="solid").model, morph)
+        probe = TendonProbe(LizardSim(morph, terrain="solid").model, morph)
         t_max = T.midstance_tension_N(ground_force_N, ankle_to_tip_m, morph.ankle_radius_m)
-        dl = brentq(lambda x: probe.tension_at_stretch(x) - t_max, 1e-10, 0.05, xtol=1e-16)
+        dl = brentq(lambda x, probe=probe, t_max=t_max: probe.tension_at_stretch(x) - t_max, 1e-10, 0.05,
+                    xtol=1e-16)
         xs = np.linspace(0.0, dl, 201)
         energy = float(np.trapezoid([probe.tension_at_stretch(x) for x in xs], xs))
         rows.append({"factor": f, "stiffness_N_per_m": morph.tendon_stiffness_N_per_m, "tension_N": t_max,
@@ -136,7 +133,7 @@ def agent_sweep(experiment: str, agent, factors, terrain: str, individuals: int 
             falls += int(bool(meta.get("fell")))
             res = analyse_individual(arrays, meta, f"{experiment}_{f}_ind{k}", warmup_s)
             if res["rows"]:
-                per_ind.append({key: _finite_mean([r.get(key) for r in res["rows"]]) for key in AGENT_KEYS})
+                per_ind.append({key: finite_mean([r.get(key) for r in res["rows"]]) for key in AGENT_KEYS})
             if progress:
                 progress()
         row = {"factor": f, "individuals": individuals, "falls": falls, "individuals_with_strides": len(per_ind)}

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from terrainrun.common import GRAVITY_M_PER_S2
 from terrainrun.model import constants as C
 from terrainrun.model.morphology import Morphology
 from terrainrun.physics import tendon as tendon_physics
@@ -397,7 +398,7 @@ def build_lizard(morph: Morphology, terrain: str = "solid", timestep_s: float = 
 
     xml = f"""<mujoco model="zebra_tailed_lizard">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="{timestep_s:.6g}" integrator="implicitfast" gravity="0 0 -9.81">
+  <option timestep="{timestep_s:.6g}" integrator="implicitfast" gravity="0 0 {-GRAVITY_M_PER_S2:.7g}">
     <flag energy="enable"/>
   </option>
   <size memory="4M"/>

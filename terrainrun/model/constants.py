@@ -40,9 +40,6 @@ TENDON_JOINTS = ("knee", "ankle", "mp", "pp")
 FORE_JOINTS = ("shoulder_add", "shoulder_flex", "elbow")
 FORE_ACTUATED = FORE_JOINTS
 
-HIND_BODIES = ("thigh", "shank", "metatarsus", "phalanx", "toe")
-FORE_BODIES = ("upperarm", "forearm")
-
 
 def joint(name: str, side: str) -> str:
     return f"{name}_{side}"

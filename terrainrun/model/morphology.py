@@ -136,11 +136,6 @@ class Morphology:
 
     # ---- derived quantities -------------------------------------------------------
     @property
-    def hind_foot_length_m(self) -> float:
-        """Ankle to digit tip of the fourth toe, m."""
-        return self.tarsals_metatarsals_length_m + self.fourth_toe_length_m
-
-    @property
     def joint_radii_m(self) -> dict[str, float]:
         """Tendon moment arms about K, A, MP, PP (m): dl = sum r_i dtheta_i."""
         return {"knee": self.knee_radius_m, "ankle": self.ankle_radius_m,

@@ -71,13 +71,6 @@ def rft_alpha_x(beta, gamma):
             + c["C_11"] * np.cos(-2 * beta + gamma) + c["D10"] * np.sin(2 * beta))
 
 
-def penetration_force_z(depth_m, area_proj_m2, moving_deeper, alpha_N_per_m3):
-    """Eqn 1 itself: upward force (N) on a horizontal area at ``depth_m`` (m below the
-    surface); zero unless ``moving_deeper`` (bool array) and submerged."""
-    depth = np.maximum(np.asarray(depth_m, float), 0.0)
-    return np.where(moving_deeper, alpha_N_per_m3 * depth * np.asarray(area_proj_m2, float), 0.0)
-
-
 def rft_zeta_N_per_m3(alpha_N_per_m3):
     """RFT medium scale zeta (N/m^3) calibrated on the plate test: the measured vertical stress
     per depth of a horizontal plate pushed straight down (``alpha_N_per_m3``, Eqn 1's alpha)
@@ -179,7 +172,3 @@ def granular_forces(pos_m, normal, vel_m_per_s, area_m2, alpha_N_per_m3, frontie
         anchor[:] = np.nan
     return force, front, anchor, cz
 
-
-def substrate_power_W(force_N, vel_m_per_s) -> float:
-    """Power of the bed's forces on the body (W); negative = energy lost to the substrate."""
-    return float(np.einsum("ij,ij->", np.asarray(force_N), np.asarray(vel_m_per_s)))

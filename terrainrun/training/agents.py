@@ -7,6 +7,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
+from terrainrun.common import GRAVITY_M_PER_S2
 from terrainrun.envs.registration import ENV_IDS
 from terrainrun.training.checkpoints import CheckpointError, check_model_file, load_vecnormalize_stats
 
@@ -198,7 +199,7 @@ def run_episode(agent: Agent, seconds: float, seed: int, env_id: str | None = No
     from terrainrun.analysis.gait import contact_events  # debounced, as the report does
 
     times = np.arange(1, steps + 1) * dt
-    td, _ = contact_events(times, np.array(forces), 0.05 * info["mass_kg"] * 9.81, 1.0 / dt)
+    td, _ = contact_events(times, np.array(forces), 0.05 * info["mass_kg"] * GRAVITY_M_PER_S2, 1.0 / dt)
     touchdowns = len(td)
     stride_hz = (len(td) - 1) / (td[-1] - td[0]) if len(td) >= 2 else float("nan")
     return {"seconds": t, "fell": fell, "mean_forward_speed_m_per_s": (info["x_position"] - x0) / t,

@@ -26,11 +26,11 @@ the key, the value and what is allowed.
 from __future__ import annotations
 
 import copy
-import math
 from pathlib import Path
 
 import yaml
 
+from terrainrun.common import is_finite_number
 from terrainrun.config import (
     ConfigError,
     Setting,
@@ -47,22 +47,18 @@ from terrainrun.envs.registration import ENV_IDS
 ACTIVATION_NAMES = ("relu", "tanh", "elu")
 
 
-def _finite(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-
-
 def _unit_interval() -> Setting:
-    return Setting((int, float), "a finite number in (0, 1]", lambda v: _finite(v) and 0 < v <= 1)
+    return Setting((int, float), "a finite number in (0, 1]", lambda v: is_finite_number(v) and 0 < v <= 1)
 
 
 def _none_or_positive() -> Setting:
     return Setting((int, float, type(None)), "null or a finite number > 0",
-                   lambda v: v is None or (_finite(v) and v > 0))
+                   lambda v: v is None or (is_finite_number(v) and v > 0))
 
 
 BLOCK_SCHEMA = {
     "n_timesteps": Setting((int, float), "a finite number >= 1 (total environment steps)",
-                           lambda v: _finite(v) and 1 <= v <= 1e12),
+                           lambda v: is_finite_number(v) and 1 <= v <= 1e12),
     "n_envs": positive_int(),
     "normalize": Setting((bool, dict), "true/false or a mapping of VecNormalize keywords"),
     "policy": Setting(str, "'MlpPolicy'", lambda v: v == "MlpPolicy"),
@@ -77,7 +73,7 @@ BLOCK_SCHEMA = {
     "torch_threads": positive_int(),
 }
 PPO_SCHEMA = {
-    "learning_rate": Setting((int, float), "a finite number in (0, 1]", lambda v: _finite(v) and 0 < v <= 1),
+    "learning_rate": Setting((int, float), "a finite number in (0, 1]", lambda v: is_finite_number(v) and 0 < v <= 1),
     "n_steps": positive_int(),
     "batch_size": Setting(int, "an integer >= 2", lambda v: v >= 2),
     "n_epochs": positive_int(),
@@ -94,7 +90,8 @@ PPO_SCHEMA = {
     "target_kl": _none_or_positive(),
 }
 POLICY_SCHEMA = {
-    "log_std_init": Setting((int, float), "a finite number in [-20, 2]", lambda v: _finite(v) and -20 <= v <= 2),
+    "log_std_init": Setting((int, float), "a finite number in [-20, 2]",
+                            lambda v: is_finite_number(v) and -20 <= v <= 2),
     "net_arch": Setting((list, dict), "a list of layer sizes (integers >= 1) or {pi: [...], vf: [...]}"),
     "ortho_init": boolean(),
     "activation_fn": one_of(*ACTIVATION_NAMES),
@@ -108,8 +105,6 @@ NORMALIZE_SCHEMA = {
     "gamma": _unit_interval(),
     "epsilon": positive(),
 }
-# kept for callers that list the allowed keys
-PPO_KEYS, POLICY_KEYS, NORMALIZE_KEYS = set(PPO_SCHEMA), set(POLICY_SCHEMA), set(NORMALIZE_SCHEMA)
 SB3_DEFAULTS = {"n_steps": 2048, "batch_size": 64}
 DEFAULTS = {"n_envs": 2, "normalize": True, "policy": "MlpPolicy", "policy_kwargs": {}, "ppo": {},
             "env_kwargs": {}, "eval_freq": 20000, "n_eval_episodes": 3, "eval_episode_steps": 400,

@@ -249,7 +249,7 @@ def save_gait(result: dict, path: str | Path) -> Path:
 
 def plot_history(histories: dict[str, list], out_png: str | Path) -> Path:
     """Generation-best and held-out (CMA mean) fitness and speeds of one or more searches."""
-    from terrainrun.validation.output import new_figure, save_figure
+    from terrainrun.common import new_figure, save_figure
 
     fig, (ax, ax2) = new_figure(2, height_in=3.6)
     for label, hist in histories.items():

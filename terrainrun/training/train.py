@@ -27,6 +27,7 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
 
 import terrainrun
+from terrainrun.common import to_jsonable
 from terrainrun.config import ConfigError
 from terrainrun.outputs import check_output_dir
 from terrainrun.training.callbacks import CheckpointEvery, LizardEvalCallback, ProgressBar, StopOnSignal
@@ -210,15 +211,10 @@ def run_meta(env_id: str, cfg: dict, seed: int, command=None, init_from=None) ->
 
     versions = package_versions()
     return {"terrainrun_version": terrainrun.__version__, "git_commit": git_commit(), "env_id": env_id,
-            "env_kwargs": _jsonable(task_kwargs(env_id, cfg["env_kwargs"])),
-            "env_kwargs_overrides": _jsonable(cfg["env_kwargs"]),
+            "env_kwargs": to_jsonable(task_kwargs(env_id, cfg["env_kwargs"])),
+            "env_kwargs_overrides": to_jsonable(cfg["env_kwargs"]),
             "seed": seed, "command": command or sys.argv, "python": versions["python"],
             "torch": torch.__version__, "versions": versions, "init_from": str(init_from) if init_from else None}
-
-
-def _jsonable(kwargs: dict) -> dict:
-    """Env keywords as JSON (a Morphology becomes its mapping)."""
-    return {k: (v.to_dict() if hasattr(v, "to_dict") else v) for k, v in kwargs.items()}
 
 
 def _new_model(cfg: dict, venv, run: Path, seed: int):

@@ -24,11 +24,10 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
+from terrainrun.common import GRAVITY_M_PER_S2, new_figure, save_figure
 from terrainrun.physics import granular as G
 from terrainrun.validation import options as O
-from terrainrun.validation.output import new_figure, save_figure
 
-G_M_PER_S2 = 9.81
 FOOT_AREA_M2 = 1.0e-4      # A_foot = 1 cm^2
 MASS_KG = 0.011
 DUTY_FACTOR = 0.45
@@ -72,7 +71,7 @@ def _solve_stance(foot_area_m2, mass_kg, duty_factor, stride_period_s, alpha_N_p
                   granular_model="paper"):
     omega = math.pi / (2 * duty_factor * stride_period_s)
     stance = duty_factor * stride_period_s
-    half_weight = 0.5 * mass_kg * G_M_PER_S2
+    half_weight = 0.5 * mass_kg * GRAVITY_M_PER_S2
 
     def excess(z_max):   # mean F_z over a stride minus half the body weight, N
         s = stance_forces(z_max, foot_area_m2, omega, stance, alpha_N_per_m3, n_steps, granular_model)
@@ -105,7 +104,7 @@ def run_foot_rotation(foot_area_m2: float = FOOT_AREA_M2, mass_kg: float = MASS_
                                            alpha_N_per_m3, n_steps, granular_model)
     _, z_max2, _, e_sub2 = _solve_stance(2 * foot_area_m2, mass_kg, duty_factor, stride_period_s,
                                          alpha_N_per_m3, n_steps, granular_model)
-    weight = mass_kg * G_M_PER_S2
+    weight = mass_kg * GRAVITY_M_PER_S2
     fz_max_expected = math.pi * weight / (4 * duty_factor)
     z_max_expected = 2 * fz_max_expected / (alpha_N_per_m3 * foot_area_m2)
     amp, r2 = _sinusoid_r2(s["t_s"], s["F_z_N"], omega)

@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from terrainrun.common import new_figure, save_figure
 from terrainrun.physics import granular as G
 from terrainrun.validation import options as O
-from terrainrun.validation.output import new_figure, save_figure
 from terrainrun.validation.plate import DT_S, PAPER_PLATES_M, SPEED_M_PER_S, THICKNESS_M, push_pull
 
 RHO_G_WATER_N_PER_M3 = 1.0e4

@@ -23,9 +23,9 @@ import math
 
 import numpy as np
 
+from terrainrun.common import new_figure, save_figure
 from terrainrun.physics import granular as G
 from terrainrun.validation import options as O
-from terrainrun.validation.output import new_figure, save_figure
 
 PAPER_PLATES_M = ((0.076, 0.025), (0.038, 0.025))   # A1, A2 (length, width), m
 THICKNESS_M = 0.006

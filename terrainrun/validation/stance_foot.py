@@ -43,6 +43,7 @@ import mujoco
 import numpy as np
 from scipy.optimize import least_squares
 
+from terrainrun.common import GRAVITY_M_PER_S2
 from terrainrun.model import constants as C
 from terrainrun.model.morphology import Morphology
 from terrainrun.reference import load_li2012
@@ -51,7 +52,6 @@ from terrainrun.sim import LizardSim
 _REF = load_li2012()
 _TEN = _REF["tendon_model"]
 _T2 = _REF["gait_table2"]
-G_M_PER_S2 = 9.81
 CLAMP_ARMATURE_KG_M2 = 1e3
 FREE_JOINTS = ("ankle", "mp", "pp")
 F_MAX_N = float(_TEN["midstance_ground_reaction_force_N"])
@@ -69,7 +69,7 @@ def e_touchdown_J(mass_kg: float) -> float:
     """CoM mechanical energy at touchdown, 1/2 m v^2 + m g h (Table 2 solid means), J."""
     v = float(_T2["mean_forward_speed_m_per_s"][0][0])
     h = float(_T2["mean_com_height_cm"][0][0]) * 1e-2
-    return 0.5 * mass_kg * v * v + mass_kg * G_M_PER_S2 * h
+    return 0.5 * mass_kg * v * v + mass_kg * GRAVITY_M_PER_S2 * h
 
 
 def _add_tip_pin(spec) -> None:
@@ -264,7 +264,7 @@ def run_stance_foot(morphology: Morphology | None = None, f_max_N: float = F_MAX
 
 
 def plot_stance_foot(result: dict, path) -> None:
-    from terrainrun.validation.output import new_figure, save_figure
+    from terrainrun.common import new_figure, save_figure
 
     fig, (ax, ax2) = new_figure(2)
     s = result["series"]["stance"]

@@ -22,18 +22,18 @@ import mujoco
 import numpy as np
 from scipy.optimize import brentq
 
+from terrainrun.common import new_figure, save_figure
 from terrainrun.model import constants as C
 from terrainrun.model.morphology import Morphology
 from terrainrun.physics import tendon as T
 from terrainrun.sim import LizardSim
 from terrainrun.validation import options as O
-from terrainrun.validation.output import new_figure, save_figure
 
 GROUND_FORCE_N = 0.3      # F_max, total ground reaction force at mid-stance
 ANKLE_TO_TIP_M = 0.014    # dx_AT, horizontal ankle to digit tip at mid-stance
 
 
-class _TendonProbe:
+class TendonProbe:
     """Set tendon-joint angles of one side and read MuJoCo's tendon length and tension."""
 
     def __init__(self, model: mujoco.MjModel, morph: Morphology, side: str = "R"):
@@ -81,7 +81,7 @@ def run_tendon(ground_force_N: float = GROUND_FORCE_N, ankle_to_tip_m: float = A
     O.count("n_poses", n_poses, 1)
     morph = morphology or Morphology()
     sim = LizardSim(morph, terrain="solid")
-    probe = _TendonProbe(sim.model, morph)
+    probe = TendonProbe(sim.model, morph)
     radii = np.array(list(morph.joint_radii_m.values()))
     rng = np.random.default_rng(seed)
     angles = rng.uniform(probe.range[:, 0], probe.range[:, 1], size=(n_poses, 4))

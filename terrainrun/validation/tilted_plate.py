@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from terrainrun.common import new_figure, save_figure
 from terrainrun.physics import granular as G
-from terrainrun.validation.output import new_figure, save_figure
 
 BETAS_DEG = (-60.0, -30.0, 0.0, 30.0, 60.0)
 GAMMAS_DEG = (90.0, 60.0, 30.0, 0.0)

@@ -30,10 +30,10 @@ import math
 import numpy as np
 from scipy import stats
 
+from terrainrun.common import new_figure, save_figure
 from terrainrun.model.builder import FOOT_JOINT_DAMPING_NMS, GROUND_FRICTION
 from terrainrun.model.morphology import Morphology
 from terrainrun.validation import options as O
-from terrainrun.validation.output import new_figure, save_figure
 from terrainrun.validation.workloop_rig import PRESS_CLEARANCE_M, PassiveFootRig
 
 PRESS_DEPTHS_M = (1.5e-3, 3.0e-3, 4.5e-3)
