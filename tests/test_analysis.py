@@ -291,6 +291,9 @@ def test_solid_uses_force_takeoff_and_no_substrate_loss():
 
 def test_statistics_never_crash_with_few_individuals():
     assert stats.ancova_substrate([1.0, 2.0], ["solid", "granular"], [1, 1], [0.07, 0.07])["F"] is None
+    same = stats.ancova_substrate(np.full(8, 7.5), ["solid"] * 4 + ["granular"] * 4, np.linspace(1, 1.3, 8),
+                                  np.linspace(0.065, 0.08, 8))          # e.g. a frequency the prior pins
+    assert same["F"] is None and same["reason"] == "the variable has no variance"
     res = stats.one_way_anova({"E_touchdown": [1.0], "E_mid_stance": [0.8], "E_aerial": [0.9]})
     assert res["F"] is None and "needs" in res["reason"]
     rng = np.random.default_rng(1)

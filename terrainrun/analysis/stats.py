@@ -78,7 +78,8 @@ def ancova_substrate(values, substrate, speed, svl_m, speed_variable: bool = Fal
     y, info = size_correct(df.y.to_numpy(), df.svl.to_numpy())
     df = df.assign(y=y)
     if np.ptp(df.y) == 0:
-        return _nan_result("the variable has no variance", n=n_groups, **info)
+        size = {k: v for k, v in info.items() if k != "reason"}     # the reason is the variance
+        return _nan_result("the variable has no variance", n=n_groups, **size)
     formula = "y ~ C(substrate)" if speed_variable else "y ~ C(substrate) + speed"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
