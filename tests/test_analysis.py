@@ -9,6 +9,7 @@ import pytest
 
 from terrainrun.analysis import gait, stats
 from terrainrun.analysis.energetics import analyse_energetics, com_energy_J
+from terrainrun.envs.registration import PURE_TERRAIN_ENV_ID
 from terrainrun.reference import load_li2012
 
 FS = 500.0
@@ -49,7 +50,7 @@ def test_touchdown_sequence_with_chatter():
     for on, off in edges:
         k = rng.integers(on + 6, off - 6)
         f[k:k + rng.integers(1, 5)] = 0.0
-    for (on, off), nxt in zip(edges[:-1], ons[1:]):
+    for (_on, off), nxt in zip(edges[:-1], ons[1:]):
         k = (off + nxt) // 2
         f[k:k + rng.integers(1, 4)] = bw
     f += rng.normal(0, 0.002 * bw, n)
@@ -245,6 +246,24 @@ def test_knee_foot_and_sprawl(granular_run):
         assert r["knee_vertical_displacement_stance_cm"] == pytest.approx((k_td - k_low) * 100, abs=2e-3)
 
 
+def test_touchdown_foot_angle_is_measured_along_the_fourth_toe():
+    """MP -> T (the paper: "measured along the fourth toe"), not ankle -> tip: with the toe bent
+    30 deg down from a metatarsus at 4 deg, the foot angle is 30 deg and the ankle -> tip line's
+    angle follows from the two segments' geometry."""
+    arrays, meta, _ = synthetic_rollout("granular", n_strides=4)
+    MP = arrays["marker_MP"]
+    gamma = 30 * DEG
+    toe = np.array([np.cos(gamma), 0.0, -np.sin(gamma)])
+    arrays = {**arrays, "marker_PP": MP + 0.006 * toe, "marker_T": MP + 0.017 * toe}
+    g = gait.analyse_gait(arrays, meta, warmup_s=0.1)
+    beta = 4 * DEG                                   # metatarsus (A -> MP) angle at touchdown
+    ankle_tip = math.atan2(0.010 * math.sin(beta) + 0.017 * math.sin(gamma),
+                           0.010 * math.cos(beta) + 0.017 * math.cos(gamma))
+    for r in g.rows:
+        assert r["touchdown_foot_angle_deg"] == pytest.approx(30.0, abs=0.05)
+        assert r["touchdown_ankle_tip_angle_deg"] == pytest.approx(ankle_tip / DEG, abs=0.1)
+
+
 def test_kinematic_takeoff_needs_flexion_after_extension():
     t = np.arange(200) * DT
     ph = t / (200 * DT)
@@ -256,7 +275,7 @@ def test_kinematic_takeoff_needs_flexion_after_extension():
 
 def test_energetics_known_dip_storage_substrate_and_work(granular_run):
     _, _, info, g, e_rows = granular_run
-    for s, r in zip(g.strides, e_rows):
+    for r in e_rows:
         e_td = _energy(0.0)
         assert r["E_touchdown"] == 1.0
         assert r["E_touchdown_J"] == pytest.approx(e_td, rel=1e-3)
@@ -273,11 +292,15 @@ def test_energetics_known_dip_storage_substrate_and_work(granular_run):
         # ledger quantities are exact relative to the measured E_touchdown (checked above to 1e-3)
         e_m = r["E_touchdown_J"]
         assert r["E_return_measured"] == pytest.approx(E_TENDON_MAX / e_m, rel=1e-6)
-        assert r["E_substrate"] == pytest.approx(E_SUB / e_m, rel=1e-6)
-        # F = mg while the foot sinks to DEPTH_MAX (phase 0 .. 0.21): integral F d|z| = mg DEPTH_MAX
-        assert r["E_substrate_force_based"] == pytest.approx(MASS * G * DEPTH_MAX / e_td, rel=0.01)
-        assert r["W_muscle"] == pytest.approx((W_KNEE + W_HIP) * T_STRIDE / 2 / e_m, rel=1e-9)
-        assert r["W_muscle_joint_knee"] == pytest.approx(W_KNEE * T_STRIDE / 2 / e_m, rel=1e-9)
+        assert r["E_substrate_bed_work"] == pytest.approx(E_SUB / e_m, rel=1e-6)
+        # the paper's E_substrate: F = mg while the foot sinks to DEPTH_MAX (phase 0 .. 0.21), then
+        # rises again (no work): integral F d|z| = mg DEPTH_MAX
+        assert r["E_substrate"] == pytest.approx(MASS * G * DEPTH_MAX / e_td, rel=0.01)
+        # the paper's granular W_muscle = E_substrate + delta_E_mech, from the construction
+        dE = 1 - _energy(D_KNEE / 2) / e_td
+        assert r["W_muscle"] == pytest.approx(MASS * G * DEPTH_MAX / e_td + dE, rel=0.01)
+        assert r["W_actuator_positive"] == pytest.approx((W_KNEE + W_HIP) * T_STRIDE / 2 / e_m, rel=1e-9)
+        assert r["W_actuator_positive_joint_knee"] == pytest.approx(W_KNEE * T_STRIDE / 2 / e_m, rel=1e-9)
 
 
 def test_solid_uses_force_takeoff_and_no_substrate_loss():
@@ -287,6 +310,14 @@ def test_solid_uses_force_takeoff_and_no_substrate_loss():
     assert g.rows and all(r["takeoff_source"] == "force" for r in g.rows)
     assert all(r["duty_factor"] == pytest.approx((FORCE_OFF + 0.9) / PERIOD_SAMPLES, abs=1e-6) for r in g.rows)
     assert all(r["E_substrate"] == 0.0 for r in e_rows)
+    # the paper's solid W_muscle = delta_E_mech - R E_storage, from the construction: mid-stance at
+    # half the force-based stance, tendon energy E_TENDON_MAX sin^2(pi (phase - 0.06) / 0.34) there
+    ph_mid = 0.5 * (FORCE_OFF + 0.9) / PERIOD_SAMPLES
+    e_td = _energy(0.0)
+    storage = E_TENDON_MAX * np.sin(np.pi * (ph_mid - 0.06) / 0.34) ** 2 / e_td
+    for r in e_rows:
+        assert r["W_muscle"] == pytest.approx(1 - _energy(ph_mid) / e_td - R * storage, abs=3e-3)
+        assert r["W_muscle"] == pytest.approx(r["delta_E_mech"] - r["E_return"])
 
 
 def test_statistics_never_crash_with_few_individuals():
@@ -322,10 +353,10 @@ def test_report_end_to_end_on_saved_rollouts(tmp_path, capsys):
 
     paths = []
     for k, ind in enumerate(sample_individuals(2, seed=0)):
-        for env_id in ("terrainrun/LizardSolid-v1", "terrainrun/LizardGranular-v1"):
+        for env_id in PURE_TERRAIN_ENV_ID.values():
             env = gym.make(env_id, morphology=ind, randomize_morphology=False, max_episode_steps=None)
             zero = np.zeros(env.action_space.shape)
-            arrays, meta = record_policy(env.unwrapped, lambda obs: zero, 2.0, seed=k)
+            arrays, meta = record_policy(env.unwrapped, lambda obs, zero=zero: zero, 2.0, seed=k)
             env.close()
             paths.append(str(save_rollout(tmp_path / f"{meta['terrain']}_{k}.npz", arrays, meta)))
     out = tmp_path / "rep"
@@ -346,6 +377,12 @@ def test_report_end_to_end_on_saved_rollouts(tmp_path, capsys):
     assert doc["solid"]["stride_frequency_Hz"]["paper"] == ref["gait_table2"]["stride_frequency_Hz"][0]
     assert len(doc["headline_findings"]) == len(ref["headline_findings"])
     assert all(f["status"] in ("reproduced", "not reproduced", "not assessed") for f in doc["headline_findings"])
+    # rollouts hold no agent to run the experiments: those two findings say why, in all three outputs
+    by_id = {f["id"]: f for f in doc["headline_findings"]}
+    for fid in ("foot_area", "transition"):
+        assert by_id[fid]["status"] == "not assessed" and "saved rollouts only" in by_id[fid]["reason"]
+    for page in ((out / "report.md").read_text(), (out / "report.html").read_text()):
+        assert page.count("Not run: saved rollouts only") == 2
     from terrainrun.versions import NUMERICAL_PACKAGES
     assert all(doc["info"]["versions"][name] for name in NUMERICAL_PACKAGES)      # what the numbers depend on
     assert "Package versions: " in (out / "report.md").read_text()
@@ -373,7 +410,7 @@ def test_report_end_to_end_on_saved_rollouts(tmp_path, capsys):
     assert main(["report", "--rollout", *paths, "--out", str(out3)]) == 0
     assert (out3 / "metrics.json").read_text() == text
     ind = sample_individuals(2, seed=0)[0]
-    env = gym.make("terrainrun/LizardGranular-v1", morphology=ind, randomize_morphology=False, max_episode_steps=None)
+    env = gym.make(PURE_TERRAIN_ENV_ID["granular"], morphology=ind, randomize_morphology=False, max_episode_steps=None)
     again, _ = record_policy(env.unwrapped, lambda obs: np.zeros(env.action_space.shape), 2.0, seed=0)
     first, _ = load_rollout(paths[1])
     for key in ("marker_T", "com_m", "cum_substrate_J"):
@@ -384,4 +421,4 @@ def test_report_without_agents_names_the_directory(tmp_path, capsys):
     from terrainrun.cli.main import main
 
     assert main(["report", "--agents", str(tmp_path / "nowhere"), "--out", str(tmp_path / "r")]) == 2
-    assert "LizardSolid-v1" in capsys.readouterr().err
+    assert PURE_TERRAIN_ENV_ID["solid"].split("/")[-1] in capsys.readouterr().err

@@ -1,7 +1,8 @@
 """Terrain transition: the track, and the step-by-step analysis across the boundary."""
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
-from types import SimpleNamespace
 
 from terrainrun.analysis import transition as TR
 from terrainrun.envs.lizard import LizardEnv
@@ -45,4 +46,7 @@ def test_run_transition_indexes_steps_from_the_first_touchdown_on_the_new_surfac
         assert s["surface"] == ("granular" if s["touchdown_x_m"] >= 0.15 else "solid")
         assert (s["step"] >= 0) == (s["surface"] == "granular")
     assert {s["surface"] for s in steps} == {"solid", "granular"}, steps
-    assert "## Terrain transition (solid -> granular)" in TR.transition_markdown(res)
+    blocks = TR.transition_blocks(res)
+    assert blocks[0] == ("h2", "Terrain transition (solid -> granular)")
+    assert [b[0] for b in blocks].count("table") == 2
+    assert TR.transition_blocks(None, "no agent")[1] == ("p", "Not run: no agent")

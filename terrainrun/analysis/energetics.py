@@ -15,11 +15,32 @@ Appendix):
   over the stance; E_return = R * E_storage (the paper's definition, R = the individual's
   hind-limb resilience); E_return_measured = the RH tendon's own positive (recoil) work during
   stance from the ledger;
-* E_substrate = -(work of the bed on the RH foot) from its touchdown to the next RH touchdown
-  (one full RH step: penetration, stance and extraction; 0 on solid); E_substrate_force_based
-  = integral of F_z d|z| over increasing depth of the RH foot (the paper's Appendix estimate);
-* W_muscle = positive work of all actuators over the stride / 2 (a stride holds two hind
-  steps), per step; W_muscle_joint_<j> the same per joint (both sides), e.g. the knee.
+* E_substrate: the paper's Appendix ("Energy loss to granular substrate"): "By integration of
+  vertical ground reaction force over vertical displacement of the foot, the energy loss to the
+  granular substrate was E_substrate = int_0^|z|max F_z d|z| = int_0^T F_z d|z|/dt dt". Here:
+  the sum of F_z d|z| over the samples from RH touchdown to the next RH touchdown in which the
+  RH foot is below the surface and sinking (|z| increasing: the penetration only),
+  F_z the bed's vertical force on the RH foot and |z| the depth of its lowest element; 0 on
+  solid (no bed). The bed's own work on the RH foot (a force-velocity integral over all three
+  axes, the ledger) is kept beside it: E_substrate_bed_work from RH touchdown to the next
+  (penetration, stance and extraction) and E_substrate_bed_work_stance over the RH stance;
+* W_muscle: the paper's energy balance (Table 3 notes: "W_muscle solid = delta_E_mech -
+  E_return; W_muscle granular = E_substrate + losses"). Solid (Discussion): "the lizard's hind
+  foot saves about 40% of the mechanical work per step. The remaining 60% is lost either within
+  the foot or to the ground, and must be compensated by mechanical work performed by muscles,
+  which is W_muscle = 0.11 +- 0.10" = delta_E_mech - E_return (0.19 - 0.08). Granular
+  (Discussion): "Because the energy lost to the substrate equals the reduction in CoM mechanical
+  energy during the first half of stance, even without energy loss within the limb, the upper
+  hind leg muscles must perform mechanical work of W_muscle = 0.31 +- 0.10 during the second
+  half of stance". The paper writes no formula for it; its Table 3 numbers are
+  E_substrate + delta_E_mech (0.17 + 0.14 = 0.31; sd sqrt(0.05^2 + 0.09^2) = 0.10): the
+  solid's balance with no tendon return (Table 3 has no granular E_storage) plus the energy lost
+  to the substrate. That is the definition used here: W_muscle granular = E_substrate +
+  delta_E_mech;
+* W_actuator_positive = positive work of all actuators over the stride / 2 (a stride holds two
+  hind steps), per step; W_actuator_positive_joint_<j> the same per joint (both sides), e.g. the
+  knee, and W_actuator_positive_upper_hind_leg that of hip and knee (the paper's "upper hind leg
+  muscles").
 """
 from __future__ import annotations
 
@@ -28,6 +49,15 @@ import numpy as np
 from terrainrun.analysis.gait import G_M_PER_S2, N_STRIDE_POINTS, Stride, lowpass, resample
 
 UPPER_HIND_JOINTS = ("hip_add", "hip_flex", "knee")
+JOINT_PREFIX = "W_actuator_positive_joint_"
+
+
+def paper_muscle_work(row: dict, terrain: str | None) -> float:
+    """The paper's W_muscle per step / E_touchdown (module docstring): solid delta_E_mech -
+    E_return, granular E_substrate + delta_E_mech."""
+    if terrain == "granular":
+        return row["E_substrate"] + row["delta_E_mech"]
+    return row["delta_E_mech"] - row["E_return"]
 
 
 def com_energy_J(com_m: np.ndarray, com_velocity_m_per_s: np.ndarray, mass_kg: float) -> np.ndarray:
@@ -49,6 +79,16 @@ def substrate_work_force_based_J(force_N: np.ndarray, depth_m: np.ndarray) -> fl
     f_mid = 0.5 * (force_N[1:] + force_N[:-1])
     keep = (dz > 0) & (d[1:] > 0)
     return float(np.sum(f_mid[keep] * dz[keep]))
+
+
+def paper_substrate_loss_J(sig: dict, meta: dict, idx: np.ndarray) -> float:
+    """The paper's E_substrate (J) of the RH foot over the samples ``idx``: F_z d|z| over its
+    penetration on granular, 0 on solid (no bed), NaN without a depth record."""
+    if meta.get("terrain") != "granular":
+        return 0.0
+    if sig["depth_R"] is None or idx.size < 2:
+        return float("nan")
+    return substrate_work_force_based_J(sig["force"][idx, 0], sig["depth_R"][idx])
 
 
 def energy_signals(arrays: dict, meta: dict) -> dict:
@@ -74,7 +114,6 @@ def stride_energetics(sig: dict, meta: dict, s: Stride) -> tuple[dict, dict]:
     if not e_td > 0:
         raise ValueError(f"CoM mechanical energy at touchdown t={s.t0:.3f} s is {e_td!r} J (not > 0)")
     st = np.flatnonzero((t >= s.t0) & (t <= s.takeoff))
-    stride = np.flatnonzero((t >= s.t0) & (t <= s.t1))
     i0 = max(int(np.searchsorted(t, s.t0)) - 1, 0)          # include the interval around touchdown
     around = np.arange(i0, int(np.searchsorted(t, s.t1, side="right")))
     R = float(meta.get("hind_limb_resilience", meta.get("morphology", {}).get("hind_limb_resilience", np.nan)))
@@ -83,13 +122,10 @@ def stride_energetics(sig: dict, meta: dict, s: Stride) -> tuple[dict, dict]:
     act = sig["cum_act"]
     names = meta.get("actuator_names") or [f"act_{j}" for j in range(act.shape[1])]
     d_act = np.array([at(act[:, j], s.t1) - at(act[:, j], s.t0) for j in range(act.shape[1])])
-    w_muscle = d_act.sum() / 2.0 / e_td
+    w_actuator = d_act.sum() / 2.0 / e_td
     sub_stride = -(at(sig["cum_sub_R"], s.t1) - at(sig["cum_sub_R"], s.t0)) / e_td
     sub_stance = -(at(sig["cum_sub_R"], s.takeoff) - at(sig["cum_sub_R"], s.t0)) / e_td
-    if sig["depth_R"] is not None and around.size > 1:
-        sub_force = substrate_work_force_based_J(sig["force"][around, 0], sig["depth_R"][around]) / e_td
-    else:
-        sub_force = float("nan")
+    sub_force = paper_substrate_loss_J(sig, meta, around) / e_td
     row = {
         "E_touchdown": e_td / e_td,
         "E_mid_stance": e_mid,
@@ -102,10 +138,10 @@ def stride_energetics(sig: dict, meta: dict, s: Stride) -> tuple[dict, dict]:
         "E_return": R * storage,
         "E_return_R_times_storage": R * storage,
         "E_return_measured": (at(sig["cum_tendon_pos_R"], s.takeoff) - at(sig["cum_tendon_pos_R"], s.t0)) / e_td,
-        "E_substrate": sub_stride,
-        "E_substrate_stance": sub_stance,
-        "E_substrate_force_based": sub_force,
-        "W_muscle": w_muscle,
+        "E_substrate": sub_force,
+        "E_substrate_bed_work": sub_stride,
+        "E_substrate_bed_work_stance": sub_stance,
+        "W_actuator_positive": w_actuator,
         "E_touchdown_J": e_td,
         "hind_limb_resilience": R,
     }
@@ -113,11 +149,9 @@ def stride_energetics(sig: dict, meta: dict, s: Stride) -> tuple[dict, dict]:
     for name, w in zip(names, d_act):
         joints[actuator_joint(name)] = joints.get(actuator_joint(name), 0.0) + w
     for j, w in joints.items():
-        row[f"W_muscle_joint_{j}"] = w / 2.0 / e_td
-    row["W_muscle_upper_hind_leg"] = sum(row.get(f"W_muscle_joint_{j}", 0.0) for j in UPPER_HIND_JOINTS)
-    # the paper's energy balance: solid W = dE - E_return; granular W = E_substrate (+ losses)
-    row["W_muscle_energy_balance"] = (row["E_substrate"] if meta.get("terrain") == "granular"
-                                      else row["delta_E_mech"] - row["E_return"])
+        row[f"{JOINT_PREFIX}{j}"] = w / 2.0 / e_td
+    row["W_actuator_positive_upper_hind_leg"] = sum(row.get(f"{JOINT_PREFIX}{j}", 0.0) for j in UPPER_HIND_JOINTS)
+    row["W_muscle"] = paper_muscle_work(row, meta.get("terrain"))
     dE = row["delta_E_mech"]
     row["E_return_fraction_of_delta_E_mech_solid"] = row["E_return"] / dE if dE > 0 else float("nan")
     bw = sig["m"] * G_M_PER_S2

@@ -90,7 +90,7 @@ def fig5_com(results: dict, path: Path) -> Path:
     fig, ax = plt.subplots(4, 1, figsize=(6, 9), sharex=True)
     feet = [("contact_hind_R", "RH"), ("contact_hind_L", "LH"), ("contact_fore_R", "RF"), ("contact_fore_L", "LF")]
     for j, (terrain, inds) in enumerate(results.items()):
-        for k, (name, lab) in enumerate(feet):
+        for k, (name, _lab) in enumerate(feet):
             ms = across_individuals(inds, name)
             if ms is None:
                 continue
@@ -117,7 +117,7 @@ def fig6_limb(results: dict, path: Path) -> Path:
     """Fig. 6: (A) foot angle, (B) knee height, (C) pelvis height, (D) knee angle, (E) trunk pitch."""
     fig, ax = plt.subplots(5, 1, figsize=(6, 11), sharex=True)
     deg = 180 / np.pi
-    spec = [("foot_angle_rad", deg, "foot angle A->T below horizontal (deg)"),
+    spec = [("foot_angle_rad", deg, "foot angle, fourth toe MP->T (deg)"),
             ("knee_height_m", 100, "z_knee (cm)"), ("pelvis_height_m", 100, "z_pelvis (cm)"),
             ("knee_angle_rad", deg, "knee angle H-K-A (deg)"), ("trunk_pitch_rad", deg, "trunk pitch N-P (deg)")]
     for a, (name, scale, lab), t in zip(ax, spec, "ABCDE"):
@@ -163,9 +163,11 @@ def make_figures(results: dict, out_dir: str | Path) -> list[tuple[str, Path]]:
     """Write all figures into ``out_dir``; returns (caption, path) pairs."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    figs = [("Fig. 4 analogue: speed vs stride frequency; duty factor vs speed", fig4_gait, "fig4_gait.png"),
+    figs = [("Fig. 4 analogue: speed vs stride frequency; duty factor vs speed", fig4_gait,
+             "fig4_gait.png"),
             ("Fig. 5 analogue: footfall pattern and CoM kinematics over the stride", fig5_com, "fig5_com.png"),
-            ("Fig. 6 analogue: foot angle, knee and pelvis height, knee angle, trunk pitch", fig6_limb, "fig6_limb.png")]
+            ("Fig. 6 analogue: foot angle, knee and pelvis height, knee angle, trunk pitch", fig6_limb,
+             "fig6_limb.png")]
     if "solid" in results:
         figs.append(("Fig. 9E-F analogue (solid): tendon stretch and energies", fig9_solid_tendon, "fig9_solid.png"))
     if "granular" in results:

@@ -16,7 +16,19 @@ Methods ("Three-dimensional kinematics"), as implemented here:
   lateral quantities (CoM lateral position, sprawl in the posterior view) are taken normal to
   the stride's running direction (its net CoM displacement; +x for a straight run);
 * the CoM of the kinematics is the CoM *marker* (the paper's painted trunk point), not the
-  whole-body centre of mass (that one is used for the energetics).
+  whole-body centre of mass (that one is used for the energetics);
+* the touchdown foot angle is the angle of the fourth toe, MP -> T, below the horizontal. The
+  paper (Methods) placed "the metatarsal-phalangeal joint (MP), distal end of the proximal
+  phalanx (PP), and digit tip (T) of the fourth toe", and (Results) "The touchdown foot angle
+  (measured along the fourth toe) was theta_touchdown = 12 +- 4 deg relative to the surface".
+  The whole foot's ankle -> tip line is reported beside it (``touchdown_ankle_tip_angle_deg``)
+  and is the line whose rotation in stance is ``foot_rotation_stance_deg`` (Fig. 11C rotates
+  the whole foot about the ankle);
+* the foot's load: the vertical ground force on the right hind foot's three segments
+  (``hind_foot_segment_force_N``: metatarsus A -> MP, the "heel"; proximal phalanx MP -> PP;
+  toe PP -> T) summed over the middle third of the stance, as shares of the foot's total. The
+  paper's digitigrade foot (Results): "During the entire stride, the hind foot engaged the solid
+  surface only with the digit tips", i.e. the heel (ankle to MP) carries no load.
 
 Everything is SI inside; :func:`table2_row` converts to the paper's units (cm, deg) at the edge.
 Axes: +x forward, +y left, +z up; the surface is z = 0 on both terrains.
@@ -71,7 +83,7 @@ EXTRAS = {
     "duty_factor_force_based": ("duty_factor_force_based", 1.0),
     "duty_factor_kinematic": ("duty_factor_kinematic", 1.0),
     "mean_leg_sprawl_angle_vs_sagittal_stance_deg": ("mean_leg_sprawl_angle_vs_sagittal_stance_rad", _DEG),
-    "touchdown_toe_angle_deg": ("touchdown_toe_angle_rad", _DEG),
+    "touchdown_ankle_tip_angle_deg": ("touchdown_ankle_tip_angle_rad", _DEG),
     "foot_rotation_stance_deg": ("foot_rotation_stance_rad", _DEG),
     "mean_mp_height_stance_cm": ("mean_mp_height_stance_m", _CM),
     "mean_ankle_height_stance_cm": ("mean_ankle_height_stance_m", _CM),
@@ -81,7 +93,10 @@ EXTRAS = {
     "time_of_lowest_forward_speed_stride_fraction": ("time_of_lowest_forward_speed_stride_fraction", 1.0),
     "com_lateral_fundamental_ratio": ("com_lateral_fundamental_ratio", 1.0),
     "heading_deg": ("heading_rad", _DEG),
+    "heel_load_share_midstance": ("heel_load_share_midstance", 1.0),
+    "toe_load_share_midstance": ("toe_load_share_midstance", 1.0),
 }
+SEGMENTS = ("metatarsus", "phalanx", "toe")   # columns of hind_foot_segment_force_N
 
 
 # ---------------------------------------------------------------- signal primitives
@@ -325,7 +340,7 @@ def stride_kinematics_si(t: np.ndarray, mk: dict, knee: np.ndarray, s: Stride, t
     # knee, pelvis, trunk, foot
     pitch_t = elevation_angle(mk["P"], mk["N"])
     foot_t = elevation_angle(mk["T"], mk["A"])                  # > 0: digit tip below ankle
-    toe_t = elevation_angle(mk["T"], mk["MP"])
+    toe_t = elevation_angle(mk["T"], mk["MP"])                  # the fourth toe; > 0: tip below MP
     distal = mk["A"] if terrain == "granular" else mk["T"]
     spr_h, spr_s = sprawl_angle(mk["H"], distal, heading)
     knee_st = knee[st]
@@ -356,8 +371,8 @@ def stride_kinematics_si(t: np.ndarray, mk: dict, knee: np.ndarray, s: Stride, t
         "knee_extension_stance_rad": knee_st[i_kmin:].max() - knee_st[i_kmin],
         "mean_leg_sprawl_angle_stance_rad": spr_h[st].mean(),
         "mean_leg_sprawl_angle_vs_sagittal_stance_rad": spr_s[st].mean(),
-        "touchdown_foot_angle_rad": at(foot_t, s.t0),
-        "touchdown_toe_angle_rad": at(toe_t, s.t0),
+        "touchdown_foot_angle_rad": at(toe_t, s.t0),
+        "touchdown_ankle_tip_angle_rad": at(foot_t, s.t0),
         "foot_rotation_stance_rad": at(foot_t, s.takeoff) - at(foot_t, s.t0),
         "mean_mp_height_stance_m": mk["MP"][st, 2].mean(),
         "mean_ankle_height_stance_m": mk["A"][st, 2].mean(),
@@ -374,9 +389,26 @@ def stride_kinematics_si(t: np.ndarray, mk: dict, knee: np.ndarray, s: Stride, t
         "pelvis_height_m": resample(t, pel[:, 2], s.t0, s.t1),
         "knee_angle_rad": resample(t, knee, s.t0, s.t1),
         "trunk_pitch_rad": resample(t, pitch_t, s.t0, s.t1),
-        "foot_angle_rad": resample(t, foot_t, s.t0, s.t1),
+        "foot_angle_rad": resample(t, toe_t, s.t0, s.t1),
     }
     return si, curves
+
+
+def foot_load_shares(t: np.ndarray, segment_force_N: np.ndarray | None, s: Stride) -> dict:
+    """Shares of the right hind foot's vertical load on its heel (metatarsus, ankle -> MP) and on
+    its toe (PP -> T) over the middle third of the stance (force summed over the samples there).
+    NaN without segment forces (older recordings) or without load in that window."""
+    nan = {"heel_load_share_midstance": float("nan"), "toe_load_share_midstance": float("nan")}
+    if segment_force_N is None:
+        return nan
+    d = s.takeoff - s.t0
+    w = _window(t, s.t0 + d / 3.0, s.t0 + 2.0 * d / 3.0)
+    f = np.clip(np.asarray(segment_force_N, dtype=float)[w], 0.0, None).sum(axis=0)
+    total = float(f.sum())
+    if w.size == 0 or not total > 0:
+        return nan
+    return {"heel_load_share_midstance": float(f[SEGMENTS.index("metatarsus")]) / total,
+            "toe_load_share_midstance": float(f[SEGMENTS.index("toe")]) / total}
 
 
 def table2_row(si: dict) -> dict:
@@ -416,6 +448,7 @@ def analyse_gait(arrays: dict, meta: dict, warmup_s: float = 0.0, max_strides: i
     rows, curves = [], []
     for k, s in enumerate(strides):
         si, cv = stride_kinematics_si(t, mk, knee, s, terrain, depth_R)
+        si.update(foot_load_shares(t, arrays.get("hind_foot_segment_force_N"), s))
         for j, name in enumerate(("contact_hind_R", "contact_hind_L", "contact_fore_R", "contact_fore_L")):
             cv[name] = resample(t, contact[:, j].astype(float), s.t0, s.t1)
         cv["tendon_stretch_R_m"] = (resample(t, arrays["tendon_stretch_m"][:, 0], s.t0, s.t1)

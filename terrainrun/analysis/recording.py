@@ -11,9 +11,10 @@ File format (all SI; ``N`` samples at ``sample_rate_Hz``):
 | ``com_m`` / ``com_velocity_m_per_s`` | (N, 3) | whole-body centre of mass and its velocity |
 | ``foot_force_N`` | (N, 4) | vertical ground force on hind R, hind L, fore R, fore L feet, N |
 | ``hind_foot_depth_m`` | (N, 2) | depth of the lowest hind-foot element below the surface (R, L), m |
+| ``hind_foot_segment_force_N`` | (N, 3) | RH foot vertical force on metatarsus (A-MP, heel), phalanx, toe (PP-T), N |
 | ``tendon_stretch_m`` / ``tendon_energy_J`` | (N, 2) | foot tendon stretch and elastic energy (R, L) |
 | ``joint_angle_rad`` | (N, J) | hinge angles, names in ``joint_names`` |
-| ``cum_actuator_positive_J`` / ``cum_actuator_negative_J`` | (N, U) | cumulative actuator work, names in ``actuator_names`` |
+| ``cum_actuator_positive_J`` / ``cum_actuator_negative_J`` | (N, U) | cumulative work of each ``actuator_names`` |
 | ``cum_substrate_J`` | (N, 3) | cumulative work of the granular bed: total, hind R, hind L (<= 0) |
 | ``cum_tendon_J`` | (N, 4) | cumulative tendon work: slider loss, elastic, positive R, positive L |
 | ``cum_contact_J`` / ``cum_damping_J`` | (N,) | cumulative rigid-contact and joint-damping work |
@@ -59,7 +60,38 @@ class RolloutRecorder:
         self._hinge_q = np.array([m.jnt_qposadr[j] for j in self._hinges])
         self.actuator_names = [m.actuator(i).name for i in range(m.nu)] + list(C.STRUTS)
         self._hind_el = [np.where(sim.el_hind_side == s)[0] for s in (0, 1)]
+        self._bind_segments()
         self._morph_id = id(sim)
+
+    def _bind_segments(self):
+        """Right hind foot segment index (0 metatarsus, 1 phalanx, 2 toe) of each geom and bed
+        element; -1 elsewhere."""
+        sim, m = self.env.sim, self.env.sim.model
+        seg_body = [int(m.geom_bodyid[m.geom(g).id]) for g in C.hind_foot_geoms("R")]
+        self._seg_of_geom = np.full(m.ngeom, -1, dtype=int)
+        for k, g in enumerate(C.hind_foot_geoms("R")):
+            self._seg_of_geom[m.geom(g).id] = k
+        self._seg_of_el = np.array([seg_body.index(b) if b in seg_body else -1 for b in sim.el_body], dtype=int)
+
+    def hind_segment_forces_N(self) -> np.ndarray:
+        """Vertical ground force (N) on the right hind foot's metatarsus, phalanx and toe: bed
+        elements on granular, rigid contacts on solid, both on the transition track (as
+        ``LizardSim.hind_foot_forces_N`` sums them per foot)."""
+        sim = self.env.sim
+        out = np.zeros(3)
+        if sim.is_granular:
+            for k in range(3):
+                out[k] = sim.el_force[self._seg_of_el == k, 2].sum()
+            if sim.terrain == "granular":
+                return out
+        m, d = sim.model, sim.data
+        f6 = np.zeros(6)
+        for i in range(d.ncon):
+            seg = self._seg_of_geom[d.contact.geom[i]].max()
+            if seg >= 0:
+                mujoco.mj_contactForce(m, d, i, f6)
+                out[seg] += abs(f6[0] * d.contact.frame[i, 2])
+        return out
 
     def start(self):
         self.env.substep_hook = self._on_substep
@@ -76,7 +108,7 @@ class RolloutRecorder:
             self.sample()
 
     def sample(self):
-        env, sim = self.env, self.env.sim
+        sim = self.env.sim
         d = sim.data
         led = sim.ledger
         row = {"t_s": d.time}
@@ -88,6 +120,7 @@ class RolloutRecorder:
         pos, _, _ = sim.element_kinematics()
         depth = sim.granular.surface_z_m - pos[:, 2]
         row["hind_foot_depth_m"] = np.array([depth[idx].max() for idx in self._hind_el])
+        row["hind_foot_segment_force_N"] = self.hind_segment_forces_N()
         stretch = sim.tendon_stretch_m()
         row["tendon_stretch_m"] = np.maximum(stretch, 0.0)
         row["tendon_energy_J"] = sim.tendon_energy_J()

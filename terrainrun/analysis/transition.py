@@ -1,4 +1,4 @@
-"""Step-by-step adjustment across a terrain boundary (``terrainrun/LizardTransition-v1``).
+"""Step-by-step adjustment across a terrain boundary (the transition task, ``TERRAIN_ENV_ID["transition"]``).
 
 The paper (Discussion) saw the animals adjust foot posture partially on the first step on a new
 surface and fully on the second. Here every right-hind stride of a transition rollout is
@@ -90,9 +90,9 @@ def run_transition(agent, individuals, seconds: float, seed: int = 0, steady_sec
     and steps-to-adjust, plus the pooled (all individuals) step table."""
     import gymnasium as gym
 
+    from terrainrun.analysis.metrics import analyse_individual
     from terrainrun.analysis.recording import record_policy
     from terrainrun.envs.registration import TERRAIN_ENV_ID
-    from terrainrun.analysis.report import analyse_individual
 
     kw = dict(agent.env_kwargs)
     order = kw.get("transition_order", "solid_to_granular")
@@ -137,25 +137,24 @@ def pooled_steps(per_ind: list[dict], steps_range=range(-2, 5)) -> list[dict]:
     return table
 
 
-def transition_markdown(res: dict) -> str:
-    """The report's transition section."""
+def transition_blocks(res: dict | None, reason: str | None = None) -> list:
+    """The report's transition section as document blocks (``analysis.render``)."""
+    if not res:
+        return [("h2", "Terrain transition"), ("p", f"Not run: {reason}")]
     old, new = res["order"].split("_to_")
-    lines = [f"## Terrain transition ({old} -> {new})", "",
-             "Right-hind strides indexed by step (0 = first touchdown on the new surface), mean +- sd over "
-             f"{len(res['individuals'])} individuals; W_muscle per stride / E_touchdown.", "",
-             "| step | n | touchdown foot angle (deg) | knee extension in stance (deg) | W_muscle |",
-             "|---|---|---|---|---|"]
 
     def pm(row, v):
         m, s = row[v], row[v + "_sd"]
-        return "n/a" if m is None else (f"{m:.2f}" if s is None else f"{m:.2f} +- {s:.2f}")
-    for row in res["step_table"]:
-        lines.append(f"| {row['step']} | {row['n']} | {pm(row, 'touchdown_foot_angle_deg')} |"
-                     f" {pm(row, 'knee_extension_stance_deg')} | {pm(row, 'W_muscle')} |")
-    lines += ["", f"Steps until within 1 sd of the agent's steady value on pure {new} (per individual;"
-              " '-' = not reached in the recording; the paper: partial on the first step, full on the second):", "",
-              "| individual | fell | " + " | ".join(VARIABLES) + " |", "|---|---|" + "---|" * len(VARIABLES)]
-    for ind in res["individuals"]:
-        cells = ["-" if ind["steps_to_adjust"][v] is None else str(ind["steps_to_adjust"][v]) for v in VARIABLES]
-        lines.append(f"| {ind['individual']} | {'yes' if ind['fell'] else 'no'} | " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
+        return "n/a" if m is None else (f"{m:.2f}" if s is None else f"{m:.2f} ± {s:.2f}")
+    steps = [[row["step"], row["n"]] + [pm(row, v) for v in VARIABLES] for row in res["step_table"]]
+    adjust = [[ind["individual"], "yes" if ind["fell"] else "no"] +
+              ["-" if ind["steps_to_adjust"][v] is None else ind["steps_to_adjust"][v] for v in VARIABLES]
+              for ind in res["individuals"]]
+    return [("h2", f"Terrain transition ({old} -> {new})"),
+            ("p", f"Agent: {res.get('agent')}. Right-hind strides indexed by step (0 = first touchdown on the new "
+                  f"surface), mean ± sd over {len(res['individuals'])} individuals; each step measured with the "
+                  "conventions of the surface it lands on; W_muscle per step / E_touchdown (paper's definition)."),
+            ("table", ["step", "n", "touchdown foot angle (deg)", "knee extension in stance (deg)", "W_muscle"], steps),
+            ("p", f"Steps until within 1 sd of the agent's steady value on pure {new} (per individual; '-' = not "
+                  "reached in the recording; the paper: partial on the first step, full on the second):"),
+            ("table", ["individual", "fell", *VARIABLES], adjust)]

@@ -34,8 +34,8 @@ from terrainrun.validation.tendon_geometry import ANKLE_TO_TIP_M, GROUND_FORCE_N
 FOOT_AREA_FACTORS = (0.5, 0.75, 1.0, 1.5, 2.0)
 TENDON_STIFFNESS_FACTORS = (0.25, 0.5, 1.0, 2.0, 4.0)
 EXPERIMENTS = ("foot-area", "tendon-stiffness")
-AGENT_KEYS = ("E_substrate", "E_substrate_stance", "E_storage", "E_storage_max_stance",
-              "E_return_measured", "W_muscle", "delta_E_mech", "mean_forward_speed_m_per_s",
+AGENT_KEYS = ("E_substrate", "E_substrate_bed_work_stance", "E_storage", "E_storage_max_stance",
+              "E_return_measured", "W_muscle", "W_actuator_positive", "delta_E_mech", "mean_forward_speed_m_per_s",
               "stride_frequency_Hz", "touchdown_foot_angle_deg", "max_hind_foot_depth_stance_cm")
 
 
@@ -111,8 +111,8 @@ def agent_sweep(experiment: str, agent, factors, terrain: str, individuals: int 
     per-stride report variables (strides accepted by the paper's criteria) per factor."""
     import gymnasium as gym
 
+    from terrainrun.analysis.metrics import analyse_individual
     from terrainrun.analysis.recording import record_policy
-    from terrainrun.analysis.report import analyse_individual
     from terrainrun.model.morphology import sample_individuals
 
     factors = _check_factors("factors", factors)
@@ -120,11 +120,15 @@ def agent_sweep(experiment: str, agent, factors, terrain: str, individuals: int 
     env_id = TERRAIN_ENV_ID[terrain]
     inds = sample_individuals(individuals, seed=seed)
     rows = []
+    # the swept value: its key in each row and its Morphology field
+    swept_key, swept_attr = {"foot-area": ("foot_area_m2", "hind_foot_area_m2"),
+                 "tendon-stiffness": ("tendon_stiffness_N_per_m", "tendon_stiffness_N_per_m")}[experiment]
     for f in factors:
-        per_ind, falls = [], 0
+        per_ind, falls, values = [], 0, []
         for k, ind in enumerate(inds):
-            kwargs = dict(agent.env_kwargs, terrain=terrain, randomize_morphology=False,
-                          morphology=scaled_morphology(experiment, f, ind))
+            morph = scaled_morphology(experiment, f, ind)
+            values.append(getattr(morph, swept_attr))
+            kwargs = dict(agent.env_kwargs, terrain=terrain, randomize_morphology=False, morphology=morph)
             env = gym.make(env_id, max_episode_steps=None, **kwargs)
             try:
                 arrays, meta = record_policy(env.unwrapped, agent.act, seconds, seed=seed + k)
@@ -136,10 +140,12 @@ def agent_sweep(experiment: str, agent, factors, terrain: str, individuals: int 
                 per_ind.append({key: finite_mean([r.get(key) for r in res["rows"]]) for key in AGENT_KEYS})
             if progress:
                 progress()
-        row = {"factor": f, "individuals": individuals, "falls": falls, "individuals_with_strides": len(per_ind)}
+        row = {"factor": f, swept_key: float(np.mean(values)), "individuals": individuals, "falls": falls,
+               "individuals_with_strides": len(per_ind)}
         for key in AGENT_KEYS:
             vals = [p[key] for p in per_ind if np.isfinite(p[key])]
             row[key] = float(np.mean(vals)) if vals else None
         rows.append(row)
     return {"rows": rows, "agent": str(agent.path), "terrain": terrain, "seconds": seconds,
-            "note": "E_* and W_muscle are per stride, normalized by E_touchdown (Table 3 convention)"}
+            "note": "E_*, W_muscle and W_actuator_positive are per step, normalized by E_touchdown (Table 3 "
+                    "convention); E_substrate is the paper's F_z d|z| over the penetration"}

@@ -1,0 +1,276 @@
+"""The paper's seven headline findings, each judged by numeric criteria on the report's data.
+
+``FINDING_PHRASES`` names each finding by an id and the phrase that identifies its text in
+``li2012.json`` (so a reordered or edited list cannot pair a finding with another's criteria);
+``CRITERIA`` holds each finding's criteria by id. A criterion is a text (``{v}`` is the measured
+value, ``{r}`` a reference value where there is one), a function of the evidence giving the value
+(None: could not be measured) and a test. A finding is "reproduced" when every criterion is met,
+"not reproduced" when one fails, "not assessed" when none fails but one could not be measured.
+
+Evidence: the metrics of both terrains (:mod:`metrics`), the foot-area sweep (the granular agent
+on individuals whose hind foot area is scaled, ``experiments.morphology.agent_sweep``) and the
+transition track (``analysis.transition.run_transition``).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from terrainrun.analysis.metrics import RATIO_KEY, TERRAINS, sim_mean
+from terrainrun.reference import load_li2012
+
+FINDING_PHRASES = {
+    "spring_mass_com": "spring-mass system",
+    "stride_length": "stride length about 15% shorter",
+    "solid_foot": "solid: digitigrade",
+    "granular_foot": "granular: plantigrade",
+    "muscle_work": "upper hind leg muscles",
+    "foot_area": "larger foot sinks less",
+    "transition": "solid-to-granular transition",
+}
+MAX_HEEL_LOAD_SHARE = 0.1          # digitigrade: the heel (ankle -> MP) carries ~no load
+POSTURE_VARIABLE = "touchdown_foot_angle_deg"   # the transition's "foot posture"
+
+
+@dataclass
+class Evidence:
+    metrics: dict
+    present: tuple = TERRAINS            # terrains with measured individuals
+    foot_area: dict | None = None        # agent_sweep result, or None
+    transition: dict | None = None       # run_transition result, or None
+    reasons: dict = field(default_factory=dict)   # {finding id: why its evidence is missing}
+    notes: dict = field(default_factory=dict)     # {finding id: how its evidence was obtained}
+
+
+@dataclass(frozen=True)
+class Criterion:
+    name: str                 # unique within its finding
+    text: str
+    value: Callable[[Evidence], float | None]
+    ok: Callable[[float, float | None], bool]
+    ref: Callable[[Evidence], float | None] = lambda ev: None
+
+
+def finding_texts() -> dict[str, str]:
+    """{finding id: the paper's finding text}; every text must be matched by exactly one phrase."""
+    texts = load_li2012()["headline_findings"]
+    out = {}
+    for fid, phrase in FINDING_PHRASES.items():
+        hits = [t for t in texts if phrase in t]
+        if len(hits) != 1:
+            raise ValueError(f"finding {fid!r}: phrase {phrase!r} matches {len(hits)} of the reference's "
+                             "headline_findings (needs exactly 1)")
+        out[fid] = hits[0]
+    unmatched = set(texts) - set(out.values())
+    if unmatched:
+        raise ValueError(f"reference headline findings without criteria: {sorted(unmatched)}")
+    return out
+
+
+# ---------------------------------------------------------------- evidence accessors
+def _m(terrain: str, key: str):
+    return lambda ev: sim_mean(ev.metrics, terrain, key)
+
+
+def _diff(a, b):
+    return lambda ev: None if a(ev) is None or b(ev) is None else a(ev) - b(ev)
+
+
+def _absdiff(a, b):
+    return lambda ev: None if _diff(a, b)(ev) is None else abs(_diff(a, b)(ev))
+
+
+def _quotient(a, b):
+    """a / b, defined only for b > 0."""
+    return lambda ev: None if a(ev) is None or b(ev) is None or not b(ev) > 0 else a(ev) / b(ev)
+
+
+def _ratio(key: str):
+    def f(ev):
+        g, s = sim_mean(ev.metrics, "granular", key), sim_mean(ev.metrics, "solid", key)
+        return g / s if g is not None and s not in (None, 0) else None
+    return f
+
+
+def _positive_ratio(key: str):
+    """granular / solid, defined only when the solid value is > 0 (a ratio to a negative or zero
+    work is no "times as much")."""
+    def f(ev):
+        s = sim_mean(ev.metrics, "solid", key)
+        return _ratio(key)(ev) if s is not None and s > 0 else None
+    return f
+
+
+def _paper_ratio(key: str):
+    ref = load_li2012()["energetics_table3"][key]
+    return lambda ev: ref[1][0] / ref[0][0]
+
+
+def _sweep_slope(key: str):
+    """Log-log slope of an agent-sweep variable against the hind-foot area (>= 3 areas)."""
+    def f(ev):
+        from terrainrun.experiments.morphology import loglog_slope
+        rows = [r for r in (ev.foot_area or {}).get("rows", []) if r.get(key) is not None and r[key] > 0]
+        if len({r["foot_area_m2"] for r in rows}) < 3:
+            return None
+        s = loglog_slope([r["foot_area_m2"] for r in rows], [r[key] for r in rows])
+        return s if math.isfinite(s) else None
+    return f
+
+
+def _mp_radius_cm(ev) -> float:
+    return load_li2012()["anatomy"]["joint_radius_mm"]["metatarsal_phalangeal"] / 10.0
+
+
+# ---------------------------------------------------------------- transition accessors
+def transition_posture(res: dict | None, variable: str = POSTURE_VARIABLE) -> dict | None:
+    """Pooled over individuals: the last step on the old surface (step -1), the first two on the
+    new one (0, 1), the steady value on the pure new terrain and its sd (root mean square of the
+    individuals' sds). None without a transition result."""
+    if not res:
+        return None
+
+    def at(k):
+        v = [s[variable] for i in res["individuals"] for s in i["steps"] if s["step"] == k and s[variable] is not None]
+        return float(np.mean(v)) if v else None
+    steady = [i["steady"][variable] for i in res["individuals"]]
+    means = [s["mean"] for s in steady if s["mean"] is not None]
+    sds = [s["sd"] for s in steady if s["sd"] is not None]
+    return {"old": at(-1), "first": at(0), "second": at(1), "steady": float(np.mean(means)) if means else None,
+            "steady_sd": float(np.sqrt(np.mean(np.square(sds)))) if sds else None}
+
+
+def _tp(fn):
+    def f(ev):
+        p = transition_posture(ev.transition)
+        return None if p is None or any(p[k] is None for k in ("old", "first", "second", "steady", "steady_sd")) \
+            else fn(p)
+    return f
+
+
+# ---------------------------------------------------------------- criteria, by finding id
+def _spring_mass(t: str) -> list[Criterion]:
+    D = _m(t, "duty_factor")
+    in_stance = lambda v, r: r is not None and 0 < v < r          # noqa: E731
+    return [
+        Criterion(f"{t}_energy_dip", f"{t}: E_mid_stance = {{v}} < 1", _m(t, "E_mid_stance"), lambda v, r: v < 1),
+        Criterion(f"{t}_energy_recovers", f"{t}: E_aerial - E_mid_stance = {{v}} > 0",
+                  _diff(_m(t, "E_aerial"), _m(t, "E_mid_stance")), lambda v, r: v > 0),
+        Criterion(f"{t}_lowest_com_in_stance", f"{t}: time of lowest CoM = {{v}} T within RH stance (< D = {{r}})",
+                  _m(t, "time_of_lowest_com_height_stride_fraction"), in_stance, D),
+        Criterion(f"{t}_lowest_speed_in_stance",
+                  f"{t}: time of lowest forward speed = {{v}} T within RH stance (< D = {{r}})",
+                  _m(t, "time_of_lowest_forward_speed_stride_fraction"), in_stance, D),
+        Criterion(f"{t}_highest_com_after_stance",
+                  f"{t}: time of highest CoM = {{v}} T after RH stance (>= D - 0.05 = {{r}})",
+                  _m(t, "time_of_highest_com_height_stride_fraction"), lambda v, r: r is not None and v >= r,
+                  lambda ev: None if D(ev) is None else D(ev) - 0.05),
+        Criterion(f"{t}_lateral_at_stride_frequency",
+                  f"{t}: lateral CoM spectrum 1st/2nd harmonic = {{v}} > 1 (oscillates at f)",
+                  _m(t, "com_lateral_fundamental_ratio"), lambda v, r: v > 1),
+    ]
+
+
+CRITERIA: dict[str, list[Criterion]] = {
+    "spring_mass_com": _spring_mass("solid") + _spring_mass("granular"),
+    "stride_length": [
+        Criterion("stride_length_ratio", "stride length granular/solid = {v} in [0.75, 0.95]",
+                  _ratio("stride_length_m"), lambda v, r: 0.75 <= v <= 0.95),
+        Criterion("speed_ratio", "speed granular/solid = {v} in [0.8, 1.25]", _ratio("mean_forward_speed_m_per_s"),
+                  lambda v, r: 0.8 <= v <= 1.25),
+        Criterion("duty_factor_difference", "|duty factor granular - solid| = {v} <= 0.05",
+                  _absdiff(_m("granular", "duty_factor"), _m("solid", "duty_factor")), lambda v, r: v <= 0.05)],
+    "solid_foot": [
+        Criterion("heel_load", "solid: heel (ankle-MP segment) share of the RH vertical load in mid-stance = {v} "
+                  f"<= {MAX_HEEL_LOAD_SHARE} (digitigrade: the toes carry the load)",
+                  _m("solid", "heel_load_share_midstance"), lambda v, r: v <= MAX_HEEL_LOAD_SHARE),
+        Criterion("mp_off_ground", "solid: MP joint height at mid-stance = {v} cm > the MP joint radius {r} cm "
+                  "(MP off the ground)", _m("solid", "midstance_mp_height_cm"), lambda v, r: v > r, _mp_radius_cm),
+        Criterion("tendon_storage", "solid: E_storage (tendon stretched at mid-stance) = {v} > 0.02",
+                  _m("solid", "E_storage"), lambda v, r: v > 0.02),
+        Criterion("tendon_return_fraction", "solid: E_return / delta_E_mech = {v} in [0.2, 0.6] (about 40%)",
+                  _m("solid", RATIO_KEY), lambda v, r: 0.2 <= v <= 0.6)],
+    "granular_foot": [
+        Criterion("mp_subsurface", "granular: MP joint below the surface at mid-stance: height = {v} cm < 0",
+                  _m("granular", "midstance_mp_height_cm"), lambda v, r: v < 0),
+        Criterion("tip_subsurface", "granular: digit tip below the surface at mid-stance: height = {v} cm < 0",
+                  _m("granular", "midstance_digit_tip_height_cm"), lambda v, r: v < 0),
+        Criterion("flatter_touchdown", "touchdown foot angle (fourth toe) solid - granular = {v} deg > 0 "
+                  "(flatter foot on sand)",
+                  _diff(_m("solid", "touchdown_foot_angle_deg"), _m("granular", "touchdown_foot_angle_deg")),
+                  lambda v, r: v > 0),
+        Criterion("foot_rotation", "granular: foot (A->T) rotation during stance = {v} deg in [60, 120] (about pi/2)",
+                  _m("granular", "foot_rotation_stance_deg"), lambda v, r: 60 <= v <= 120),
+        Criterion("substrate_loss_balance", "granular: E_substrate / delta_E_mech = {v} in [0.67, 1.5] (about equal)",
+                  _quotient(_m("granular", "E_substrate"), _m("granular", "delta_E_mech")),
+                  lambda v, r: 0.67 <= v <= 1.5)],
+    "muscle_work": [
+        Criterion("solid_muscle_work_positive", "solid: W_muscle (paper's balance delta_E_mech - E_return) = {v} > 0 "
+                  "(muscles make up a loss)", _m("solid", "W_muscle"), lambda v, r: v > 0),
+        Criterion("muscle_work_ratio", "W_muscle granular/solid (paper's definition) = {v} in [2, 4] "
+                  "(paper {r}, about 3x)", _positive_ratio("W_muscle"), lambda v, r: 2 <= v <= 4,
+                  _paper_ratio("W_muscle")),
+        Criterion("upper_leg_actuator_ratio", "upper hind leg (hip + knee) actuator positive work granular/solid = "
+                  "{v} in [2, 4]", _ratio("W_actuator_positive_upper_hind_leg"), lambda v, r: 2 <= v <= 4)],
+    "foot_area": [
+        Criterion("depth_slope_negative", "foot-area sweep: log-log slope of the max hind-foot depth vs A_foot = {v} "
+                  "< 0 (a larger foot sinks less)", _sweep_slope("max_hind_foot_depth_stance_cm"), lambda v, r: v < 0),
+        Criterion("substrate_slope_negative", "foot-area sweep: log-log slope of E_substrate vs A_foot = {v} < 0 "
+                  "(loses less)", _sweep_slope("E_substrate"), lambda v, r: v < 0),
+        Criterion("substrate_slope_inverse_area", "foot-area sweep: log-log slope of E_substrate vs A_foot = {v} in "
+                  "[-1.5, -0.5] (proportional to 1/A_foot: -1)", _sweep_slope("E_substrate"),
+                  lambda v, r: -1.5 <= v <= -0.5)],
+    "transition": [
+        Criterion("posture_change", f"{POSTURE_VARIABLE}: |steady new-surface value - last old-surface step| = "
+                  "{v} deg > the steady sd {r} deg (a posture to adjust to)",
+                  _tp(lambda p: abs(p["steady"] - p["old"])), lambda v, r: r is not None and v > r,
+                  _tp(lambda p: p["steady_sd"])),
+        Criterion("partial_first_step", f"{POSTURE_VARIABLE}: first step on the new surface adjusted by a fraction "
+                  "{v} of the change, in [0.1, 0.9] (partial)",
+                  _tp(lambda p: None if p["steady"] == p["old"]
+                      else (p["first"] - p["old"]) / (p["steady"] - p["old"])),
+                  lambda v, r: 0.1 <= v <= 0.9),
+        Criterion("full_second_step", f"{POSTURE_VARIABLE}: second step on the new surface |value - steady| / steady "
+                  "sd = {v} <= 1 (full)",
+                  _tp(lambda p: abs(p["second"] - p["steady"]) / p["steady_sd"] if p["steady_sd"] else None),
+                  lambda v, r: v <= 1)],
+}
+
+
+def verdict(met: list[bool | None]) -> str:
+    if any(m is False for m in met):
+        return "not reproduced"             # one failed criterion suffices
+    if not met or any(m is None for m in met):
+        return "not assessed"
+    return "reproduced"
+
+
+def _fmt(x) -> str:
+    return "n/a" if x is None else f"{x:.3g}"
+
+
+def judge(c: Criterion, ev: Evidence) -> dict:
+    v, r = c.value(ev), c.ref(ev)
+    met = None if v is None else bool(c.ok(v, r))
+    return {"name": c.name, "criterion": c.text.format(v=_fmt(v), r=_fmt(r)), "met": met, "value": v}
+
+
+def headline_findings(ev: Evidence) -> list[dict]:
+    """Every finding (in ``FINDING_PHRASES`` order) with its judged criteria, status and, where
+    its evidence is missing, the reason."""
+    out = []
+    for fid, text in finding_texts().items():
+        checks = [judge(c, ev) for c in CRITERIA[fid]]
+        f = {"id": fid, "finding": text, "checks": checks, "status": verdict([c["met"] for c in checks])}
+        if ev.notes.get(fid):
+            f["note"] = ev.notes[fid]
+        if f["status"] == "not assessed":
+            f["reason"] = ev.reasons.get(fid) or ("a quantity is missing: " + "; ".join(
+                c["criterion"] for c in checks if c["met"] is None))
+        if set(ev.present) != set(TERRAINS):
+            f.setdefault("reason", "only " + (", ".join(ev.present) or "no terrain") + " measured")
+        out.append(f)
+    return out
