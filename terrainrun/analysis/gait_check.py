@@ -22,8 +22,9 @@ def gait_check(dt_s: float, info_log: list) -> dict:
     """Periodic diagonal gait from the foot forces logged each control step (stance: > 5% of
     body weight, debounced). Periodic: >= 3 right-hind touchdowns, and at least
     ``PERIODIC_FRACTION`` of their intervals within ``PERIOD_TOLERANCE`` of the median
-    (``stride_regularity``; an extra tap of the foot inside a stride splits one interval). Diagonal: while the right hind foot is in stance, the left fore foot is in
-    stance more often than the right fore (``diagonal_overlap`` vs ``lateral_overlap``, both
+    (``stride_regularity``; an extra tap of the foot inside a stride splits one interval).
+    Diagonal: while the right hind foot is in stance, the left fore foot is in stance more often
+    than the right fore (``diagonal_overlap`` vs ``lateral_overlap``, both
     conditional on RH stance, so brief contacts do not inflate them). ``hind_phase_lag``: mean
     stride fraction from a RH touchdown to the next LH touchdown (0.5 = hind feet alternate)."""
     f = np.array([i["foot_forces_N"] for i in info_log])      # (n, 4): RH, LH, RF, LF

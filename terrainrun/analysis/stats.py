@@ -95,9 +95,9 @@ def ancova_substrate(values, substrate, speed, svl_m, speed_variable: bool = Fal
 
 def one_way_anova(groups: dict) -> dict:
     """One-way ANOVA over named groups of values; Tukey HSD post hoc when >= 2 per group."""
-    from statsmodels.stats.multicomp import pairwise_tukeyhsd
     import statsmodels.formula.api as smf
     from statsmodels.stats.anova import anova_lm
+    from statsmodels.stats.multicomp import pairwise_tukeyhsd
 
     vals, labels = [], []
     for name, v in groups.items():
