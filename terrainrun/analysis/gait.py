@@ -40,7 +40,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.signal import butter, filtfilt
 
-G_M_PER_S2 = 9.81
+from terrainrun.common import GRAVITY_M_PER_S2
+
+G_M_PER_S2 = GRAVITY_M_PER_S2   # the project's one g (terrainrun.common)
 BUTTER_ORDER = 4
 CUTOFF_HZ = 75.0
 FORCE_THRESHOLD_BW = 0.05        # touchdown threshold, fraction of body weight

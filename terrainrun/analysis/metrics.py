@@ -78,21 +78,6 @@ DEFINITIONS = {
 
 
 # ---------------------------------------------------------------- helpers
-def clean(x):
-    """JSON-safe: NaN/inf -> None, numpy -> python, recursively."""
-    if isinstance(x, dict):
-        return {str(k): clean(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [clean(v) for v in x]
-    if isinstance(x, (bool, np.bool_)):
-        return bool(x)
-    if isinstance(x, (int, np.integer)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        return float(x) if math.isfinite(x) else None
-    return x
-
-
 def _f(x) -> float | None:
     try:
         x = float(x)

@@ -23,7 +23,6 @@ from terrainrun.analysis.metrics import (
     agreement_counts,
     analyse_individual,
     build_metrics,
-    clean,
     constrained_by_terrain,
     reference_keys,
     run_statistics,
@@ -31,6 +30,7 @@ from terrainrun.analysis.metrics import (
 )
 from terrainrun.analysis.render import render_blocks, report_blocks
 from terrainrun.analysis.transition import transition_blocks
+from terrainrun.common import to_jsonable
 from terrainrun.reference import load_li2012
 
 __all__ = ["analyse_individual", "build_document", "write_report", "report_from_rollouts"]
@@ -91,7 +91,7 @@ def write_report(results: dict, out_dir: str | Path, missing: dict | None = None
     for t in TERRAINS:
         if t not in results and t not in missing:
             missing[t] = f"no {t} rollout or agent"
-    doc = clean(build_document(results, missing, info, foot_area, transition, reasons, notes))
+    doc = to_jsonable(build_document(results, missing, info, foot_area, transition, reasons, notes))
     figs = figures.make_figures({t: v for t, v in results.items() if v}, out / "figures")
     blocks = report_blocks(doc, figs, transition_blocks(doc["transition"], doc["transition_reason"]))
     (out / "metrics.json").write_text(json.dumps(doc, indent=1, allow_nan=False))
