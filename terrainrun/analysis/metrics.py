@@ -19,6 +19,7 @@ import pandas as pd
 from terrainrun.analysis import stats
 from terrainrun.analysis.energetics import JOINT_PREFIX, analyse_energetics
 from terrainrun.analysis.gait import EXTRAS, analyse_gait
+from terrainrun.envs.animal_gait import PRIOR_TABLE2_KEYS
 from terrainrun.reference import load_li2012
 
 TERRAINS = ("solid", "granular")
@@ -259,11 +260,8 @@ def run_statistics(results: dict) -> dict:
 # frequency and duty factor.
 DEFAULT_PRIOR_CONSTRAINED = frozenset({"stride_frequency_Hz", "duty_factor"})
 # the prior built from the paper's Table 2 by inverse kinematics (envs.animal_gait), and the same
-# prior refined by CMA-ES ("animal_refined"): it sets the same entries, to other values
-_ANIMAL = frozenset({"stride_frequency_Hz", "duty_factor", "mean_pelvis_height_cm", "mean_trunk_pitch_deg",
-                     "touchdown_knee_angle_deg", "lowest_knee_angle_deg", "highest_knee_angle_deg",
-                     "knee_extension_stance_deg", "mean_leg_sprawl_angle_stance_deg", "touchdown_foot_angle_deg",
-                     "stride_length_m"})
+# prior refined by CMA-ES ("animal_refined"): it sets the same entries (its own list), to other values
+_ANIMAL = frozenset(PRIOR_TABLE2_KEYS)
 PRIOR_CONSTRAINED: dict[str, frozenset] = {"animal": _ANIMAL, "animal_refined": _ANIMAL}
 NOT_COUNTED = ("E_touchdown",)    # 1 by the normalization itself, not a measurement
 

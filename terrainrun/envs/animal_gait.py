@@ -187,7 +187,8 @@ def hind_keyframes(substrate: str = "shared") -> dict:
     def stance(dx_m, depth_m, foot_angle=None):
         def res(q):
             hip, tip, mp = (q.data.site_xpos[q.site[n]] for n in ("H", "T", "MP"))
-            r = [(tip[2] - q.tip_r + depth_m) * 100.0, (tip[0] - hip[0] - dx_m) * 100.0, _sprawl(hip, tip) - t["sprawl_rad"]]
+            r = [(tip[2] - q.tip_r + depth_m) * 100.0, (tip[0] - hip[0] - dx_m) * 100.0,
+                 _sprawl(hip, tip) - t["sprawl_rad"]]
             if foot_angle is not None:
                 r.append(math.atan2(mp[2] - tip[2], tip[0] - mp[0]) - foot_angle)
             return r
