@@ -98,3 +98,17 @@ def test_diagonal_penalty_subtracts_the_measured_deficit():
             granular_deficit = pen.diagonal_deficit
         else:
             assert pen.diagonal_deficit < granular_deficit
+
+
+def test_refine_moves_each_first_harmonic_by_at_most_its_share_and_keeps_the_timing():
+    from terrainrun.envs.animal_gait import animal_gait
+    from terrainrun.model.builder import JOINT_RANGE
+    base = animal_gait()
+    x = np.ones(3 * len(cpg.GAIT_JOINTS)) * 5.0          # clipped to +1
+    moved = gs._refined(base, x)
+    assert moved["frequency_Hz"] == base["frequency_Hz"] and moved["duty_factor"] == base["duty_factor"]
+    for j in cpg.GAIT_JOINTS:
+        lo, hi = JOINT_RANGE[j]
+        step = gs.REFINE_SHARE * 0.5 * (hi - lo)
+        assert np.allclose(np.array(moved["joints"][j][:3]) - base["joints"][j][:3], step)
+        assert moved["joints"][j][3:] == base["joints"][j][3:]          # second harmonic untouched

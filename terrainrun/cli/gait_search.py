@@ -6,7 +6,10 @@ from pathlib import Path
 
 def add_parser(sub) -> None:
     p = sub.add_parser("gait-search", help="tune the open-loop oscillator gait (CMA-ES) for a terrain")
-    p.add_argument("--terrain", choices=["solid", "granular"], required=True, help="terrain to tune the gait on")
+    p.add_argument("--terrain", choices=["solid", "granular"], help="terrain to tune the gait on (speed search)")
+    p.add_argument("--refine", action="store_true",
+                   help="instead of the speed search: refine --start (e.g. 'animal') on the registered tasks'"
+                        " reward on both terrains, frequency and duty factor kept (gait_search.refine)")
     p.add_argument("--generations", type=int, default=60, help="CMA-ES generations")
     p.add_argument("--popsize", type=int, help="CMA-ES population (default 4 + 3 ln 23 = 13)")
     p.add_argument("--sigma0", type=float, default=0.25, help="initial step in normalized units")
@@ -37,6 +40,10 @@ def run(args) -> int:
                           "episodes": ("integer", 1, 1000), "duration_s": ("number", 0.05, 600, {"unit": "s"}),
                           "action_noise_std": ("number", 0, 10), "diagonal_penalty": ("number", 0, 1000)})
     check_output_file(args.out, "--out", (".json",))      # the history and the plot go beside it
+    if args.refine:
+        return _refine(args)
+    if args.terrain is None:
+        raise ValueError("--terrain is required for the speed search (allowed: solid, granular); or give --refine")
     if args.start == "handset":
         start = gs.handset_as_fourier()
     elif Path(args.start).is_file():
@@ -54,4 +61,25 @@ def run(args) -> int:
     print(f"selected (generation {s['selected_generation']}): held-out {s['holdout_speed_quiet_m_per_s']:.3f} m/s"
           f" noise-free, {s['holdout_speed_noisy_m_per_s']:.3f} m/s noisy, flips {s['holdout_flips']},"
           f" fitness {s['holdout_fitness_m_per_s']:+.3f} -> {path}")
+    return 0
+
+
+def _refine(args) -> int:
+    """``--refine``: CMA-ES on the task reward (both terrains) around the --start gait."""
+    import json
+
+    from terrainrun.envs import cpg
+    from terrainrun.envs.registration import TASK_REWARD_AND_PRIOR
+    from terrainrun.training import gait_search as gs
+
+    base = cpg.load_gait(json.loads(Path(args.start).read_text()) if Path(args.start).is_file() else args.start)
+    task = {k: v for k, v in TASK_REWARD_AND_PRIOR.items() if k != "cpg_gait"}
+    gait = gs.refine(base, task, generations=args.generations, popsize=args.popsize or 10, seed=args.seed,
+                     episodes=args.episodes, log=lambda s: print(s, flush=True))
+    history = gait["refine"].pop("history")
+    gait["refine"]["history_holdout"] = [round(r["holdout"], 4) for r in history]
+    Path(args.out).write_text(json.dumps(gait, indent=1))
+    r = gait["refine"]
+    print(f"selected generation {r['selected_generation']}: held-out reward per step"
+          f" {r['start_holdout_reward_per_step']:+.4f} -> {r['holdout_reward_per_step']:+.4f} -> {args.out}")
     return 0

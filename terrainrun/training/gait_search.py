@@ -352,6 +352,7 @@ def refine(base: dict, task: dict, generations: int = 12, popsize: int = 10, sig
     gait = _refined(base, x)
     gait["source"] = base.get("source", "") + "; refined by CMA-ES on the task reward (gait_search.refine)"
     gait["refine"] = {"generations": len(history), "popsize": popsize, "seed": seed, "share": REFINE_SHARE,
+                      "episodes": episodes, "task": dict(task),
                       "selected_generation": gen, "holdout_seeds": list(holdout),
                       "start_holdout_reward_per_step": start, "holdout_reward_per_step": fit,
                       "x": [float(v) for v in x], "history": history}
