@@ -9,12 +9,12 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
-from terrainrun.common import GRAVITY_M_PER_S2
 from terrainrun.config import ConfigError, Setting, boolean, check_settings, int_in, number_in, one_of
 from terrainrun.envs import cpg
 from terrainrun.envs import rewards as R
+from terrainrun.envs import step_kernels as SK
+from terrainrun.envs.step_state import DIVERGENCE_WARNINGS, REWARD_TERMS, StepBuffers, StepScalar
 from terrainrun.model import constants as C
-from terrainrun.model.builder import TOE_SWING_TARGET_RAD
 from terrainrun.model.morphology import MAX_CLIP_SD, Morphology, MorphologyError, sample_morphology
 from terrainrun.sim import GranularParams, LizardSim, standing_qpos
 
@@ -253,6 +253,15 @@ class LizardEnv(gym.Env, EzPickle):
     """
 
     metadata = {"render_modes": ["rgb_array", "depth_array"], "render_fps": 50}
+    # attributes the compiled step reads each step (envs.step_state.StepScalar)
+    cpg_frequency_Hz = StepScalar(SK.C_FREQ_HZ)
+    cpg_frequency_range = StepScalar(SK.C_FREQ_RANGE)
+    cpg_duty_factor = StepScalar(SK.C_DUTY)
+    residual_scale = StepScalar(SK.C_RESIDUAL)
+    target_speed = StepScalar(SK.C_TARGET_SPEED)
+    work_baseline_cot = StepScalar(SK.C_BASELINE_COT)
+    flip_cos_threshold = StepScalar(SK.C_FLIP_COS)
+    max_joint_speed = StepScalar(SK.C_MAX_JOINT_SPEED)
 
     def __init__(self, terrain: str = "solid", alpha: float = 3.5e5, granular_horizontal: bool = True,
                  granular_model: str = "paper",
@@ -371,34 +380,35 @@ class LizardEnv(gym.Env, EzPickle):
                              GranularParams(alpha_N_per_m3=self.alpha, horizontal=self.granular_horizontal,
                                             model=self.granular_model),
                              transition_x_m=self.transition_distance_m, transition_order=self.transition_order)
-        m = self.sim.model
         self.morphology = morph
-        self._hinge_qpos = np.array([m.jnt_qposadr[j] for j in range(m.njnt)
-                                     if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE])
-        self._hinge_dof = np.array([m.jnt_dofadr[j] for j in range(m.njnt)
-                                    if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE])
         self._act_joint_names = list(C.COMMANDS)
         self._reference_gait = (cpg.ReferenceGait(self._act_joint_names) if self._gait is None
                                 else cpg.FourierGait(self._act_joint_names, self._gait))
-        # commands: servo targets (rad) within each servo's ctrlrange; the ankle command is also
-        # the strut's (the ankle angle, rad, at which the tendon becomes taut)
-        self._strut_cmd = np.array([C.COMMANDS.index(C.joint(C.STRUT_COMMAND, s)) for s in C.SIDES])
-        # the first actuators are the commanded servos (constants.ACTUATORS), the rest the toes'
-        # swing servos with a fixed target
-        self._n_cmd_servos = len(C.COMMANDS)
-        self._servo_cmd = np.array([C.COMMANDS.index(m.joint(m.actuator_trnid[i, 0]).name)
-                                    for i in range(self._n_cmd_servos)])
-        ranges = np.empty((len(C.COMMANDS), 2))
-        ranges[self._servo_cmd] = m.actuator_ctrlrange[:self._n_cmd_servos]
-        lo, hi = ranges[:, 0].copy(), ranges[:, 1].copy()
-        self._ctrl_lo, self._ctrl_hi = lo, hi
-        self._ctrl_mid, self._ctrl_half = 0.5 * (lo + hi), 0.5 * (hi - lo)
-        self._weight_N = float(m.body_mass.sum()) * GRAVITY_M_PER_S2
-        self._hind_el = [np.where(self.sim.el_hind_side == s)[0] for s in (0, 1)]
+        phase = self._buf.ctl[SK.C_PHASE] if hasattr(self, "_buf") else 0.0
+        # the compiled step's arrays: command table, indices, outputs (envs.step_state)
+        self._buf = StepBuffers(self, self.sim, self._reference_gait, SWING_LOAD_THRESHOLD_BW)
+        self._buf.ctl[SK.C_PHASE] = phase
+        self._weight_N = self._buf.ctl[SK.C_WEIGHT_N].item()
         self._init_qpos = standing_qpos(self.sim)
+        self._hinge_qpos = self._buf.idx[SK.I_HINGE_QPOS:SK.I_HINGE_QPOS + SK.N_HINGE]
+        self._hinge_dof = self._buf.idx[SK.I_HINGE_DOF:SK.I_HINGE_DOF + SK.N_HINGE]
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+    @property
+    def phase(self) -> float:
+        """The oscillator's phase, rad."""
+        return self._buf.ctl[SK.C_PHASE].item()
+
+    @phase.setter
+    def phase(self, value: float) -> None:
+        self._buf.ctl[SK.C_PHASE] = value
+
+    @property
+    def _foot_forces(self) -> np.ndarray:
+        """Vertical ground force (N) on each hind foot (R, L) at the last observation."""
+        return self._buf.foot_forces()
 
     # ------------------------------------------------------------------ MuJoCo handles
     @property
@@ -456,23 +466,17 @@ class LizardEnv(gym.Env, EzPickle):
         self.sim.reset_state(qpos, qvel)
         self.phase = float(self.np_random.uniform(0.0, 2 * math.pi))
         self.time_s = 0.0
-        self.sim.refresh_derived()
-        self.sim.settle()
+        self.sim.finish_step()
+        b, sim = self._buf, self.sim
+        SK.observe_reset(sim.mj, b.ctl, b.idx, b.out, b.lay, sim.elements, sim.element_index, sim.tendons,
+                         sim.tendon_index, sim.params, b.geom_side, *b.contacts(sim.data), b.board)
         obs = self._get_obs()
         self._last_obs = obs
         self._needs_reset = False
-        return obs, self._info_base()
-
-    def _targets(self, a: np.ndarray) -> np.ndarray:
-        if self.action_mode == "direct":
-            return self._ctrl_mid + a * self._ctrl_half
-        freq = self.cpg_frequency_Hz * (1.0 + self.cpg_frequency_range * float(a[-1]))
-        self.phase = (self.phase + 2 * math.pi * freq * self.dt) % (2 * math.pi)
-        ref = self._reference_gait(self.phase, self.cpg_duty_factor)
-        return np.clip(ref + self.residual_scale * a[:-1] * self._ctrl_half, self._ctrl_lo, self._ctrl_hi)
+        return obs, b.base_info(self, b.info.copy())
 
     def _check_action(self, action) -> np.ndarray:
-        """The action as float64 of exactly the action space's shape, or a ValueError naming it."""
+        """The action as a float64 copy of exactly the action space's shape, or a ValueError naming it."""
         shape = self.action_space.shape
         try:
             a = np.asarray(action)
@@ -487,173 +491,93 @@ class LizardEnv(gym.Env, EzPickle):
                              " (arrays of other shapes are not flattened)")
         return a.astype(np.float64)
 
-    def _unstable_step(self, cause: str):
-        """Terminate the episode: sim_unstable, the cause, reward 0, the last finite observation."""
-        info = self._info_base()
-        terms = {k: 0.0 for k in ("reward_forward", "reward_work", "reward_lateral",
-                                  "reward_action", "reward_alive", "reward_fall", "reward_upright",
-                                  "reward_heading")}
-        info.update(terms, sim_unstable=True, unstable_cause=cause, flipped=False)
-        return self._last_obs.copy(), 0.0, True, False, info
-
     def step(self, action):
         if self._needs_reset:
             raise gym.error.ResetNeeded(
                 "LizardEnv.step() called before reset(): call reset() first (a new env, an unpickled"
                 " or deep-copied one, or one after close() has no episode)")
-        a = self._check_action(action)
-        if not np.all(np.isfinite(a)):
+        a, b, sim = self._check_action(action), self._buf, self.sim
+        status = SK.command(a, b.ctl, b.cmd, b.idx, b.offsets)      # clips a in place
+        if status == SK.BAD_ACTION:
             bad = np.where(~np.isfinite(a))[0].tolist()
             raise ValueError(f"action contains NaN or infinite values at indices {bad}: {a.tolist()};"
                              " allowed: finite numbers (clipped to [-1, 1]). Check the policy or"
                              " the observation normalization that produced it.")
-        a = np.clip(a, -1.0, 1.0)
-        sim, d = self.sim, self.sim.data
-        cmd = self._targets(a)
-        if not np.isfinite(cmd).all():      # e.g. a non-finite oscillator phase: never reaches MuJoCo
+        if status == SK.BAD_COMMAND:        # e.g. a non-finite oscillator phase: never reaches MuJoCo
             self.time_s += self.dt
-            bad = np.where(~np.isfinite(cmd))[0].tolist()
+            bad = np.where(~np.isfinite(b.cmd[:, SK.CMD_VALUE]))[0].tolist()
             return self._unstable_step(f"non-finite control (joint targets at command indices {bad},"
                                        f" oscillator phase {self.phase!r})")
-        d.ctrl[:self._n_cmd_servos] = cmd[self._servo_cmd]
-        d.ctrl[self._n_cmd_servos:] = TOE_SWING_TARGET_RAD
-        sim.set_strut_command(cmd[self._strut_cmd])
-        # the ankle's swing servo acts only on a foot that carried no load at the last step
-        sim.set_swing_servos(self._foot_forces > SWING_LOAD_THRESHOLD_BW * self._weight_N)
-        com0 = sim.com()
-        led = sim.ledger
-        before = led.snapshot()
-        warn0 = d.warning.number[self._DIVERGENCE_WARNINGS].copy()
-        cause = None
-        hook = self.substep_hook
-        settled = False
-        if hook is None:
-            # one compiled call for all substeps, the final refresh and the ledger settlement
-            settled = sim.control_step(self.frame_skip, settle=True) == self.frame_skip
-        else:
-            for _ in range(self.frame_skip):
-                sim.substep()
-                hook(self)
-        # NaN propagates through the remaining substeps, so one check per control step suffices
-        if not (np.isfinite(d.qvel).all() and np.isfinite(d.qpos).all()):
-            cause = "non-finite state (qpos/qvel) after the physics step"
-        new_warn = d.warning.number[self._DIVERGENCE_WARNINGS] - warn0
-        if cause is None and new_warn.sum() > 0:   # MuJoCo reset the state after a blow-up
-            names = [n for n, k in zip(("mjWARN_BADQPOS", "mjWARN_BADQVEL", "mjWARN_BADQACC"), new_warn) if k]
-            cause = f"MuJoCo warning {', '.join(names)} (MuJoCo reset the state)"
-        if cause is None:
-            speeds = np.abs(d.qvel[6:])
-            if speeds.max() > self.max_joint_speed:
-                j = int(np.argmax(speeds)) + 6
-                name = self.sim.model.joint(int(self.sim.model.dof_jntid[j])).name
-                cause = (f"joint {name!r} at {speeds.max():.4g} rad/s, faster than"
-                         f" max_joint_speed_rad_per_s {self.max_joint_speed:g}")
+        SK.begin_step(sim.mj, b.ctl, b.cmd, b.idx, b.out, b.lay, sim.actuators, sim.swing_servo_ids,
+                      sim.swing_servo_gains, sim.tendons, sim.ledger.flat, b.warn)
+        self._simulate()
+        status, _, flipped = SK.finish(sim.mj, a, b.ctl, b.idx, b.out, b.lay, sim.elements, sim.element_index,
+                                       sim.tendons, sim.tendon_index, sim.ledger.flat, sim.params, b.warn,
+                                       b.geom_side, *b.contacts(sim.data), b.board)
         self.time_s += self.dt
-        if cause is not None:
-            return self._unstable_step(cause)
-        if not settled:
-            self.sim.refresh_derived()
-            sim.settle()
-        com1 = sim.com()
-        vel = (com1 - com0) / self.dt
-        after = led.snapshot()
-        work_pos = after["actuator_positive_J"] - before["actuator_positive_J"]
-        work_neg = after["actuator_negative_J"] - before["actuator_negative_J"]
-        metabolic = R.metabolic_energy_J(float(work_pos.sum()), float(work_neg.sum()))
-        cost_J = metabolic if self.muscle_cost == "metabolic" else float(work_pos.sum())
-        mass = float(sim.model.body_mass.sum())
-        if self.reward_mode == "target_speed":
-            r_fwd = R.reward_target_speed(vel[0], self.w["forward"], self.target_speed)
-        else:
-            r_fwd = R.reward_forward(vel[0], self.w["forward"])
-        terms = {
-            "reward_forward": float(r_fwd),
-            "reward_work": float(self._work_term(r_fwd, cost_J, mass)),
-            "reward_lateral": float(R.cost_lateral(vel[1], self.w["lateral"])),
-            "reward_action": float(R.cost_action(float(np.dot(a, a)), self.w["action"])),
-            "reward_alive": float(R.reward_alive(self.w["alive"])),
-        }
-        up_z = d.xmat[sim.trunk_id][8]
-        flipped = bool(up_z < self.flip_cos_threshold)
-        terms["reward_fall"] = -float(self.w["fall"]) if flipped else 0.0
-        terms["reward_upright"] = -float(self.w["upright"]) * (1.0 - float(up_z))
-        fwd = d.xmat[sim.trunk_id]          # trunk x-axis in world: (xmat[0], xmat[3], xmat[6])
-        terms["reward_heading"] = float(R.cost_heading(float(fwd[0]), float(fwd[3]), self.w["heading"]))
-        reward = sum(terms.values())
+        if status != SK.OK:
+            return self._unstable_step(self._unstable_cause(status))
         obs = self._get_obs()
-        if not (np.isfinite(obs).all() and math.isfinite(reward)):
-            bad = np.where(~np.isfinite(obs))[0].tolist()
-            return self._unstable_step(f"non-finite observation at indices {bad}" if bad
-                                       else f"non-finite reward {reward!r} ({terms})")
+        reward, reward_info = self._get_rew()
         self._last_obs = obs
-        info = self._info_base()
-        info.update(terms)
-        info.update({
-            "x_velocity": float(vel[0]), "y_velocity": float(vel[1]), "z_velocity": float(vel[2]),
-            "com_velocity_m_per_s": vel,
-            "work_muscle_positive_J": float(work_pos.sum()),
-            "work_muscle_negative_J": float(work_neg.sum()),
-            "metabolic_energy_J": metabolic,
-            "work_muscle_positive_per_actuator_J": work_pos,
-            "work_muscle_negative_per_actuator_J": work_neg,
-            "work_substrate_J": after["substrate_J"] - before["substrate_J"],
-            "work_substrate_hind_J": after["hind_substrate_J"] - before["hind_substrate_J"],
-            "work_contact_J": after["contact_J"] - before["contact_J"],
-            "work_tendon_elastic_J": after["tendon_elastic_J"] - before["tendon_elastic_J"],
-            "work_tendon_loss_J": after["tendon_loss_J"] - before["tendon_loss_J"],
-            "work_tendon_positive_J": after["tendon_positive_J"] - before["tendon_positive_J"],
-            "work_damping_J": after["damping_J"] - before["damping_J"],
-            "sim_unstable": False, "unstable_cause": None, "flipped": flipped,
-        })
-        return obs, float(reward), flipped, False, info
+        return obs, reward, flipped, False, self._get_info(reward_info, flipped)
 
-    # ------------------------------------------------------------------ helpers
-    _DIVERGENCE_WARNINGS = [int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADQVEL),
-                            int(mujoco.mjtWarning.mjWARN_BADQACC)]
-
-    def _work_term(self, forward_term: float, cost_J: float, mass_kg: float) -> float:
-        """The muscle-cost term; ``cost_J`` is the step's metabolic energy or positive work."""
-        if self.reward_mode == "efficiency":
-            ratio = R.muscle_power_ratio(cost_J, self.dt, mass_kg)
-            return R.cost_muscle_work_efficiency(forward_term, ratio, self.work_baseline_cot)
-        return R.cost_muscle_work(cost_J, self.dt, mass_kg, self.w["work"])
-
-    def _hind_depths(self) -> np.ndarray:
-        """Depth of the lowest hind-foot element (R, L), m; ``sim.settle`` refreshed the positions."""
-        depth = self.sim.granular.surface_z_m - self.sim.el_world_pos[:, 2]
-        return np.array([depth[idx].max() for idx in self._hind_el])
+    def _simulate(self) -> None:
+        """The control step's physics: one compiled call for all substeps, the final refresh and
+        the ledger's settlement; with a substep hook (the 500 Hz recorder) substep by substep."""
+        if self.substep_hook is None:
+            self.sim.control_step(self.frame_skip, settle=True)
+            return
+        for _ in range(self.frame_skip):
+            self.sim.substep()
+            self.substep_hook(self)
+        if np.isfinite(self.sim.data.qvel).all():
+            self.sim.finish_step()
 
     def _get_obs(self) -> np.ndarray:
-        d = self.sim.data
-        self._foot_forces = self.sim.hind_foot_forces_N()     # cached for info of the same step
-        return np.concatenate([
-            d.qpos[2:7], d.qpos[self._hinge_qpos], d.qvel[0:6], d.qvel[self._hinge_dof],
-            np.maximum(self.sim.tendon_stretch_m(), 0.0),
-            self._foot_forces / self._weight_N,
-            self._hind_depths(),
-            [math.sin(self.phase), math.cos(self.phase)],
-        ])
+        """The observation the step (or reset) computed (``step_kernels.observe``), a copy."""
+        return self._buf.obs()
 
-    def _info_base(self) -> dict:
-        sim, d = self.sim, self.sim.data
-        com = d.subtree_com[sim.trunk_id].copy()
-        v_com = d.subtree_linvel[sim.trunk_id].copy()
-        mass = float(sim.model.body_mass.sum())
-        stretch = sim.tendon_stretch_m()
-        return {
-            "time_s": self.time_s, "x_position": float(com[0]), "y_position": float(com[1]),
-            "com_position_m": com,
-            "com_kinetic_energy_J": 0.5 * mass * float(np.dot(v_com, v_com)),
-            "com_potential_energy_J": mass * GRAVITY_M_PER_S2 * float(com[2]),
-            "mechanical_energy_J": float(d.energy[0] + d.energy[1]),
-            "tendon_stretch_m": np.maximum(stretch, 0.0),
-            "tendon_elastic_energy_J": sim.tendon_energy_J(),
-            "hind_foot_force_N": self._foot_forces.copy(),
-            "cpg_phase_rad": self.phase,
-            "mass_kg": mass, "control_dt_s": self.dt,
-            "course": self.course,
-            "transition_distance_m": None if self.course in ("solid", "granular") else self.transition_distance_m,
-        }
+    def _get_rew(self) -> tuple[float, dict]:
+        """(reward, reward_info): the terms ``step_kernels.reward_terms`` computed and their sum."""
+        terms = self._buf.reward_terms()
+        return sum(terms), dict(zip(REWARD_TERMS, terms))
+
+    def _get_info(self, reward_info: dict, flipped: bool) -> dict:
+        b = self._buf
+        info = b.info.copy()        # one copy per step; the dict's arrays are views of it
+        out = b.base_info(self, info)
+        out.update(reward_info)
+        out.update(b.step_info(info))
+        out.update(sim_unstable=False, unstable_cause=None, flipped=bool(flipped))
+        return out
+
+    def _unstable_cause(self, status: int) -> str:
+        """Why ``step_kernels.finish`` refused the step, in words."""
+        d, b = self.sim.data, self._buf
+        if status == SK.BAD_STATE:
+            return "non-finite state (qpos/qvel) after the physics step"
+        if status == SK.BAD_WARNING:
+            new = d.warning.number[b.idx[SK.I_WARN:SK.I_WARN + 3]] - b.idx[SK.I_WARN_COUNT:SK.I_WARN_COUNT + 3]
+            names = [n for n, k in zip(DIVERGENCE_WARNINGS, new) if k]
+            return f"MuJoCo warning {', '.join(names)} (MuJoCo reset the state)"
+        if status == SK.BAD_JOINT_SPEED:
+            j = int(b.idx[SK.I_FAST_DOF])
+            name = self.sim.model.joint(int(self.sim.model.dof_jntid[j])).name
+            return (f"joint {name!r} at {abs(d.qvel[j]):.4g} rad/s, faster than"
+                    f" max_joint_speed_rad_per_s {self.max_joint_speed:g}")
+        obs, (reward, reward_info) = self._get_obs(), self._get_rew()
+        bad = np.where(~np.isfinite(obs))[0].tolist()
+        return f"non-finite observation at indices {bad}" if bad else f"non-finite reward {reward!r} ({reward_info})"
+
+    def _unstable_step(self, cause: str):
+        """Terminate the episode: sim_unstable, the cause, reward 0, the last finite observation."""
+        b, sim = self._buf, self.sim
+        SK.base_info(sim.mj, b.ctl, b.idx, sim.tendons, sim.tendon_index, sim.params,
+                     b.out[b.lay[SK.L_FOOT]:b.lay[SK.L_FOOT] + 2], b.info)
+        info = b.base_info(self, b.info.copy())
+        info.update(dict.fromkeys(REWARD_TERMS, 0.0), sim_unstable=True, unstable_cause=cause, flipped=False)
+        return self._last_obs.copy(), 0.0, True, False, info
 
     # ------------------------------------------------------------------ rendering
     def render(self):

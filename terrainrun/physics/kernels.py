@@ -46,17 +46,22 @@ def mj_views(mj):
     """MjData/MjModel arrays as numpy views of MuJoCo's memory, from the ``mj`` address group."""
     nq, nv, nb, nt, nu = mj[S.MJ_NQ], mj[S.MJ_NV], mj[S.MJ_NBODY], mj[S.MJ_NTENDON], mj[S.MJ_NU]
     return MjViews(
-        carray(_f64_ptr(mj[S.MJ_QPOS]), (nq,)), carray(_f64_ptr(mj[S.MJ_QVEL]), (nv,)),
-        carray(_f64_ptr(mj[S.MJ_XPOS]), (nb, 3)), carray(_f64_ptr(mj[S.MJ_XMAT]), (nb, 9)),
-        carray(_f64_ptr(mj[S.MJ_XIPOS]), (nb, 3)), carray(_f64_ptr(mj[S.MJ_CVEL]), (nb, 6)),
-        carray(_f64_ptr(mj[S.MJ_SUBTREE_COM]), (nb, 3)), carray(_f64_ptr(mj[S.MJ_XFRC]), (nb, 6)),
-        carray(_f64_ptr(mj[S.MJ_QFRC_APPLIED]), (nv,)), carray(_f64_ptr(mj[S.MJ_TEN_LENGTH]), (nt,)),
-        carray(_f64_ptr(mj[S.MJ_TEN_VELOCITY]), (nt,)), carray(_f64_ptr(mj[S.MJ_ACT_FORCE]), (nu,)),
-        carray(_f64_ptr(mj[S.MJ_QFRC_CONSTRAINT]), (nv,)), carray(_f64_ptr(mj[S.MJ_QFRC_DAMPER]), (nv,)),
-        carray(_f64_ptr(mj[S.MJ_SUBTREE_LINVEL]), (nb, 3)), carray(_f64_ptr(mj[S.MJ_ENERGY]), (2,)),
-        carray(_f64_ptr(mj[S.MJ_CTRL]), (nu,)), carray(_f64_ptr(mj[S.MJ_DOF_DAMPING]), (nv,)),
-        carray(_f64_ptr(mj[S.MJ_LENGTHSPRING]), (nt, 2)), carray(_f64_ptr(mj[S.MJ_GAINPRM]), (nu, 10)),
-        carray(_f64_ptr(mj[S.MJ_BIASPRM]), (nu, 10)))
+        qpos=carray(_f64_ptr(mj[S.MJ_QPOS]), (nq,)), qvel=carray(_f64_ptr(mj[S.MJ_QVEL]), (nv,)),
+        xpos=carray(_f64_ptr(mj[S.MJ_XPOS]), (nb, 3)), xmat=carray(_f64_ptr(mj[S.MJ_XMAT]), (nb, 9)),
+        xipos=carray(_f64_ptr(mj[S.MJ_XIPOS]), (nb, 3)), cvel=carray(_f64_ptr(mj[S.MJ_CVEL]), (nb, 6)),
+        subtree_com=carray(_f64_ptr(mj[S.MJ_SUBTREE_COM]), (nb, 3)),
+        xfrc=carray(_f64_ptr(mj[S.MJ_XFRC]), (nb, 6)),
+        qfrc_applied=carray(_f64_ptr(mj[S.MJ_QFRC_APPLIED]), (nv,)),
+        ten_length=carray(_f64_ptr(mj[S.MJ_TEN_LENGTH]), (nt,)),
+        ten_velocity=carray(_f64_ptr(mj[S.MJ_TEN_VELOCITY]), (nt,)),
+        actuator_force=carray(_f64_ptr(mj[S.MJ_ACT_FORCE]), (nu,)),
+        qfrc_constraint=carray(_f64_ptr(mj[S.MJ_QFRC_CONSTRAINT]), (nv,)),
+        qfrc_damper=carray(_f64_ptr(mj[S.MJ_QFRC_DAMPER]), (nv,)),
+        subtree_linvel=carray(_f64_ptr(mj[S.MJ_SUBTREE_LINVEL]), (nb, 3)),
+        energy=carray(_f64_ptr(mj[S.MJ_ENERGY]), (2,)), ctrl=carray(_f64_ptr(mj[S.MJ_CTRL]), (nu,)),
+        dof_damping=carray(_f64_ptr(mj[S.MJ_DOF_DAMPING]), (nv,)),
+        lengthspring=carray(_f64_ptr(mj[S.MJ_LENGTHSPRING]), (nt, 2)),
+        gainprm=carray(_f64_ptr(mj[S.MJ_GAINPRM]), (nu, 10)), biasprm=carray(_f64_ptr(mj[S.MJ_BIASPRM]), (nu, 10)))
 
 
 # ---------------------------------------------------------------------------------------------

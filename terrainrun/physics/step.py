@@ -42,6 +42,9 @@ _mj_subtreeVel = nb_types.ExternalFunction("mj_subtreeVel", _MJ_SIG)
 _mj_tendon = nb_types.ExternalFunction("mj_tendon", _MJ_SIG)
 _mj_energyPos = nb_types.ExternalFunction("mj_energyPos", _MJ_SIG)
 _mj_energyVel = nb_types.ExternalFunction("mj_energyVel", _MJ_SIG)
+# mj_contactForce(m, d, contact id, mjtNum result[6]): the contact's force in its frame
+mj_contact_force = nb_types.ExternalFunction(
+    "mj_contactForce", nb_types.void(nb_types.intp, nb_types.intp, nb_types.intc, nb_types.CPointer(nb_types.float64)))
 
 
 @njit(cache=True)
