@@ -191,171 +191,203 @@ def build_lizard(morph: Morphology, terrain: str = "solid", timestep_s: float = 
         raise ValueError(f"transition_order has value {transition_order!r}; allowed: {TRANSITION_ORDERS}")
     if not (math.isfinite(transition_x_m) and abs(transition_x_m) < TRACK_HALF_LENGTH_M):
         raise ValueError(f"transition_x_m has value {transition_x_m!r}; allowed: |x| < {TRACK_HALF_LENGTH_M} m")
-    m = morph
-    M = m.mass_kg
-    L = m.trunk_length_m
-    W = m.pelvic_width_m
-    trunk_hw = 0.55 * W          # trunk half-width, m
-    trunk_hh = 0.35 * W          # trunk half-height, m (dorso-ventrally flattened)
-    neck_len = 0.003
-    head_len = max(m.svl_m - L - 2 * neck_len, 0.005)
-    elements: list[GranularElement] = []
-    body_xml: list[str] = []
-    mass = {k: v * M for k, v in MASS_SHARE.items()}
-    elem_args = []
+    body = _Body(morph)
+    trunk = _trunk(body)
+    limbs = [_hind_limb(body, side, sgn) for side, sgn in (("R", -1.0), ("L", 1.0))]
+    limbs += [_fore_limb(body, side, sgn) for side, sgn in (("R", -1.0), ("L", 1.0))]
+    floor, bed_x_range = _terrain(terrain, transition_x_m, transition_order)
+    xml = _document(timestep_s, floor, trunk, "".join(limbs), _tendons(morph), _actuators(morph))
+    return LizardSpec(xml=xml, morphology=morph, terrain=terrain, elements=body.elements, bed_x_range_m=bed_x_range)
 
-    def add_elem(name, body, pos, normal, area):
-        elements.append(GranularElement(name, body, np.asarray(pos, float),
-                                        np.asarray(normal, float) / np.linalg.norm(normal), float(area)))
-        elem_args.append(name)
 
-    # ---- trunk, head, tail ---------------------------------------------------------
+class _Body:
+    """The morphology's derived sizes and masses, and the granular elements the parts add."""
+
+    def __init__(self, morph: Morphology):
+        self.m = morph
+        self.L, self.W = morph.trunk_length_m, morph.pelvic_width_m
+        self.trunk_hw = 0.55 * self.W          # trunk half-width, m
+        self.trunk_hh = 0.35 * self.W          # trunk half-height, m (dorso-ventrally flattened)
+        self.neck_len = 0.003
+        self.head_len = max(morph.svl_m - self.L - 2 * self.neck_len, 0.005)
+        self.mass = {k: v * morph.mass_kg for k, v in MASS_SHARE.items()}
+        self.elements: list[GranularElement] = []
+
+    def add_element(self, name, body, pos, normal, area) -> None:
+        self.elements.append(GranularElement(name, body, np.asarray(pos, float),
+                                             np.asarray(normal, float) / np.linalg.norm(normal), float(area)))
+
+
+def _trunk(b: _Body) -> str:
+    """Trunk, head and tail geoms and the midline markers; belly, head and tail also meet the
+    grains if they sink (horizontal plates)."""
+    m, L, W, mass = b.m, b.L, b.W, b.mass
     tail_pitch = math.radians(15.0)
-    tail_start = np.array([-L / 2 - neck_len, 0.0, 0.0])
+    tail_start = np.array([-L / 2 - b.neck_len, 0.0, 0.0])
     tail_end = tail_start + m.tail_length_m * np.array([-math.cos(tail_pitch), 0, math.sin(tail_pitch)])
-    head_start = np.array([L / 2 + neck_len, 0, 0.1 * trunk_hh])
-    head_end = head_start + np.array([head_len, 0, 0])
+    head_start = np.array([L / 2 + b.neck_len, 0, 0.1 * b.trunk_hh])
+    head_end = head_start + np.array([b.head_len, 0, 0])
     tail_r = 0.25 * W
     head_r = 0.35 * W
-    trunk_geoms = f"""
-      <geom name="trunk_geom" type="ellipsoid" size="{_v(L / 2 + neck_len, trunk_hw, trunk_hh)}" mass="{mass['trunk']:.7g}" rgba="0.76 0.70 0.55 1"/>
-      <geom name="head_geom" type="capsule" fromto="{_v(*head_start, *head_end)}" size="{head_r:.7g}" mass="{mass['head']:.7g}" rgba="0.72 0.66 0.52 1"/>
-      <geom name="tail_geom" type="capsule" fromto="{_v(*tail_start, *tail_end)}" size="{tail_r:.7g}" mass="{mass['tail']:.7g}" rgba="0.80 0.74 0.60 1"/>
-      <site name="N" pos="{_v(L / 2 + neck_len, 0, trunk_hh)}" size="0.001"/>
-      <site name="CoM" pos="{_v(0, 0, trunk_hh)}" size="0.001"/>
-      <site name="P" pos="{_v(-L / 2, 0, trunk_hh)}" size="0.001"/>"""
-    # belly, head and tail also meet the grains if they sink (horizontal plates)
+    xml = (f"""
+      <geom name="trunk_geom" type="ellipsoid" size="{_v(L / 2 + b.neck_len, b.trunk_hw, b.trunk_hh)}\""""
+           f""" mass="{mass['trunk']:.7g}" rgba="0.76 0.70 0.55 1"/>
+      <geom name="head_geom" type="capsule" fromto="{_v(*head_start, *head_end)}" size="{head_r:.7g}\""""
+           f""" mass="{mass['head']:.7g}" rgba="0.72 0.66 0.52 1"/>
+      <geom name="tail_geom" type="capsule" fromto="{_v(*tail_start, *tail_end)}" size="{tail_r:.7g}\""""
+           f""" mass="{mass['tail']:.7g}" rgba="0.80 0.74 0.60 1"/>
+      <site name="N" pos="{_v(L / 2 + b.neck_len, 0, b.trunk_hh)}" size="0.001"/>
+      <site name="CoM" pos="{_v(0, 0, b.trunk_hh)}" size="0.001"/>
+      <site name="P" pos="{_v(-L / 2, 0, b.trunk_hh)}" size="0.001"/>""")
     for i, x in enumerate(np.linspace(-L / 2, L / 2, 4)):
-        add_elem(f"belly_{i}", C.TRUNK_BODY, [x, 0, -trunk_hh], [0, 0, 1], L * 2 * trunk_hw / 4)
-    add_elem("head", C.TRUNK_BODY, (head_start + head_end) / 2 - [0, 0, head_r], [0, 0, 1], head_len * 2 * head_r)
+        b.add_element(f"belly_{i}", C.TRUNK_BODY, [x, 0, -b.trunk_hh], [0, 0, 1], L * 2 * b.trunk_hw / 4)
+    b.add_element("head", C.TRUNK_BODY, (head_start + head_end) / 2 - [0, 0, head_r], [0, 0, 1],
+                  b.head_len * 2 * head_r)
     for i, f in enumerate((0.25, 0.75)):
         p = tail_start + f * (tail_end - tail_start) - [0, 0, tail_r]
-        add_elem(f"tail_{i}", C.TRUNK_BODY, p, [0, 0, 1], m.tail_length_m * 2 * tail_r / 2)
+        b.add_element(f"tail_{i}", C.TRUNK_BODY, p, [0, 0, 1], m.tail_length_m * 2 * tail_r / 2)
+    return xml
 
-    # ---- hind limbs ---------------------------------------------------------------
-    l_pp = m.proximal_phalanx_fraction * m.fourth_toe_length_m
-    l_toe = m.fourth_toe_length_m - l_pp
-    seg_r = {"thigh": 0.0015, "shank": 0.00125, "metatarsus": 0.00110, "phalanx": 0.00075, "toe": 0.0005}
-    for side, sgn in (("R", -1.0), ("L", 1.0)):
-        tilt_from_vertical = math.pi / 2 - m.sprawl_angle_rad
-        tilt = -tilt_from_vertical if side == "R" else tilt_from_vertical
-        up = _up_in_plane_frame(tilt)
-        knee = m.femur_length_m * _dir(FEMUR_DIR_RAD)
-        ankle_rel = m.tibia_length_m * _dir(TIBIA_DIR_RAD)
-        foot = _dir(FOOT_DIR_RAD)
-        mp_rel = m.tarsals_metatarsals_length_m * foot
-        pp_rel = l_pp * foot
-        tip_rel = l_toe * foot
-        n_foot = _plate_normal(foot, up)
-        add_axis = "1 0 0" if side == "R" else "-1 0 0"
-        jr = {k: JOINT_RANGE[k] for k in C.HIND_JOINTS}
-        A = m.hind_foot_area_m2
-        # foot area split along the foot: metatarsus 35%, proximal phalanx 25%, distal toe 40%
-        add_elem(f"hindfoot_{side}_0", f"metatarsus_{side}", mp_rel / 2, n_foot, 0.35 * A)
-        add_elem(f"hindfoot_{side}_1", f"phalanx_{side}", pp_rel / 2, n_foot, 0.25 * A)
-        add_elem(f"hindfoot_{side}_2", f"toe_{side}", tip_rel * 0.25, n_foot, 0.20 * A)
-        add_elem(f"hindfoot_{side}_3", f"toe_{side}", tip_rel * 0.75, n_foot, 0.20 * A)
-        n_thigh = _plate_normal(_dir(FEMUR_DIR_RAD), up)
-        n_shank = _plate_normal(_dir(TIBIA_DIR_RAD), up)
-        add_elem(f"thigh_{side}", f"thigh_{side}", knee / 2, n_thigh, m.femur_length_m * 2 * seg_r["thigh"])
-        add_elem(f"shank_{side}", f"shank_{side}", ankle_rel / 2, n_shank, m.tibia_length_m * 2 * seg_r["shank"])
 
-        def j(name, axis="0 -1 0", armature=JOINT_ARMATURE_KG_M2, damping=0.0):
-            lo, hi = jr[name]
-            return (f'<joint name="{name}_{side}" type="hinge" axis="{axis}" range="{lo:.5g} {hi:.5g}"'
-                    f' armature="{armature:.3g}" damping="{damping:.3g}"/>')
+def _hinge(name: str, side: str, axis: str = "0 -1 0", armature: float = JOINT_ARMATURE_KG_M2,
+           damping: float | None = 0.0) -> str:
+    """A hinge joint with its range (``JOINT_RANGE``); the fore limbs' carry no damping attribute."""
+    lo, hi = JOINT_RANGE[name]
+    tail = "" if damping is None else f' damping="{damping:.3g}"'
+    return (f'<joint name="{name}_{side}" type="hinge" axis="{axis}" range="{lo:.5g} {hi:.5g}"'
+            f' armature="{armature:.3g}"{tail}/>')
 
-        body_xml.append(f"""
-      <body name="thigh_{side}" pos="{_v(-L / 2, sgn * W / 2, 0)}" euler="{_v(tilt, 0, 0)}">
-        {j("hip_add", add_axis)}
-        {j("hip_flex", _v(*(up if side == "R" else -up)))}
+
+_HIND_SEG_R = {"thigh": 0.0015, "shank": 0.00125, "metatarsus": 0.00110, "phalanx": 0.00075, "toe": 0.0005}
+_FOOT_RGBA = 'rgba="0.55 0.45 0.35 1"'
+
+
+def _hind_limb(b: _Body, side: str, sgn: float) -> str:
+    """Thigh and shank in the sprawled leg plane (hip with two axes), then the foot."""
+    m, mass = b.m, b.mass
+    tilt_from_vertical = math.pi / 2 - m.sprawl_angle_rad
+    tilt = -tilt_from_vertical if side == "R" else tilt_from_vertical
+    up = _up_in_plane_frame(tilt)
+    knee = m.femur_length_m * _dir(FEMUR_DIR_RAD)
+    ankle_rel = m.tibia_length_m * _dir(TIBIA_DIR_RAD)
+    add_axis = "1 0 0" if side == "R" else "-1 0 0"
+    feet = _hind_foot(b, side, up)
+    n_thigh = _plate_normal(_dir(FEMUR_DIR_RAD), up)
+    n_shank = _plate_normal(_dir(TIBIA_DIR_RAD), up)
+    b.add_element(f"thigh_{side}", f"thigh_{side}", knee / 2, n_thigh, m.femur_length_m * 2 * _HIND_SEG_R["thigh"])
+    b.add_element(f"shank_{side}", f"shank_{side}", ankle_rel / 2, n_shank,
+                  m.tibia_length_m * 2 * _HIND_SEG_R["shank"])
+    return f"""
+      <body name="thigh_{side}" pos="{_v(-b.L / 2, sgn * b.W / 2, 0)}" euler="{_v(tilt, 0, 0)}">
+        {_hinge("hip_add", side, add_axis)}
+        {_hinge("hip_flex", side, _v(*(up if side == "R" else -up)))}
         <site name="H_{side}" pos="0 0 0" size="0.001"/>
-        <geom name="thigh_{side}_geom" type="capsule" fromto="{_v(0, 0, 0, *knee)}" size="{seg_r['thigh']}" mass="{mass['thigh']:.7g}" {NO_GROUND}/>
+        <geom name="thigh_{side}_geom" type="capsule" fromto="{_v(0, 0, 0, *knee)}" size="{_HIND_SEG_R['thigh']}\"""" \
+        f""" mass="{mass['thigh']:.7g}" {NO_GROUND}/>
         <body name="shank_{side}" pos="{_v(*knee)}">
-          {j("knee")}
+          {_hinge("knee", side)}
           <site name="K_{side}" pos="0 0 0" size="0.001"/>
-          <geom name="shank_{side}_geom" type="capsule" fromto="{_v(0, 0, 0, *ankle_rel)}" size="{seg_r['shank']}" mass="{mass['shank']:.7g}" {NO_GROUND}/>
-          <body name="metatarsus_{side}" pos="{_v(*ankle_rel)}">
-            {j("ankle", armature=ANKLE_ARMATURE_KG_M2, damping=FOOT_JOINT_DAMPING_NMS)}
-            <site name="A_{side}" pos="0 0 0" size="0.001"/>
-            <geom name="metatarsus_{side}_geom" type="capsule" fromto="{_v(0, 0, 0, *mp_rel)}" size="{seg_r['metatarsus']}" mass="{mass['metatarsus']:.7g}" rgba="0.55 0.45 0.35 1"/>
-            <body name="phalanx_{side}" pos="{_v(*mp_rel)}">
-              {j("mp", armature=TOE_ARMATURE_KG_M2, damping=FOOT_JOINT_DAMPING_NMS)}
-              <site name="MP_{side}" pos="0 0 0" size="0.001"/>
-              <geom name="phalanx_{side}_geom" type="capsule" fromto="{_v(0, 0, 0, *pp_rel)}" size="{seg_r['phalanx']}" mass="{mass['phalanx']:.7g}" rgba="0.55 0.45 0.35 1"/>
-              <body name="toe_{side}" pos="{_v(*pp_rel)}">
-                {j("pp", armature=TOE_ARMATURE_KG_M2, damping=FOOT_JOINT_DAMPING_NMS)}
-                <site name="PP_{side}" pos="0 0 0" size="0.001"/>
-                <geom name="toe_{side}_geom" type="capsule" fromto="{_v(0, 0, 0, *tip_rel)}" size="{seg_r['toe']}" mass="{mass['toe']:.7g}" rgba="0.55 0.45 0.35 1"/>
-                <site name="T_{side}" pos="{_v(*tip_rel)}" size="0.001"/>
-              </body>
-            </body>
+          <geom name="shank_{side}_geom" type="capsule" fromto="{_v(0, 0, 0, *ankle_rel)}\"""" \
+        f""" size="{_HIND_SEG_R['shank']}" mass="{mass['shank']:.7g}" {NO_GROUND}/>
+          <body name="metatarsus_{side}" pos="{_v(*ankle_rel)}">{feet}
           </body>
         </body>
-      </body>""")
+      </body>"""
 
-    # ---- fore limbs ---------------------------------------------------------------
-    l_hum = HUMERUS_SVL_RATIO * m.svl_m
-    l_fa = FOREARM_SVL_RATIO * m.svl_m
-    for side, sgn in (("R", -1.0), ("L", 1.0)):
-        tilt = -FORE_SPRAWL_RAD if side == "R" else FORE_SPRAWL_RAD
-        up = _up_in_plane_frame(tilt)
-        elbow = l_hum * _dir(HUMERUS_DIR_RAD)
-        wrist = l_fa * _dir(FOREARM_DIR_RAD)
-        ff = FORE_FOOT_LENGTH_M * _dir(0.0)
-        add_axis = "1 0 0" if side == "R" else "-1 0 0"
-        add_elem(f"forefoot_{side}", f"forearm_{side}", wrist + ff / 2, _plate_normal(_dir(0.0), up), m.fore_foot_area_m2)
 
-        def jf(name, axis="0 -1 0"):
-            lo, hi = JOINT_RANGE[name]
-            return (f'<joint name="{name}_{side}" type="hinge" axis="{axis}" range="{lo:.5g} {hi:.5g}"'
-                    f' armature="{JOINT_ARMATURE_KG_M2:.3g}"/>')
+def _hind_foot(b: _Body, side: str, up: np.ndarray) -> str:
+    """Metatarsus, proximal phalanx and distal toe (the strut-spring foot's A, MP, PP joints) and
+    the foot area split along the foot: metatarsus 35%, proximal phalanx 25%, distal toe 40%."""
+    m, mass = b.m, b.mass
+    l_pp = m.proximal_phalanx_fraction * m.fourth_toe_length_m
+    l_toe = m.fourth_toe_length_m - l_pp
+    foot = _dir(FOOT_DIR_RAD)
+    mp_rel, pp_rel, tip_rel = m.tarsals_metatarsals_length_m * foot, l_pp * foot, l_toe * foot
+    n_foot, A = _plate_normal(foot, up), m.hind_foot_area_m2
+    b.add_element(f"hindfoot_{side}_0", f"metatarsus_{side}", mp_rel / 2, n_foot, 0.35 * A)
+    b.add_element(f"hindfoot_{side}_1", f"phalanx_{side}", pp_rel / 2, n_foot, 0.25 * A)
+    b.add_element(f"hindfoot_{side}_2", f"toe_{side}", tip_rel * 0.25, n_foot, 0.20 * A)
+    b.add_element(f"hindfoot_{side}_3", f"toe_{side}", tip_rel * 0.75, n_foot, 0.20 * A)
+    seg = _HIND_SEG_R
+    return f"""
+            {_hinge("ankle", side, armature=ANKLE_ARMATURE_KG_M2, damping=FOOT_JOINT_DAMPING_NMS)}
+            <site name="A_{side}" pos="0 0 0" size="0.001"/>
+            <geom name="metatarsus_{side}_geom" type="capsule" fromto="{_v(0, 0, 0, *mp_rel)}\"""" \
+        f""" size="{seg['metatarsus']}" mass="{mass['metatarsus']:.7g}" {_FOOT_RGBA}/>
+            <body name="phalanx_{side}" pos="{_v(*mp_rel)}">
+              {_hinge("mp", side, armature=TOE_ARMATURE_KG_M2, damping=FOOT_JOINT_DAMPING_NMS)}
+              <site name="MP_{side}" pos="0 0 0" size="0.001"/>
+              <geom name="phalanx_{side}_geom" type="capsule" fromto="{_v(0, 0, 0, *pp_rel)}\"""" \
+        f""" size="{seg['phalanx']}" mass="{mass['phalanx']:.7g}" {_FOOT_RGBA}/>
+              <body name="toe_{side}" pos="{_v(*pp_rel)}">
+                {_hinge("pp", side, armature=TOE_ARMATURE_KG_M2, damping=FOOT_JOINT_DAMPING_NMS)}
+                <site name="PP_{side}" pos="0 0 0" size="0.001"/>
+                <geom name="toe_{side}_geom" type="capsule" fromto="{_v(0, 0, 0, *tip_rel)}\"""" \
+        f""" size="{seg['toe']}" mass="{mass['toe']:.7g}" {_FOOT_RGBA}/>
+                <site name="T_{side}" pos="{_v(*tip_rel)}" size="0.001"/>
+              </body>
+            </body>"""
 
-        body_xml.append(f"""
-      <body name="upperarm_{side}" pos="{_v(L / 2, sgn * 0.85 * trunk_hw, 0)}" euler="{_v(tilt, 0, 0)}">
-        {jf("shoulder_add", add_axis)}
-        {jf("shoulder_flex", _v(*(up if side == "R" else -up)))}
-        <geom name="upperarm_{side}_geom" type="capsule" fromto="{_v(0, 0, 0, *elbow)}" size="0.0012" mass="{mass['upperarm']:.7g}" {NO_GROUND}/>
+
+def _fore_limb(b: _Body, side: str, sgn: float) -> str:
+    """Upper arm and forearm in the fore leg plane (30 deg sprawl) with the fore foot at the wrist."""
+    m, mass = b.m, b.mass
+    l_hum, l_fa = HUMERUS_SVL_RATIO * m.svl_m, FOREARM_SVL_RATIO * m.svl_m
+    tilt = -FORE_SPRAWL_RAD if side == "R" else FORE_SPRAWL_RAD
+    up = _up_in_plane_frame(tilt)
+    elbow, wrist = l_hum * _dir(HUMERUS_DIR_RAD), l_fa * _dir(FOREARM_DIR_RAD)
+    ff = FORE_FOOT_LENGTH_M * _dir(0.0)
+    add_axis = "1 0 0" if side == "R" else "-1 0 0"
+    b.add_element(f"forefoot_{side}", f"forearm_{side}", wrist + ff / 2, _plate_normal(_dir(0.0), up),
+                  m.fore_foot_area_m2)
+    return f"""
+      <body name="upperarm_{side}" pos="{_v(b.L / 2, sgn * 0.85 * b.trunk_hw, 0)}" euler="{_v(tilt, 0, 0)}">
+        {_hinge("shoulder_add", side, add_axis, damping=None)}
+        {_hinge("shoulder_flex", side, _v(*(up if side == "R" else -up)), damping=None)}
+        <geom name="upperarm_{side}_geom" type="capsule" fromto="{_v(0, 0, 0, *elbow)}" size="0.0012\"""" \
+        f""" mass="{mass['upperarm']:.7g}" {NO_GROUND}/>
         <body name="forearm_{side}" pos="{_v(*elbow)}">
-          {jf("elbow")}
-          <geom name="forearm_{side}_geom" type="capsule" fromto="{_v(0, 0, 0, *wrist)}" size="0.001" mass="{0.8 * mass['forearm']:.7g}" {NO_GROUND}/>
-          <geom name="forefoot_{side}_geom" type="capsule" fromto="{_v(*wrist, *(wrist + ff))}" size="0.0008" mass="{0.2 * mass['forearm']:.7g}" rgba="0.55 0.45 0.35 1"/>
+          {_hinge("elbow", side, damping=None)}
+          <geom name="forearm_{side}_geom" type="capsule" fromto="{_v(0, 0, 0, *wrist)}" size="0.001\"""" \
+        f""" mass="{0.8 * mass['forearm']:.7g}" {NO_GROUND}/>
+          <geom name="forefoot_{side}_geom" type="capsule" fromto="{_v(*wrist, *(wrist + ff))}" size="0.0008\"""" \
+        f""" mass="{0.2 * mass['forearm']:.7g}" {_FOOT_RGBA}/>
           <site name="forefoot_{side}" pos="{_v(*(wrist + ff / 2))}" size="0.001"/>
         </body>
-      </body>""")
+      </body>"""
 
-    # ---- tendons: the strut-spring foot tendon (stretch only) and the weaker flexion spring
+
+def _tendons(m: Morphology) -> str:
+    """The strut-spring foot tendon (stretch only) and the weaker flexion springs, per side.
+
+    Foot stiffness in flexion (paper: 0.7e3 N/m), one spring per joint (ankle, MP, PP), each
+    k_flex r_j^2 in torsion. One spring on r_MP th_MP + r_PP th_PP left zero-stiffness modes:
+    under load the foot folded in a zig-zag (MP +0.6 rad, PP -0.7 rad; ankle flexed, MP extended)
+    with the tendon barely stretched. The ankle's spring is ~10% of its servo gain when running
+    and is the relaxed ankle's only resistance to flexion in the work-loop rig."""
     r = m.joint_radii_m
     # the spring's constant: its loading branch with the tendon's slider is the paper's k
     k_ext = tendon_physics.elastic_stiffness_N_per_m(m.tendon_stiffness_N_per_m, m.hind_limb_resilience)
-    # Foot stiffness in flexion (paper: 0.7e3 N/m), one spring per joint (ankle, MP, PP), each
-    # k_flex r_j^2 in torsion. One spring on r_MP th_MP + r_PP th_PP left zero-stiffness modes:
-    # under load the foot folded in a zig-zag (MP +0.6 rad, PP -0.7 rad; ankle flexed, MP extended)
-    # with the tendon barely stretched. The ankle's spring is ~10% of its servo gain when running
-    # and is the relaxed ankle's only resistance to flexion in the work-loop rig.
     k_flex = 700.0  # N/m
-    tendons = []
+    out = []
     for side in C.SIDES:
-        tendons.append(f"""
+        out.append(f"""
     <fixed name="{C.tendon(side)}" stiffness="{k_ext:.12g}" springlength="-1 0">
       <joint joint="knee_{side}" coef="{r['knee']:.7g}"/>
       <joint joint="ankle_{side}" coef="{r['ankle']:.7g}"/>
       <joint joint="mp_{side}" coef="{r['mp']:.7g}"/>
       <joint joint="pp_{side}" coef="{r['pp']:.7g}"/>
-    </fixed>
-    <fixed name="foot_flexion_ankle_{side}" stiffness="{k_flex:.7g}" springlength="0 1">
-      <joint joint="ankle_{side}" coef="{r['ankle']:.7g}"/>
-    </fixed>
-    <fixed name="foot_flexion_mp_{side}" stiffness="{k_flex:.7g}" springlength="0 1">
-      <joint joint="mp_{side}" coef="{r['mp']:.7g}"/>
-    </fixed>
-    <fixed name="foot_flexion_pp_{side}" stiffness="{k_flex:.7g}" springlength="0 1">
-      <joint joint="pp_{side}" coef="{r['pp']:.7g}"/>
-    </fixed>""")
+    </fixed>""" + "".join(f"""
+    <fixed name="foot_flexion_{j}_{side}" stiffness="{k_flex:.7g}" springlength="0 1">
+      <joint joint="{j}_{side}" coef="{r[j]:.7g}"/>
+    </fixed>""" for j in ("ankle", "mp", "pp")))
+    return "".join(out)
 
-    # ---- actuators ------------------------------------------------------------------
-    scale = (M / Morphology().mass_kg)   # muscle force ~ mass (isometric-ish scaling)
-    acts = []
+
+def _actuators(m: Morphology) -> list[str]:
+    """Position servos (``ACTUATOR_GAINS`` scaled with mass), in ``constants.ACTUATORS`` order."""
+    scale = (m.mass_kg / Morphology().mass_kg)   # muscle force ~ mass (isometric-ish scaling)
+    acts = {}
     for side in C.SIDES:
         for name in C.HIND_ACTUATED + C.FORE_ACTUATED + C.TOE_SWING_SERVOED:
             kp, fmax = ACTUATOR_GAINS[name]
@@ -363,40 +395,44 @@ def build_lizard(morph: Morphology, terrain: str = "solid", timestep_s: float = 
             fmax *= scale
             lo, hi = JOINT_RANGE[name]
             lo, hi = lo + SERVO_RANGE_INSET_RAD, hi - SERVO_RANGE_INSET_RAD
-            acts.append(
+            acts[C.actuator(name, side)] = (
                 f'<position name="{C.actuator(name, side)}" joint="{name}_{side}" kp="{kp:.6g}"'
                 f' kv="{kp * SERVO_TIME_CONSTANT_S:.6g}" ctrlrange="{lo:.5g} {hi:.5g}"'
                 f' forcerange="{-fmax:.6g} {fmax:.6g}" forcelimited="true"/>')
-    # order actuators as constants.ACTUATORS
-    acts_by_name = {a.split('"')[1]: a for a in acts}
-    acts = [acts_by_name[n] for n in C.ACTUATORS]
+    return [acts[n] for n in C.ACTUATORS]
 
-    bed_x_range = (-math.inf, math.inf)
+
+def _terrain(terrain: str, transition_x_m: float, transition_order: str) -> tuple[str, tuple[float, float]]:
+    """The ground geoms and the bed's extent along x (m): a high-traction plane (solid); the bed's
+    free surface (no contact) over its rigid bottom 12 cm down (granular); board and bed boxes
+    meeting at ``transition_x_m`` (transition)."""
+    friction = f'friction="{_v(*GROUND_FRICTION)}"'
     if terrain == "solid":
-        floor = (f'<geom name="{C.FLOOR_GEOM}" type="plane" size="0 0 0.05" pos="0 0 0" material="board"'
-                 f' contype="0" conaffinity="1" friction="{_v(*GROUND_FRICTION)}"/>')
-    elif terrain == "transition":
-        x0, far = float(transition_x_m), TRACK_HALF_LENGTH_M
-        board = (-far, x0) if transition_order == "solid_to_granular" else (x0, far)
-        bed = (x0, far) if transition_order == "solid_to_granular" else (-far, x0)
-        bed_x_range = (x0, math.inf) if transition_order == "solid_to_granular" else (-math.inf, x0)
+        return (f'<geom name="{C.FLOOR_GEOM}" type="plane" size="0 0 0.05" pos="0 0 0" material="board"'
+                f' contype="0" conaffinity="1" {friction}/>'), (-math.inf, math.inf)
+    if terrain == "granular":
+        return (f'<geom name="{C.FLOOR_GEOM}" type="plane" size="0 0 0.05" pos="0 0 0" material="sand"'
+                ' contype="0" conaffinity="0"/>\n'
+                f'    <geom name="{C.BED_BOTTOM_GEOM}" type="plane" size="0 0 0.05" pos="0 0 {-BED_DEPTH_M}"'
+                f' contype="0" conaffinity="1" {friction} rgba="0 0 0 0"/>'), (-math.inf, math.inf)
+    x0, far = float(transition_x_m), TRACK_HALF_LENGTH_M
+    forward = transition_order == "solid_to_granular"
+    board, bed = ((-far, x0), (x0, far)) if forward else ((x0, far), (-far, x0))
 
-        def box(name, xr, top_z, thick, extra):
-            return (f'<geom name="{name}" type="box" pos="{_v(0.5 * (xr[0] + xr[1]), 0, top_z - thick)}"'
-                    f' size="{_v(0.5 * (xr[1] - xr[0]), 1.0, thick)}" {extra}/>')
-        floor = "\n    ".join([
-            box(C.FLOOR_GEOM, board, 0.0, 0.05,
-                f'material="board" contype="0" conaffinity="1" friction="{_v(*GROUND_FRICTION)}"'),
-            box("bed_surface", bed, 0.0, 0.0005, 'material="sand" contype="0" conaffinity="0"'),
-            box(C.BED_BOTTOM_GEOM, bed, -BED_DEPTH_M, 0.05,
-                f'contype="0" conaffinity="1" friction="{_v(*GROUND_FRICTION)}" rgba="0 0 0 0"')])
-    else:
-        floor = (f'<geom name="{C.FLOOR_GEOM}" type="plane" size="0 0 0.05" pos="0 0 0" material="sand"'
-                 ' contype="0" conaffinity="0"/>\n'
-                 f'    <geom name="{C.BED_BOTTOM_GEOM}" type="plane" size="0 0 0.05" pos="0 0 {-BED_DEPTH_M}"'
-                 f' contype="0" conaffinity="1" friction="{_v(*GROUND_FRICTION)}" rgba="0 0 0 0"/>')
+    def box(name, xr, top_z, thick, extra):
+        return (f'<geom name="{name}" type="box" pos="{_v(0.5 * (xr[0] + xr[1]), 0, top_z - thick)}"'
+                f' size="{_v(0.5 * (xr[1] - xr[0]), 1.0, thick)}" {extra}/>')
+    floor = "\n    ".join([
+        box(C.FLOOR_GEOM, board, 0.0, 0.05, f'material="board" contype="0" conaffinity="1" {friction}'),
+        box("bed_surface", bed, 0.0, 0.0005, 'material="sand" contype="0" conaffinity="0"'),
+        box(C.BED_BOTTOM_GEOM, bed, -BED_DEPTH_M, 0.05, f'contype="0" conaffinity="1" {friction} rgba="0 0 0 0"')])
+    return floor, ((x0, math.inf) if forward else (-math.inf, x0))
 
-    xml = f"""<mujoco model="zebra_tailed_lizard">
+
+def _document(timestep_s: float, floor: str, trunk: str, limbs: str, tendons: str, acts: list[str]) -> str:
+    """The whole MJCF: options (implicit-fast integrator, energy), visuals, defaults (stiff joint
+    limits, ground contact), materials, the world with the lizard on its free joint."""
+    return f"""<mujoco model="zebra_tailed_lizard">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{timestep_s:.6g}" integrator="implicitfast" gravity="0 0 {-GRAVITY_M_PER_S2:.7g}">
     <flag energy="enable"/>
@@ -409,12 +445,15 @@ def build_lizard(morph: Morphology, terrain: str = "solid", timestep_s: float = 
   </visual>
   <default>
     <joint solreflimit="{_v(2 * timestep_s, 1.0)}" solimplimit="{_v(*LIMIT_SOLIMP)}"/>
-    <geom contype="1" conaffinity="0" condim="3" friction="{_v(*GROUND_FRICTION)}" solref="{_v(*CONTACT_SOLREF)}" rgba="0.70 0.63 0.50 1"/>
+    <geom contype="1" conaffinity="0" condim="3" friction="{_v(*GROUND_FRICTION)}" solref="{_v(*CONTACT_SOLREF)}\"""" \
+        f""" rgba="0.70 0.63 0.50 1"/>
     <site rgba="1 0 0 1" group="4"/>
   </default>
   <asset>
-    <texture name="grid" type="2d" builtin="checker" rgb1="0.45 0.40 0.35" rgb2="0.40 0.35 0.30" width="256" height="256"/>
-    <texture name="sandtex" type="2d" builtin="flat" rgb1="0.86 0.78 0.60" rgb2="0.82 0.74 0.56" mark="random" random="0.2" markrgb="0.7 0.6 0.45" width="256" height="256"/>
+    <texture name="grid" type="2d" builtin="checker" rgb1="0.45 0.40 0.35" rgb2="0.40 0.35 0.30" width="256\"""" \
+        f""" height="256"/>
+    <texture name="sandtex" type="2d" builtin="flat" rgb1="0.86 0.78 0.60" rgb2="0.82 0.74 0.56" mark="random\"""" \
+        f""" random="0.2" markrgb="0.7 0.6 0.45" width="256" height="256"/>
     <material name="board" texture="grid" texrepeat="40 40" reflectance="0"/>
     <material name="sand" texture="sandtex" texrepeat="40 40" reflectance="0"/>
   </asset>
@@ -424,18 +463,17 @@ def build_lizard(morph: Morphology, terrain: str = "solid", timestep_s: float = 
     <body name="{C.TRUNK_BODY}" pos="0 0 0.03">
       <freejoint name="{C.ROOT_JOINT}"/>
       <camera name="side" pos="0 -0.35 0.06" xyaxes="1 0 0 0 0.17 1" mode="trackcom"/>
-      {trunk_geoms}
-      {''.join(body_xml)}
+      {trunk}
+      {limbs}
     </body>
   </worldbody>
-  <tendon>{''.join(tendons)}
+  <tendon>{tendons}
   </tendon>
   <actuator>
     {chr(10).join('    ' + a for a in acts)}
   </actuator>
 </mujoco>
 """
-    return LizardSpec(xml=xml, morphology=m, terrain=terrain, elements=elements, bed_x_range_m=bed_x_range)
 
 
 def compile_lizard(spec: LizardSpec, edit=None) -> mujoco.MjModel:
