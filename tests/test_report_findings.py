@@ -123,10 +123,13 @@ def test_foot_area_finding_from_three_areas():
     assert _judged("foot_area", F.Evidence({}, foot_area=two))["status"] == "not assessed"
 
 
+def _ind(old, first, second, steady=4.0, sd=1.0):
+    return {"steps": [{"step": k, F.POSTURE_VARIABLE: v} for k, v in ((-1, old), (0, first), (1, second))],
+            "steady": {F.POSTURE_VARIABLE: {"mean": steady, "sd": sd, "n": 5}}}
+
+
 def _transition(old, first, second, steady=4.0, sd=1.0):
-    ind = {"steps": [{"step": k, F.POSTURE_VARIABLE: v} for k, v in ((-1, old), (0, first), (1, second))],
-           "steady": {F.POSTURE_VARIABLE: {"mean": steady, "sd": sd, "n": 5}}}
-    return {"individuals": [ind, ind]}
+    return {"individuals": [_ind(old, first, second, steady, sd)] * 2}
 
 
 def test_transition_finding_partial_on_the_first_step_full_on_the_second():
@@ -136,6 +139,26 @@ def test_transition_finding_partial_on_the_first_step_full_on_the_second():
     same_posture = _judged("transition", F.Evidence({}, transition=_transition(4.2, 4.1, 4.0)))
     assert same_posture["checks"]["posture_change"]["met"] is False
     assert _judged("transition", F.Evidence({}))["status"] == "not assessed"
+
+
+def test_transition_finding_counts_the_individuals_steps_to_adapt():
+    # steps to adapt by hand: _ind(-10, -3, 4.5) adapts on the 2nd step, _ind(-10, 4, 4) on the 1st,
+    # _ind(-10, -9, -8) in neither of its two new-surface steps
+    second, first, never = _ind(-10.0, -3.0, 4.5), _ind(-10.0, 4.0, 4.0), _ind(-10.0, -9.0, -8.0)
+    share = {c: _judged("transition", F.Evidence({}, transition={"individuals": inds}))["checks"]
+             ["adapted_on_second_step"] for c, inds in (("half", [second, first]), ("third", [second, first, never]),
+                                                         ("all", [second, second]))}
+    assert share["half"]["value"] == pytest.approx(0.5) and share["half"]["met"]
+    assert share["third"]["value"] == pytest.approx(1 / 3) and share["third"]["met"] is False
+    assert share["all"]["value"] == 1.0
+    # the numbers the report stores are used where present (here: claiming the 1st step)
+    stored = {**second, "steps_to_adapt": {F.POSTURE_VARIABLE: {"steps": 1, "new_steps": 2, "reason": None}}}
+    judged = _judged("transition", F.Evidence({}, transition={"individuals": [stored]}))
+    assert judged["checks"]["adapted_on_second_step"]["value"] == 0.0
+    # one step on the new surface without adapting: not known whether the second would; left out
+    short = {**never, "steps": never["steps"][:2]}
+    assert _judged("transition", F.Evidence({}, transition={"individuals": [short]}))["checks"][
+        "adapted_on_second_step"]["met"] is None
 
 
 def test_muscle_work_ratio_needs_positive_solid_work():

@@ -126,28 +126,58 @@ def _mp_radius_cm(ev) -> float:
 
 
 # ---------------------------------------------------------------- transition accessors
-def transition_posture(res: dict | None, variable: str = POSTURE_VARIABLE) -> dict | None:
-    """Pooled over individuals: the last step on the old surface (step -1), the first two on the
-    new one (0, 1), the steady value on the pure new terrain and its sd (root mean square of the
-    individuals' sds). None without a transition result."""
+def transition_adaptation(res: dict | None, variable: str = POSTURE_VARIABLE) -> list[dict] | None:
+    """Per individual of a transition result: ``variable`` on the last step on the old surface
+    (step -1, "old") and the first on the new (step 0, "first"), its steady value on the pure new
+    terrain and sd, and its steps to adapt (``analysis.transition.steps_to_adapt``: the numbers
+    the report tabulates; computed from the steps where the result does not carry them). None
+    without a transition result."""
+    from terrainrun.analysis.transition import steps_to_adapt
+
     if not res:
         return None
+    out = []
+    for ind in res["individuals"]:
+        at = {s["step"]: s.get(variable) for s in ind["steps"]}
+        st = ind["steady"][variable]
+        ad = (ind.get("steps_to_adapt") or {}).get(variable) or \
+            steps_to_adapt(ind["steps"], ind["steady"], (variable,))[variable]
+        out.append({"old": at.get(-1), "first": at.get(0), "steady": st["mean"], "steady_sd": st["sd"],
+                    "steps": ad["steps"], "new_steps": ad["new_steps"]})
+    return out
 
-    def at(k):
-        v = [s[variable] for i in res["individuals"] for s in i["steps"] if s["step"] == k and s[variable] is not None]
-        return float(np.mean(v)) if v else None
-    steady = [i["steady"][variable] for i in res["individuals"]]
-    means = [s["mean"] for s in steady if s["mean"] is not None]
-    sds = [s["sd"] for s in steady if s["sd"] is not None]
-    return {"old": at(-1), "first": at(0), "second": at(1), "steady": float(np.mean(means)) if means else None,
-            "steady_sd": float(np.sqrt(np.mean(np.square(sds)))) if sds else None}
+
+def _median(values) -> float | None:
+    v = [x for x in values if x is not None]
+    return float(np.median(v)) if v else None
 
 
-def _tp(fn):
+def _change_in_sds(p: dict) -> float | None:
+    """|steady - old| / steady sd: how far the old surface's posture is from the new one's."""
+    if p["old"] is None or p["steady"] is None or not p["steady_sd"]:
+        return None
+    return abs(p["steady"] - p["old"]) / p["steady_sd"]
+
+
+def _first_step_fraction(p: dict) -> float | None:
+    """(first - old) / (steady - old): the share of the change made on the first new step."""
+    if p["old"] is None or p["first"] is None or p["steady"] is None or p["steady"] == p["old"]:
+        return None
+    return (p["first"] - p["old"]) / (p["steady"] - p["old"])
+
+
+def _adapted_on_second_share(per_ind: list[dict]) -> float | None:
+    """Share of the individuals whose steps to adapt is 2, over those where it is known: a number,
+    or not adapted in >= 2 recorded steps on the new surface."""
+    known = [p for p in per_ind if p["steps"] is not None or p["new_steps"] >= 2]
+    return sum(p["steps"] == 2 for p in known) / len(known) if known else None
+
+
+def _ta(fn):
+    """Evidence -> fn(per-individual adaptation of the posture variable), None without one."""
     def f(ev):
-        p = transition_posture(ev.transition)
-        return None if p is None or any(p[k] is None for k in ("old", "first", "second", "steady", "steady_sd")) \
-            else fn(p)
+        per = transition_adaptation(ev.transition)
+        return None if not per else fn(per)
     return f
 
 
@@ -224,19 +254,15 @@ CRITERIA: dict[str, list[Criterion]] = {
                   "[-1.5, -0.5] (proportional to 1/A_foot: -1)", _sweep_slope("E_substrate"),
                   lambda v, r: -1.5 <= v <= -0.5)],
     "transition": [
-        Criterion("posture_change", f"{POSTURE_VARIABLE}: |steady new-surface value - last old-surface step| = "
-                  "{v} deg > the steady sd {r} deg (a posture to adjust to)",
-                  _tp(lambda p: abs(p["steady"] - p["old"])), lambda v, r: r is not None and v > r,
-                  _tp(lambda p: p["steady_sd"])),
-        Criterion("partial_first_step", f"{POSTURE_VARIABLE}: first step on the new surface adjusted by a fraction "
-                  "{v} of the change, in [0.1, 0.9] (partial)",
-                  _tp(lambda p: None if p["steady"] == p["old"]
-                      else (p["first"] - p["old"]) / (p["steady"] - p["old"])),
-                  lambda v, r: 0.1 <= v <= 0.9),
-        Criterion("full_second_step", f"{POSTURE_VARIABLE}: second step on the new surface |value - steady| / steady "
-                  "sd = {v} <= 1 (full)",
-                  _tp(lambda p: abs(p["second"] - p["steady"]) / p["steady_sd"] if p["steady_sd"] else None),
-                  lambda v, r: v <= 1)],
+        Criterion("posture_change", f"{POSTURE_VARIABLE}: median over individuals of |steady new-surface value - "
+                  "last old-surface step| / steady sd = {v} > 1 (a posture to adjust to)",
+                  _ta(lambda per: _median(_change_in_sds(p) for p in per)), lambda v, r: v > 1),
+        Criterion("partial_first_step", f"{POSTURE_VARIABLE}: median over individuals of the share of the change made "
+                  "on the first step on the new surface = {v}, in [0.1, 0.9] (partial)",
+                  _ta(lambda per: _median(_first_step_fraction(p) for p in per)), lambda v, r: 0.1 <= v <= 0.9),
+        Criterion("adapted_on_second_step", f"{POSTURE_VARIABLE}: share of individuals whose steps to adapt (first "
+                  "step on the new surface within 1 sd of the steady value) is 2 = {v} >= 0.5 (fully on the second "
+                  "step)", _ta(_adapted_on_second_share), lambda v, r: v >= 0.5)],
 }
 
 
