@@ -12,8 +12,12 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from terrainrun.envs.registration import ENV_IDS
+from terrainrun.envs.registration import ENV_IDS, PURE_TERRAIN_ENV_ID
 from terrainrun.sim import LizardSim, standing_qpos
+
+# PPO throughput is measured on the two pure-terrain ids and MuJoCo's HalfCheetah-v5 (the
+# transition and multi-terrain ids step the same physics; measuring them too doubles the run).
+PPO_ENV_IDS = (*PURE_TERRAIN_ENV_ID.values(), "HalfCheetah-v5")
 
 
 def _raw_substep_s(terrain: str, n: int) -> float:
@@ -68,15 +72,15 @@ def measure_env(rounds: int = 5, env_steps: int = 400, raw_steps: int = 4000) ->
     return out
 
 
-def measure_ppo(n_envs_list=(1, 2, 4), timesteps: int = 2048) -> dict:
-    """Env steps per second of a short PPO run (including its updates), same settings everywhere."""
+def measure_ppo(n_envs_list=(1, 2, 4), timesteps: int = 2048, env_ids=PPO_ENV_IDS) -> dict:
+    """Env steps per second of a short PPO run (including its updates), same settings everywhere:
+    {env_id: {str(n_envs): steps/s}}; n_envs > 1 use subprocess envs."""
     from stable_baselines3 import PPO
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     out = {}
-    ids = list(ENV_IDS) + ["HalfCheetah-v5"]
-    for env_id in ids:
+    for env_id in env_ids:
         res = {}
         for n_envs in n_envs_list:
             vec_cls = SubprocVecEnv if n_envs > 1 else DummyVecEnv
