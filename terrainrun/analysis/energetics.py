@@ -40,7 +40,10 @@ Appendix):
 * W_actuator_positive = positive work of all actuators over the stride / 2 (a stride holds two
   hind steps), per step; W_actuator_positive_joint_<j> the same per joint (both sides), e.g. the
   knee, and W_actuator_positive_upper_hind_leg that of hip and knee (the paper's "upper hind leg
-  muscles").
+  muscles");
+* cost_of_transport (in :func:`cost_of_transport`, with the stride's distance from the gait
+  analysis): the positive work of all actuators over the stride (``W_actuator_positive_stride_J``)
+  / (m g stride length), the mechanical cost of transport (dimensionless).
 """
 from __future__ import annotations
 
@@ -58,6 +61,15 @@ def paper_muscle_work(row: dict, terrain: str | None) -> float:
     if terrain == "granular":
         return row["E_substrate"] + row["delta_E_mech"]
     return row["delta_E_mech"] - row["E_return"]
+
+
+def cost_of_transport(row: dict, mass_kg: float) -> float:
+    """Mechanical cost of transport of one stride: positive work of all actuators over the stride
+    (J) / (m g stride length); NaN without that work or for a stride that did not move forward."""
+    w, dx = row.get("W_actuator_positive_stride_J"), row.get("stride_length_m")
+    if w is None or dx is None or not dx > 0 or not mass_kg > 0:
+        return float("nan")
+    return float(w) / (mass_kg * G_M_PER_S2 * float(dx))
 
 
 def com_energy_J(com_m: np.ndarray, com_velocity_m_per_s: np.ndarray, mass_kg: float) -> np.ndarray:
@@ -142,6 +154,7 @@ def stride_energetics(sig: dict, meta: dict, s: Stride) -> tuple[dict, dict]:
         "E_substrate_bed_work": sub_stride,
         "E_substrate_bed_work_stance": sub_stance,
         "W_actuator_positive": w_actuator,
+        "W_actuator_positive_stride_J": float(d_act.sum()),
         "E_touchdown_J": e_td,
         "hind_limb_resilience": R,
     }

@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from terrainrun.analysis import stats
-from terrainrun.analysis.energetics import JOINT_PREFIX, analyse_energetics
+from terrainrun.analysis.energetics import JOINT_PREFIX, analyse_energetics, cost_of_transport
 from terrainrun.analysis.gait import EXTRAS, analyse_gait
 from terrainrun.envs.animal_gait import PRIOR_TABLE2_KEYS
 from terrainrun.reference import load_li2012
@@ -25,9 +25,9 @@ from terrainrun.reference import load_li2012
 TERRAINS = ("solid", "granular")
 SKIP_KEYS = ("columns", "notes", "normalization")
 RATIO_KEY = "E_return_fraction_of_delta_E_mech_solid"
-ENERGY_EXTRAS = ("E_mid_swing_RH", "E_min_stance", "E_storage_max_stance", "E_return_R_times_storage",
-                 "E_return_measured", "E_substrate_bed_work", "E_substrate_bed_work_stance", "W_actuator_positive",
-                 "W_actuator_positive_upper_hind_leg")
+ENERGY_EXTRAS = ("cost_of_transport", "E_mid_swing_RH", "E_min_stance", "E_storage_max_stance",
+                 "E_return_R_times_storage", "E_return_measured", "E_substrate_bed_work", "E_substrate_bed_work_stance",
+                 "W_actuator_positive", "W_actuator_positive_upper_hind_leg")
 
 DEFINITIONS = {
     "mean_forward_speed_m_per_s": "CoM-marker x displacement over the stride / stride period",
@@ -69,6 +69,8 @@ DEFINITIONS = {
     "W_muscle": "paper's energy balance per step / E_touchdown: solid delta_E_mech - E_return; granular "
                 "E_substrate + delta_E_mech (the paper's Table 3: 0.17 + 0.14 = 0.31)",
     RATIO_KEY: "E_return / delta_E_mech (ratio of the individual's means; solid only)",
+    "cost_of_transport": "extra: positive work of all actuators over the stride / (m g stride length) (mechanical "
+                         "cost of transport, dimensionless)",
     "W_actuator_positive": "extra: positive work of all actuators over the stride / 2 (per step) / E_touchdown",
     "E_substrate_bed_work": "extra: -(bed work on the RH foot, all axes, from RH touchdown to the next) / E_touchdown",
     "heel_load_share_midstance": "extra: share of the RH foot's vertical load on its heel (metatarsus, ankle->MP) "
@@ -115,6 +117,9 @@ def analyse_individual(arrays: dict, meta: dict, label: str, warmup_s: float = 1
     g = analyse_gait(arrays, meta, warmup_s, max_strides)
     e_rows, e_curves = analyse_energetics(arrays, meta, g.strides)
     rows = [{**a, **b} for a, b in zip(g.rows, e_rows)]
+    mass = _f(meta.get("mass_kg"))
+    for r in rows:
+        r["cost_of_transport"] = cost_of_transport(r, mass) if mass is not None else float("nan")
     curves = [{**a, **b} for a, b in zip(g.curves, e_curves)]
     notes = list(g.notes)
     if meta.get("fell"):

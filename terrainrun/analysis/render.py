@@ -216,9 +216,9 @@ def foot_area_blocks(res: dict | None, reason: str | None) -> list:
                            "max foot depth (cm)", "speed (m/s)"], rows)]
 
 
-def report_blocks(doc: dict, figs: list, transition_blocks: list) -> list:
+def report_blocks(doc: dict, figs: list, transition_blocks: list, specialist_blocks: list = ()) -> list:
     """The whole document, in order."""
-    B = _header(doc) + _agreement(doc) + _tables(doc) + _findings(doc) + transition_blocks
+    B = _header(doc) + _agreement(doc) + _tables(doc) + list(specialist_blocks) + _findings(doc) + transition_blocks
     B += foot_area_blocks(doc["experiments"].get("foot_area"), doc["experiments"].get("foot_area_reason"))
     B += _statistics(doc) + [("h2", "Figures")] + [("img", cap, path) for cap, path in figs]
     return B + [("h2", "How each variable is measured"), ("ul", [f"{k}: {v}" for k, v in DEFINITIONS.items()])]

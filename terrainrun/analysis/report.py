@@ -2,7 +2,8 @@
 simulation's, measured the paper's way, with the headline findings judged by stated criteria.
 
 One writer: :func:`write_report` builds one document (the metrics of both terrains, statistics,
-agreement counts, headline findings, the transition track and the foot-area experiment) and
+agreement counts, headline findings, the transition track with the steps to adapt, the foot-area
+experiment and, where the source is one policy, the specialists beside it) and
 writes metrics.json, report.md and report.html from it (plus strides.csv and figures/*.png);
 nothing is appended afterwards. The measurement is in :mod:`metrics`, the findings' criteria in
 :mod:`findings`, the rendering in :mod:`render`.
@@ -29,6 +30,7 @@ from terrainrun.analysis.metrics import (
     sim_mean,
 )
 from terrainrun.analysis.render import render_blocks, report_blocks
+from terrainrun.analysis.specialists import compare_specialists, specialist_blocks
 from terrainrun.analysis.transition import transition_blocks
 from terrainrun.common import to_jsonable
 from terrainrun.reference import load_li2012
@@ -59,9 +61,13 @@ def individuals_summary(results: dict) -> list[dict]:
 
 
 def build_document(results: dict, missing: dict, info: dict, foot_area: dict | None = None,
-                   transition: dict | None = None, reasons: dict | None = None, notes: dict | None = None) -> dict:
+                   transition: dict | None = None, reasons: dict | None = None, notes: dict | None = None,
+                   specialists: dict | None = None) -> dict:
     """Everything the report says, as JSON-ready data. ``reasons``/``notes``: {finding id: why its
-    evidence is missing / how it was obtained} for the foot-area and transition findings."""
+    evidence is missing / how it was obtained} for the foot-area and transition findings (and
+    ``reasons["specialists"]``: why no specialist table). ``specialists``: {"results": {terrain:
+    [individuals]}, "missing": {terrain: reason}, "agents": {terrain: directory}} for the
+    side-by-side table of a one-policy report, or None."""
     metrics = build_metrics(results, missing)
     ref = reference_keys()
     constrained = constrained_by_terrain(results, TERRAINS)
@@ -73,12 +79,15 @@ def build_document(results: dict, missing: dict, info: dict, foot_area: dict | N
             "w_muscle_ratio": muscle_work_ratio(metrics), "individuals": individuals_summary(results),
             "transition": transition, "transition_reason": (reasons or {}).get("transition"),
             "experiments": {"foot_area": foot_area, "foot_area_reason": (reasons or {}).get("foot_area")},
+            "specialists": None if specialists is None else compare_specialists(
+                results, specialists.get("results") or {}, specialists.get("missing"), specialists.get("agents")),
+            "specialists_reason": (reasons or {}).get("specialists"),
             "missing": missing, "info": info, "definitions": DEFINITIONS}
 
 
 def write_report(results: dict, out_dir: str | Path, missing: dict | None = None, info: dict | None = None,
                  foot_area: dict | None = None, transition: dict | None = None, reasons: dict | None = None,
-                 notes: dict | None = None) -> dict:
+                 notes: dict | None = None, specialists: dict | None = None) -> dict:
     """Write metrics.json, strides.csv, figures, report.md and report.html from one document;
     returns the document (JSON-safe)."""
     from terrainrun.versions import package_versions
@@ -91,9 +100,10 @@ def write_report(results: dict, out_dir: str | Path, missing: dict | None = None
     for t in TERRAINS:
         if t not in results and t not in missing:
             missing[t] = f"no {t} rollout or agent"
-    doc = to_jsonable(build_document(results, missing, info, foot_area, transition, reasons, notes))
+    doc = to_jsonable(build_document(results, missing, info, foot_area, transition, reasons, notes, specialists))
     figs = figures.make_figures({t: v for t, v in results.items() if v}, out / "figures")
-    blocks = report_blocks(doc, figs, transition_blocks(doc["transition"], doc["transition_reason"]))
+    blocks = report_blocks(doc, figs, transition_blocks(doc["transition"], doc["transition_reason"]),
+                           specialist_blocks(doc["specialists"], doc["specialists_reason"]))
     (out / "metrics.json").write_text(json.dumps(doc, indent=1, allow_nan=False))
     rows = [{"terrain": t, "individual": i["label"], "svl_m": i["svl_m"], **r}
             for t, inds in results.items() for i in inds for r in i["all_rows"]]

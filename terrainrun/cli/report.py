@@ -1,14 +1,28 @@
 """``terrainrun report``: measure trained agents (or saved rollouts) as Li, Hsieh & Goldman (2012)
 measured the animals and write metrics.json, strides.csv, report.md and report.html.
 
-Agents: ``<agents>/<name>/`` for each pure-terrain task (``PURE_TERRAIN_ENV_ID``; the directory is
-the id's name, e.g. ``LizardSolid-v2``), each holding model.zip, vecnormalize.pkl, config.yaml.
-Each agent runs on its own terrain once per individual of ``sample_individuals(n, seed)`` (the
-same individuals on both terrains, as the paper's seven). Two experiments feed the headline
-findings: the granular agent on individuals with scaled hind-foot areas (the foot-area finding),
-and an agent on the transition track (the transition finding: the transition task's agent, or
-the solid agent where there is none). All of it goes into one document that
-``analysis.report.write_report`` writes, once, as JSON, Markdown and HTML.
+The source (:func:`report_source`):
+
+* one policy (``--agent DIR``, or by default ``<agents>/LizardMultiTerrain-v2`` where it exists):
+  the one agent runs on solid, on granular and on the transition track, once per individual of
+  ``sample_individuals(n, seed)`` (the same individuals and episode seeds on every course), so
+  Table 2/3, the statistics and the findings compare one lizard across substrates, as the paper
+  did. Every v2 task shares one prior and reward, so any agent runs on any course with its own
+  keywords and the course's (``terrain``, and the track's ``transition_order`` and
+  ``transition_distance_m``). Its strides on the pure new terrain are the transition's steady
+  values, and the specialists found in ``<agents>`` (``LizardSolid-v2``, ``LizardGranular-v2``)
+  run on their own terrain for ``--specialist-individuals`` of the individuals, side by side
+  with it;
+* else (or with ``--specialists``) the specialists: ``<agents>/<name>/`` for each pure-terrain
+  task (``PURE_TERRAIN_ENV_ID``; the directory is the id's name, e.g. ``LizardSolid-v2``), each
+  on its own terrain; the transition track is run by the transition task's agent, or the solid
+  agent where there is none;
+* or saved rollouts (``--rollout``).
+
+Agent directories hold model.zip, vecnormalize.pkl and config.yaml. The foot-area experiment
+(the finding that a larger foot sinks less) runs the granular agent (the one policy, on a
+one-policy report) on individuals with scaled hind-foot areas. All of it goes into one document
+that ``analysis.report.write_report`` writes, once, as JSON, Markdown and HTML.
 """
 from __future__ import annotations
 
@@ -19,15 +33,27 @@ from terrainrun.envs.registration import PURE_TERRAIN_ENV_ID, TASK_KWARGS, TERRA
 
 AGENT_DIRS = {t: env_id.split("/")[-1] for t, env_id in PURE_TERRAIN_ENV_ID.items()}
 TRANSITION_DIR = TERRAIN_ENV_ID["transition"].split("/")[-1]
+MULTI_DIR = TERRAIN_ENV_ID["multi"].split("/")[-1]        # the default one-policy source
 TRACK_KEYS = ("terrain", "transition_order", "transition_distance_m")   # what makes the transition track
+TRANSITION_ORDERS = ("solid_to_granular", "granular_to_solid")
+DEFAULT_ORDER = TASK_KWARGS[TERRAIN_ENV_ID["transition"]]["transition_order"]
+SPECIALIST_INDIVIDUALS = 3        # individuals per specialist beside a one-policy report
 MIN_STRIDE_FREQUENCY_HZ = 5.0     # recording length assumes strides no slower than this
 FOOT_AREA_FACTORS = (0.5, 1.0, 2.0)
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser("report", help="paper-style gait and energetics report (Table 2, Table 3, figures)")
-    p.add_argument("--agents", default="agents", help="directory holding " + " and ".join(
-        f"{d}/" for d in AGENT_DIRS.values()))
+    p.add_argument("--agent", metavar="AGENT_DIR",
+                   help="one agent run on solid, granular and the transition track (a report on one lizard; "
+                        f"default: <agents>/{MULTI_DIR} if present, else the specialists)")
+    p.add_argument("--agents", default="agents", help="directory of the agents: " + ", ".join(
+        f"{d}/" for d in AGENT_DIRS.values()) + f" (the specialists), {MULTI_DIR}/ (one policy)")
+    p.add_argument("--specialists", action="store_true",
+                   help=f"report the specialists, each on its own terrain, even where <agents>/{MULTI_DIR} exists")
+    p.add_argument("--specialist-individuals", type=int, default=SPECIALIST_INDIVIDUALS,
+                   help="one-agent report: individuals (the report's first ones) each specialist runs on its own "
+                        f"terrain for the side-by-side table (default {SPECIALIST_INDIVIDUALS}; 0 skips)")
     p.add_argument("--individuals", type=int, default=7, help="number of sampled individuals (default 7)")
     p.add_argument("--strides", type=int, default=6, help="strides analysed per individual (default 6)")
     p.add_argument("--seed", type=int, default=0, help="seed of the individuals and of the episodes")
@@ -38,11 +64,14 @@ def add_parser(sub) -> None:
     p.add_argument("--granular-model", choices=["paper", "rft"],
                    help="run the agents on this granular force law (default: the one each agent trained on)")
     p.add_argument("--transition", metavar="AGENT_DIR",
-                   help=f"agent run on the transition track (default: <agents>/{TRANSITION_DIR} if present, else "
-                        "the solid agent; 'none' to skip)")
+                   help="agent run on the transition track (default: the report's one agent; for the specialists "
+                        f"<agents>/{TRANSITION_DIR} if present, else the solid agent; 'none' to skip)")
+    p.add_argument("--transition-order", choices=TRANSITION_ORDERS,
+                   help=f"which way the track changes (default: {DEFAULT_ORDER}, or the transition agent's own)")
     p.add_argument("--transition-seconds", type=float, default=2.5, help="recorded time on the transition track, s")
     p.add_argument("--foot-area-factors", type=float, nargs="+", default=list(FOOT_AREA_FACTORS),
-                   help="hind-foot area multiples the granular agent runs on (>= 3 distinct for the finding)")
+                   help="hind-foot area multiples the granular agent (or the one agent) runs on (>= 3 distinct for "
+                        "the finding)")
     p.add_argument("--foot-area-individuals", type=int, default=2,
                    help="individuals per foot area (0 skips the foot-area experiment)")
     p.set_defaults(func=run)
@@ -53,8 +82,56 @@ def record_seconds(strides: int, warmup_s: float) -> float:
     return warmup_s + (strides + 1) / MIN_STRIDE_FREQUENCY_HZ + 0.2
 
 
-def find_agents(agents_dir: Path) -> tuple[dict, dict]:
-    """{terrain: agent directory} present, and {terrain: reason} missing. Errors name the file."""
+def report_source(args) -> tuple[str, Path | None]:
+    """("rollouts", None), ("agent", directory of the one policy) or ("specialists", None): saved
+    rollouts with ``--rollout``; the one agent of ``--agent``; else ``<agents>/LizardMultiTerrain-v2``
+    where that directory exists (unless ``--specialists``); else the specialists."""
+    from terrainrun.config import ConfigError
+
+    if args.rollout and (args.agent or args.specialists):
+        raise ConfigError(f"--rollout has value {args.rollout!r}; allowed: without --agent and --specialists "
+                          "(saved rollouts are the source)")
+    if args.agent and args.specialists:
+        raise ConfigError(f"--agent has value {args.agent!r}; allowed: without --specialists (one source)")
+    if args.rollout:
+        return "rollouts", None
+    if args.agent:
+        return "agent", Path(args.agent)
+    multi = Path(args.agents) / MULTI_DIR
+    if not args.specialists and multi.is_dir():
+        return "agent", multi
+    return "specialists", None
+
+
+def load_source_agent(directory: Path):
+    """The one policy of a one-agent report (any v2 id: every task shares prior and reward)."""
+    from terrainrun.training.agents import load_agent
+
+    return load_agent(directory)                    # CheckpointError names the missing / bad file
+
+
+def on_course(agent, terrain: str, track: dict | None = None, granular_model: str | None = None):
+    """``agent`` with its env keywords set for one course: ``terrain`` (and the track's keys for
+    the transition), and ``granular_model`` where one is forced."""
+    kw = {**agent.env_kwargs, **(track or {}), "terrain": terrain}
+    if granular_model:
+        kw["granular_model"] = granular_model
+    return dataclasses.replace(agent, env_kwargs=kw)
+
+
+def track_keywords(order: str | None = None, base: dict | None = None) -> dict:
+    """The transition track's keywords: ``base``'s (a transition agent's) or the registered
+    transition task's, with ``order`` over them."""
+    base = base if base is not None else TASK_KWARGS[TERRAIN_ENV_ID["transition"]]
+    track = {k: base[k] for k in TRACK_KEYS if k in base}
+    track["terrain"] = "transition"
+    if order:
+        track["transition_order"] = order
+    return track
+
+
+def find_specialists(agents_dir: Path) -> tuple[dict, dict]:
+    """{terrain: specialist agent directory} present, and {terrain: reason} missing."""
     found, missing = {}, {}
     for terrain, name in AGENT_DIRS.items():
         d = agents_dir / name
@@ -62,9 +139,17 @@ def find_agents(agents_dir: Path) -> tuple[dict, dict]:
             found[terrain] = d
         else:
             missing[terrain] = f"no agent directory {str(d)!r}"
+    return found, missing
+
+
+def find_agents(agents_dir: Path) -> tuple[dict, dict]:
+    """{terrain: agent directory} present, and {terrain: reason} missing; at least one. Errors
+    name the file."""
+    found, missing = find_specialists(agents_dir)
     if not found:
         raise FileNotFoundError("no agent found: looked for " + " and ".join(
-            repr(str(agents_dir / n)) for n in AGENT_DIRS.values()) + " (use --agents DIR or --rollout FILE.npz)")
+            repr(str(agents_dir / n)) for n in AGENT_DIRS.values()) + f" and {str(agents_dir / MULTI_DIR)!r} (use "
+            "--agent DIR, --agents DIR or --rollout FILE.npz)")
     return found, missing
 
 
@@ -86,7 +171,12 @@ def _gait_name(kwargs: dict) -> str | None:
     return g if isinstance(g, str) else None
 
 
-def record_agents(args, agents: dict, out: Path) -> tuple[dict, dict]:
+def record_agents(args, agents: dict, out: Path, individuals: list | None = None,
+                  save_prefix: str = "") -> tuple[dict, dict]:
+    """Record ``agents[terrain]`` (an agent whose env keywords are set for that course,
+    :func:`on_course`) on its terrain once per individual (default: ``--individuals`` sampled with
+    ``--seed``; episode seed ``--seed + k``) and measure each rollout. Labels ``<terrain>_ind<k>``
+    (the same for the same individual, whichever agent ran)."""
     import gymnasium as gym
     from tqdm import tqdm
 
@@ -94,16 +184,15 @@ def record_agents(args, agents: dict, out: Path) -> tuple[dict, dict]:
     from terrainrun.analysis.recording import record_policy, save_rollout
     from terrainrun.model.morphology import sample_individuals
 
-    individuals = sample_individuals(args.individuals, seed=args.seed)
+    if individuals is None:
+        individuals = sample_individuals(args.individuals, seed=args.seed)
     seconds = record_seconds(args.strides, args.warmup)
     results: dict = {}
     for terrain, k, ind in tqdm([(t, k, i) for t in agents for k, i in enumerate(individuals)],
-                                desc="recording rollouts", unit="rollout"):
+                                desc=f"recording {save_prefix.replace('_', ' ')}rollouts", unit="rollout"):
         agent = agents[terrain]
-        kwargs = dict(agent.env_kwargs, morphology=ind, randomize_morphology=False)
-        if args.granular_model:
-            kwargs["granular_model"] = args.granular_model
-        env = gym.make(agent.env_id, max_episode_steps=None, **kwargs)
+        kwargs = dict(agent.env_kwargs, terrain=terrain, morphology=ind, randomize_morphology=False)
+        env = gym.make(TERRAIN_ENV_ID[terrain], max_episode_steps=None, **kwargs)
         try:
             arrays, meta = record_policy(env.unwrapped, agent.act, seconds, seed=args.seed + k)
         finally:
@@ -111,53 +200,109 @@ def record_agents(args, agents: dict, out: Path) -> tuple[dict, dict]:
         meta.update(agent=str(agent.path), individual=k, cpg_gait=_gait_name(agent.env_kwargs))
         label = f"{terrain}_ind{k}"
         if args.save_rollouts:
-            save_rollout(out / "rollouts" / f"{label}.npz", arrays, meta)
+            save_rollout(out / "rollouts" / f"{save_prefix}{label}.npz", arrays, meta)
         results.setdefault(terrain, []).append(analyse_individual(arrays, meta, label, args.warmup, args.strides))
     info = {"source": "agents " + ", ".join(f"{t}: {a.path}" for t, a in agents.items())
             + (f" (granular_model={args.granular_model})" if args.granular_model else ""),
-            "individuals": args.individuals, "seed": args.seed, "recorded_s": seconds,
+            "individuals": len(individuals), "seed": args.seed, "recorded_s": seconds,
             "warmup_s": args.warmup, "max_strides": args.strides}
     return results, info
 
 
-def transition_agent(args, agents: dict):
-    """(agent on the transition track, note) or (None, reason). The transition task's agent if
+def same_policy(a, b) -> bool:
+    """Whether two agents are one policy with one set of keywords apart from the course."""
+    def kw(x):
+        return {k: v for k, v in x.env_kwargs.items() if k not in TRACK_KEYS}
+    return a is not None and b is not None and Path(a.path) == Path(b.path) and kw(a) == kw(b)
+
+
+def transition_agent(args, agents: dict, source=None):
+    """(agent on the transition track, note) or (None, reason). ``--transition DIR`` if given;
+    else the one policy ``source`` of a one-agent report; else the transition task's agent if
     there is one; else the solid agent with the transition track's keywords."""
     from terrainrun.training.agents import load_agent
 
-    choice = args.transition or str(Path(args.agents) / TRANSITION_DIR)
-    if choice.lower() == "none":
+    if args.transition and args.transition.lower() == "none":
         return None, "skipped (--transition none)"
+    if source is not None and not args.transition:
+        return (on_course(source, "transition", track_keywords(args.transition_order), args.granular_model),
+                f"the report's agent {source.path} on the transition track")
+    choice = args.transition or str(Path(args.agents) / TRANSITION_DIR)
     if Path(choice).is_dir():
         agent = load_agent(choice)
         if agent.env_id != TERRAIN_ENV_ID["transition"]:
             raise ValueError(f"{choice}/config.yaml: agent is for {agent.env_id!r}; --transition needs a "
                              f"{TERRAIN_ENV_ID['transition']!r} agent")
-        return agent, f"the transition agent {agent.path}"
+        return (on_course(agent, "transition", track_keywords(args.transition_order, agent.env_kwargs),
+                          args.granular_model), f"the transition agent {agent.path}")
     if args.transition:
         raise FileNotFoundError(f"--transition: no agent directory {choice!r}")
     if "solid" not in agents:
         return None, f"no agent directory {choice!r} and no solid agent to run on the track"
-    track = {k: TASK_KWARGS[TERRAIN_ENV_ID["transition"]][k] for k in TRACK_KEYS}
     solid = agents["solid"]
-    return (dataclasses.replace(solid, env_kwargs={**solid.env_kwargs, **track}),
+    return (on_course(solid, "transition", track_keywords(args.transition_order), args.granular_model),
             f"the solid agent {solid.path} on the transition track (no agent directory {choice!r})")
 
 
-def run_transition_track(args, agents: dict) -> tuple[dict | None, str]:
-    from terrainrun.analysis.transition import run_transition
+def run_transition_track(args, agents: dict, results: dict, source=None) -> tuple[dict | None, str]:
+    """The transition track (``transition_agent``); where the agent that recorded the report's
+    pure new terrain is the same policy, its strides there are the steady values (no second
+    recording)."""
+    from terrainrun.analysis.transition import new_terrain_of, run_transition
     from terrainrun.model.morphology import sample_individuals
 
-    agent, note = transition_agent(args, agents)
+    agent, note = transition_agent(args, agents, source)
     if agent is None:
         return None, note
+    new = new_terrain_of(agent.env_kwargs.get("transition_order", "solid_to_granular"))
+    steady_rows = steady_source = None
+    if same_policy(agent, agents.get(new)) and len(results.get(new, [])) == args.individuals:
+        steady_rows = [i["rows"] for i in results[new]]
+        steady_source = (f"the report's own strides of the same agent on pure {new} (the same individuals and "
+                         "episode seeds)")
     res = run_transition(agent, sample_individuals(args.individuals, seed=args.seed), args.transition_seconds,
-                         seed=args.seed, warmup_s=args.warmup)
+                         seed=args.seed, warmup_s=args.warmup, steady_rows=steady_rows, steady_source=steady_source)
     res["agent"] = note
     return res, note
 
 
-def run_foot_area(args, agents: dict) -> tuple[dict | None, str]:
+def run_specialists(args, source, out: Path) -> tuple[dict | None, str]:
+    """The specialists of ``<agents>`` beside the one policy ``source``: each on its own terrain,
+    on the report's first ``--specialist-individuals`` individuals. Returns ({"results", "missing",
+    "agents"}, note) or (None, why not)."""
+    from terrainrun.model.morphology import sample_individuals
+    from terrainrun.training.agents import load_agent
+    from terrainrun.training.checkpoints import CheckpointError
+
+    n = min(args.specialist_individuals, args.individuals)
+    if n == 0:
+        return None, "skipped (--specialist-individuals 0)"
+    found, missing = find_specialists(Path(args.agents))
+    agents = {}
+    for terrain, d in found.items():
+        if Path(d).resolve() == Path(source.path).resolve():
+            missing[terrain] = f"{d} is the report's agent itself"
+            continue
+        try:
+            agent = load_agent(d)
+        except (CheckpointError, ValueError) as err:
+            missing[terrain] = f"{d}: could not be loaded: {err}"
+            continue
+        if agent.env_id != PURE_TERRAIN_ENV_ID[terrain]:
+            missing[terrain] = (f"{d / 'config.yaml'}: agent is for {agent.env_id!r}, not "
+                                f"{PURE_TERRAIN_ENV_ID[terrain]!r}")
+            continue
+        agents[terrain] = on_course(agent, terrain, granular_model=args.granular_model)
+    if not agents:
+        return None, "no specialist agent: " + "; ".join(f"{t}: {why}" for t, why in missing.items())
+    inds = sample_individuals(args.individuals, seed=args.seed)[:n]
+    results, _ = record_agents(args, agents, out, inds, save_prefix="specialist_")
+    return ({"results": results, "missing": missing, "agents": {t: str(a.path) for t, a in agents.items()}},
+            f"specialists on the report's first {n} individuals: " + ", ".join(f"{t}: {a.path}"
+                                                                              for t, a in agents.items()))
+
+
+def run_foot_area(args, agents: dict, who: str = "the granular agent") -> tuple[dict | None, str]:
     from tqdm import tqdm
 
     from terrainrun.experiments.morphology import agent_sweep
@@ -170,7 +315,7 @@ def run_foot_area(args, agents: dict) -> tuple[dict | None, str]:
     with tqdm(total=len(factors) * args.foot_area_individuals, desc="foot-area experiment", unit="run") as bar:
         res = agent_sweep("foot-area", agent, factors, "granular", args.foot_area_individuals,
                           record_seconds(args.strides, args.warmup), args.warmup, args.seed, progress=bar.update)
-    return res, (f"the granular agent {agent.path} on {args.foot_area_individuals} individuals per hind-foot area, "
+    return res, (f"{who} {agent.path} on {args.foot_area_individuals} individuals per hind-foot area, "
                  f"each individual's area scaled by {', '.join(f'{f:g}' for f in factors)}")
 
 
@@ -180,31 +325,60 @@ def check_args(args) -> None:
     checks.numbers(args, {"individuals": ("integer", 1, 1000), "strides": ("integer", 1, 1000), "seed": ("seed",),
                           "warmup": ("number", 0, 60, {"unit": "s"}),
                           "transition_seconds": ("number", 0, 600, {"lo_open": True, "unit": "s"}),
-                          "foot_area_individuals": ("integer", 0, 100)})
+                          "foot_area_individuals": ("integer", 0, 100),
+                          "specialist_individuals": ("integer", 0, 1000)})
     for f in args.foot_area_factors:
         checks.number("--foot-area-factors", f, 0, 100, lo_open=True)
 
 
+def report_agents(args, out: Path) -> dict:
+    """The report on agents: one policy (``kind == "agent"``) or the specialists."""
+    from terrainrun.analysis.report import write_report
+
+    kind, directory = report_source(args)
+    source = specialists = None
+    if kind == "agent":
+        source = load_source_agent(directory)
+        agents = {t: on_course(source, t, granular_model=args.granular_model) for t in AGENT_DIRS}
+        missing: dict = {}
+    else:
+        found, missing = find_agents(Path(args.agents))
+        agents = {t: on_course(a, t, granular_model=args.granular_model) for t, a in load_agents(found).items()}
+    results, info = record_agents(args, agents, out)
+    if source is not None:
+        info["source"] = (f"one agent on every course: {source.path} ({source.env_id}) on solid, granular and the "
+                          "transition track" + (f" (granular_model={args.granular_model})" if args.granular_model
+                                                else ""))
+    transition, t_note = run_transition_track(args, agents, results, source)
+    foot_area, f_note = run_foot_area(args, agents, "the granular agent" if source is None else "the report's agent")
+    runs = [("transition", transition, t_note), ("foot_area", foot_area, f_note)]
+    if source is not None:
+        specialists, s_note = run_specialists(args, source, out)
+        runs.append(("specialists", specialists, s_note))
+    reasons = {fid: note for fid, res, note in runs if res is None}     # why the evidence is missing
+    notes = {fid: note for fid, res, note in runs if res is not None}   # how it was obtained
+    return write_report(results, out, missing, info, foot_area, transition, reasons, notes, specialists)
+
+
 def run(args) -> int:
-    from terrainrun.analysis.report import report_from_rollouts, write_report
+    from terrainrun.analysis.report import report_from_rollouts
     from terrainrun.outputs import check_output_dir
 
     check_args(args)
+    kind, _ = report_source(args)                      # conflicting sources fail before any work
     out = check_output_dir(args.out, "--out")
-    if args.rollout:
+    if kind == "rollouts":
         doc = report_from_rollouts(args.rollout, out, args.warmup, args.strides)
     else:
-        found, missing = find_agents(Path(args.agents))
-        agents = load_agents(found)
-        results, info = record_agents(args, agents, out)
-        transition, t_note = run_transition_track(args, agents)
-        foot_area, f_note = run_foot_area(args, agents)
-        runs = (("transition", transition, t_note), ("foot_area", foot_area, f_note))
-        reasons = {fid: note for fid, res, note in runs if res is None}     # why the evidence is missing
-        notes = {fid: note for fid, res, note in runs if res is not None}   # how it was obtained
-        doc = write_report(results, out, missing, info, foot_area, transition, reasons, notes)
+        doc = report_agents(args, out)
+    print(f"terrainrun report: source: {doc['info'].get('source')}")
     for t, why in doc["missing"].items():
         print(f"terrainrun report: {t} not reported: {why}")
+    if doc.get("specialists_reason"):
+        print(f"terrainrun report: no specialist table: {doc['specialists_reason']}")
+    for t, e in ((doc.get("specialists") or {}).get("terrains") or {}).items():
+        if not e["rows"]:
+            print(f"terrainrun report: no {t} specialist beside the agent: {e['reason']}")
     for f in doc["headline_findings"]:
         print(f"  [{f['status']}] {f['finding'][:90]}")
     c = doc["agreement"]["overall"]
