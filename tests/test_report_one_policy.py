@@ -64,6 +64,20 @@ def test_on_course_and_same_policy():
     assert not R.same_policy(on_track, dataclasses.replace(on_sand, path=Path("agents/other")))
 
 
+def test_specialists_that_are_missing_unloadable_or_the_source_itself_are_named(tmp_path):
+    agents = tmp_path / "agents"
+    (agents / "LizardSolid-v2").mkdir(parents=True)                      # no files: cannot be loaded
+    source = Agent(MULTI_ID, task_kwargs(MULTI_ID), None, None, 10.0, 1e-8, agents / R.MULTI_DIR)
+    res, why = R.run_specialists(_args("--agents", str(agents)), source, tmp_path / "out")
+    assert res is None and why.startswith("no specialist agent: ")
+    assert "solid: " in why and "could not be loaded" in why and "has no config.yaml" in why
+    assert f"granular: no agent directory {str(agents / 'LizardGranular-v2')!r}" in why
+    itself = dataclasses.replace(source, path=agents / "LizardSolid-v2")
+    assert "is the report's agent itself" in R.run_specialists(_args("--agents", str(agents)), itself, tmp_path)[1]
+    assert R.run_specialists(_args("--specialist-individuals", "0"), source, tmp_path) == \
+        (None, "skipped (--specialist-individuals 0)")
+
+
 # ------------------------------------------------------------------ the comparison's numbers
 def _ind(label, terrain, speed, cot):
     rows = [{"mean_forward_speed_m_per_s": v, "cost_of_transport": c, "W_muscle": 0.1, "E_storage": 0.2,
