@@ -43,10 +43,13 @@ def add_parser(sub) -> None:
 def write_agent_readme(agent_dir: Path, res: dict) -> Path:
     """README for a shipped agent from its training files and an evaluation result."""
     agent_dir = Path(agent_dir)
-    meta = json.loads((agent_dir / "training_meta.json").read_text()) if (agent_dir / "training_meta.json").is_file() else {}
-    status = json.loads((agent_dir / "training_status.json").read_text()) if (agent_dir / "training_status.json").is_file() else {}
+    def read_json(name: str) -> dict:
+        path = agent_dir / name
+        return json.loads(path.read_text()) if path.is_file() else {}
+
+    meta, status = read_json("training_meta.json"), read_json("training_status.json")
+    shipped = read_json("shipped.json")
     cfg = yaml.safe_load((agent_dir / "config.yaml").read_text())
-    shipped = json.loads((agent_dir / "shipped.json").read_text()) if (agent_dir / "shipped.json").is_file() else {}
     model_text = {"best": "the EvalCallback's best model", "final": "the model at the end of training"}.get(
         shipped.get("which"), "model")
     env_id = res["env_id"]
@@ -63,25 +66,28 @@ def write_agent_readme(agent_dir: Path, res: dict) -> Path:
              "* `model.zip` and `vecnormalize.pkl` are pickles, which can run code when loaded (as stable-baselines3"
              " documents for `load`); `load_agent` checks them against `../SHA256SUMS` first and prints a notice"
              " for agents it does not list (docs/reliability.md)", "",
-             f"## Evaluation (`terrainrun evaluate {agent_dir} --episodes {res['episodes']} --seconds {res['seconds']:g}"
-             f" --seed {res.get('seed', 1000)}`: {res['episodes']} deterministic episodes of "
+             f"## Evaluation (`terrainrun evaluate {agent_dir} --episodes {res['episodes']}"
+             f" --seconds {res['seconds']:g} --seed {res.get('seed', 1000)}`:"
+             f" {res['episodes']} deterministic episodes of "
              f"{res['seconds']} s, individuals sampled from Table 1, seed {res.get('seed', 1000)})", "",
              "| course | mean forward CoM speed (m/s) | sd | falls | bar (m/s) | bar met |",
              "|---|---|---|---|---|---|"]
     for terrain in res["courses"]:
         r = res[terrain]
         tag = " (own)" if r["own_terrain"] else " (other)"
+        met = "met" if r["meets_bar"] else "NOT met"
         lines.append(f"| {terrain}{tag} | {r['mean_forward_speed_m_per_s']:.3f} | {r['sd_forward_speed_m_per_s']:.3f} |"
-                     f" {r['falls']}/{len(r['episodes'])} | {r['bar_m_per_s']} | {'met' if r['meets_bar'] else 'NOT met'} |")
+                     f" {r['falls']}/{len(r['episodes'])} | {r['bar_m_per_s']} | {met} |")
     lines += ["", f"Per episode ({res['own_courses'][0]}):", "",
-              "| speed (m/s) | fell | lateral drift (cm) | final heading (deg) | periodic (regularity) | RH duty factor |"
-              " LF / RF in stance with RH | LH lag (stride) | stride period (s) |",
+              "| speed (m/s) | fell | lateral drift (cm) | final heading (deg) | periodic (regularity) |"
+              " RH duty factor | LF / RF in stance with RH | LH lag (stride) | stride period (s) |",
               "|---|---|---|---|---|---|---|---|---|"]
     for e in res[res["own_courses"][0]]["episodes"]:
-        def f2(key, fmt=".2f"):
+        def f2(key, fmt=".2f", e=e):
             v = e.get(key)
             return "-" if v is None else format(v, fmt)
-        lines.append(f"| {e['speed_m_per_s']:.3f} | {e['fell']} | {e['lateral_drift_m'] * 100:.1f} | {e['final_heading_deg']:.0f} |"
+        lines.append(f"| {e['speed_m_per_s']:.3f} | {e['fell']} | {e['lateral_drift_m'] * 100:.1f} |"
+                     f" {e['final_heading_deg']:.0f} |"
                      f" {e['periodic']} ({f2('stride_regularity')}) | {f2('duty_factor_RH')} |"
                      f" {f2('diagonal_overlap')} / {f2('lateral_overlap')} | {f2('hind_phase_lag_stride_fraction')} |"
                      f" {f2('stride_period_s', '.3f')} |")
@@ -222,8 +228,8 @@ def run(args) -> int:
     from terrainrun.cli import checks
     from terrainrun.outputs import check_output_dir
 
-    checks.numbers(args, {"episodes": ("integer", 1, 1000), "seconds": ("number", 0, 3600, {"lo_open": True, "unit": "s"}),
-                          "seed": ("seed",)})
+    checks.numbers(args, {"episodes": ("integer", 1, 1000),
+                          "seconds": ("number", 0, 3600, {"lo_open": True, "unit": "s"}), "seed": ("seed",)})
     agent_dir = args.agent
     if args.ship:
         check_output_dir(args.out, "--out")
