@@ -73,6 +73,10 @@ DEFINITIONS = {
                          "cost of transport, dimensionless)",
     "W_actuator_positive": "extra: positive work of all actuators over the stride / 2 (per step) / E_touchdown",
     "E_substrate_bed_work": "extra: -(bed work on the RH foot, all axes, from RH touchdown to the next) / E_touchdown",
+    "midstance_mp_height_cm": "extra: height of marker MP above the surface at the midpoint of RH stance (< 0: "
+                              "below it)",
+    "max_hind_foot_depth_stance_cm": "extra: maximum depth of the RH foot's lowest element below the surface during "
+                                     "RH stance (< 0: above it)",
     "heel_load_share_midstance": "extra: share of the RH foot's vertical load on its heel (metatarsus, ankle->MP) "
                                  "over the middle third of RH stance",
     "toe_load_share_midstance": "extra: share of the RH foot's vertical load on its toe segment (PP->T) over the "
