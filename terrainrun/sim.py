@@ -184,15 +184,11 @@ class LizardSim:
     def _init_foot_geoms(self) -> None:
         """geom id -> hind / fore foot side (0 R, 1 L, -1 none), for the contact foot forces."""
         m = self.model
-        self.hind_foot_geoms = [set(m.geom(g).id for g in C.hind_foot_geoms(s)) for s in C.SIDES]
         self._geom_hind_side = np.full(m.ngeom, -1, dtype=int)
         self._geom_fore_side = np.full(m.ngeom, -1, dtype=int)
         for s, side in enumerate(C.SIDES):
-            self._geom_hind_side[list(self.hind_foot_geoms[s])] = s
+            self._geom_hind_side[[m.geom(g).id for g in C.hind_foot_geoms(side)]] = s
             self._geom_fore_side[[m.geom(g).id for g in C.fore_foot_geoms(side)]] = s
-        self.floor_ids = {m.geom(C.FLOOR_GEOM).id}
-        if self.terrain != "solid":
-            self.floor_ids.add(m.geom(C.BED_BOTTOM_GEOM).id)
 
     def _set_bed_params(self) -> None:
         """The bed law's constants from ``granular`` into the params group."""
