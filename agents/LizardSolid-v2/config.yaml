@@ -1,4 +1,4 @@
-terrainrun/LizardGranular-v1:
+terrainrun/LizardSolid-v2:
   n_envs: 2
   normalize:
     gamma: 0.995

@@ -1,10 +1,10 @@
-terrainrun/LizardSolid-v1:
+terrainrun/LizardGranular-v2:
   n_envs: 2
   normalize:
     gamma: 0.995
   policy: MlpPolicy
   policy_kwargs:
-    log_std_init: -2.0
+    log_std_init: -1.5
     net_arch:
       pi:
       - 256
