@@ -36,7 +36,8 @@ terrainrun/LizardGranular-v2:
   checkpoint_freq: 50000
 
 # Solid -> granular at 0.5 m (the lizard starts at x = 0 and crosses after ~0.6 s). Fine-tuned from the
-# solid agent: terrainrun train --env terrainrun/LizardTransition-v2 --init-from agents/LizardSolid-v2
+# multi-terrain agent (which already crosses both ways):
+# terrainrun train --env terrainrun/LizardTransition-v2 --init-from agents/LizardMultiTerrain-v2
 terrainrun/LizardTransition-v2:
   n_timesteps: 300000
   n_envs: 1
