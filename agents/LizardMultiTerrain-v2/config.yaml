@@ -29,4 +29,4 @@ terrainrun/LizardMultiTerrain-v2:
   vec_env: subproc
   torch_threads: 1
   n_timesteps: 1000000
-seed: 1
+seed: 3
