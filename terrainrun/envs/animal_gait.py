@@ -38,6 +38,7 @@ Every number this prior fixes is "prior-constrained" in the report (``PRIOR_TABL
 """
 from __future__ import annotations
 
+import copy
 import functools
 import math
 
@@ -248,21 +249,19 @@ def _harmonic(values) -> list[float]:
 
 
 @functools.lru_cache(maxsize=len(SUBSTRATES))
-def _animal_gait(substrate: str) -> str:
+def _animal_gait(substrate: str) -> dict:
     hind, fore = hind_keyframes(substrate), fore_keyframes(substrate)
     joints = {j: _harmonic([f[j] for f in hind["targets_rad"]]) for j in C.HIND_ACTUATED}
     joints["ankle"] = [hind["frames"][0]["ankle"], 0.0, 0.0, 0.0, 0.0]        # strut held at touchdown length
     joints.update({j: _harmonic([f[j] for f in fore["frames"]]) for j in C.FORE_ACTUATED})
     t = hind["targets"]
-    import json
-    return json.dumps({"frequency_Hz": t["frequency_Hz"], "duty_factor": t["duty_factor"], "joints": joints,
-                       "source": f"Li et al. 2012 Table 2 ({substrate}), inverse kinematics"
-                                 " (terrainrun.envs.animal_gait)",
-                       "keyframes": {"hind": hind["frames"], "fore": fore["frames"]},
-                       "worst_residual": max(hind["worst_residual"], fore["worst_residual"])})
+    return {"frequency_Hz": t["frequency_Hz"], "duty_factor": t["duty_factor"], "joints": joints,
+            "source": f"Li et al. 2012 Table 2 ({substrate}), inverse kinematics (terrainrun.envs.animal_gait)",
+            "keyframes": {"hind": hind["frames"], "fore": fore["frames"]},
+            "worst_residual": max(hind["worst_residual"], fore["worst_residual"])}
 
 
 def animal_gait(substrate: str = "shared") -> dict:
-    """The prior as a gait mapping for ``cpg_gait`` (``envs.cpg.load_gait``), a new dict."""
-    import json
-    return json.loads(_animal_gait(substrate))
+    """The prior as a gait mapping for ``cpg_gait`` (``envs.cpg.load_gait``), a new dict (the
+    inverse kinematics runs once per substrate)."""
+    return copy.deepcopy(_animal_gait(substrate))
