@@ -295,8 +295,9 @@ class LizardEnv(gym.Env, EzPickle):
         self.transition_order = transition_order
         self.course_weights = dict(course_weights or {c: 1.0 for c in COURSES})
         self.transition_distance_range_m = tuple(float(x) for x in transition_distance_range_m)
-        # the episode's course: for terrain="multi" drawn at each reset, else fixed by the keywords
-        self.course = (terrain if terrain != "transition" else transition_order) if terrain != "multi" else "solid"
+        # the episode's course: fixed by the keywords, or (terrain="multi") drawn at each reset; the
+        # model built before the first reset is the board's
+        self.course = {"multi": "solid", "transition": transition_order}.get(terrain, terrain)
         self.alpha = float(alpha)
         self.granular_horizontal = granular_horizontal
         self.granular_model = granular_model
