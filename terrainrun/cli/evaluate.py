@@ -218,7 +218,6 @@ def evaluate_agent(agent_dir: str | Path, episodes: int, seconds: float, seed: i
         out[course] = {"own_terrain": course in own, "mean_forward_speed_m_per_s": float(np.mean(speeds)),
                        "sd_forward_speed_m_per_s": float(np.std(speeds)), "falls": int(sum(r["fell"] for r in rows)),
                        "bar_m_per_s": bar,
-                       f"meets_{bar}_m_per_s_bar": bool(np.mean(speeds) >= bar and not any(r["fell"] for r in rows)),
                        "meets_bar": bool(np.mean(speeds) >= bar and not any(r["fell"] for r in rows)),
                        "episodes": rows}
     return out

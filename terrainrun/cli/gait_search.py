@@ -28,10 +28,7 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    import json
-
     from terrainrun.cli import checks
-    from terrainrun.envs import cpg
     from terrainrun.outputs import check_output_file
     from terrainrun.training import gait_search as gs
 
@@ -44,12 +41,7 @@ def run(args) -> int:
         return _refine(args)
     if args.terrain is None:
         raise ValueError("--terrain is required for the speed search (allowed: solid, granular); or give --refine")
-    if args.start == "handset":
-        start = gs.handset_as_fourier()
-    elif Path(args.start).is_file():
-        start = cpg.load_gait(json.loads(Path(args.start).read_text()))
-    else:
-        start = cpg.load_gait(args.start)
+    start = _load_start(args.start)
     result = gs.search(args.terrain, generations=args.generations, popsize=args.popsize,
                        sigma0=args.sigma0, seed=args.seed, start=start,
                        episodes=args.episodes, duration_s=args.duration_s,
@@ -68,11 +60,10 @@ def _refine(args) -> int:
     """``--refine``: CMA-ES on the task reward (both terrains) around the --start gait."""
     import json
 
-    from terrainrun.envs import cpg
     from terrainrun.envs.registration import TASK_REWARD_AND_PRIOR
     from terrainrun.training import gait_search as gs
 
-    base = cpg.load_gait(json.loads(Path(args.start).read_text()) if Path(args.start).is_file() else args.start)
+    base = _load_start(args.start)
     task = {k: v for k, v in TASK_REWARD_AND_PRIOR.items() if k != "cpg_gait"}
     gait = gs.refine(base, task, generations=args.generations, popsize=args.popsize or 10, seed=args.seed,
                      episodes=args.episodes, log=lambda s: print(s, flush=True))
@@ -83,3 +74,16 @@ def _refine(args) -> int:
     print(f"selected generation {r['selected_generation']}: held-out reward per step"
           f" {r['start_holdout_reward_per_step']:+.4f} -> {r['holdout_reward_per_step']:+.4f} -> {args.out}")
     return 0
+
+
+def _load_start(spec: str) -> dict:
+    """--start: 'handset' (as a Fourier gait), a gait JSON file, or a preset name."""
+    import json
+
+    from terrainrun.envs import cpg
+    from terrainrun.training import gait_search as gs
+    if spec == "handset":
+        return gs.handset_as_fourier()
+    if Path(spec).is_file():
+        return cpg.load_gait(json.loads(Path(spec).read_text()))
+    return cpg.load_gait(spec)
