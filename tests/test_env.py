@@ -91,14 +91,14 @@ def test_pickle_round_trip(env_id):
 @pytest.mark.parametrize("mode", ["efficiency", "additive", "forward", "target_speed"])
 def test_reward_equals_sum_of_terms_and_info_speed_matches_com(env_id, mode):
     env = gym.make(env_id, reward_mode=mode, action_cost_weight=0.01, alive_reward=0.1,
-                   upright_cost_weight=0.5, heading_cost_weight=0.5)
+                   upright_cost_weight=0.5, heading_cost_weight=0.5, imitation_weight=0.3)
     _, info = env.reset(seed=0)
     x_prev = info["com_position_m"]
     rng = np.random.default_rng(0)
     for _ in range(40):
         _, r, term, trunc, info = env.step(rng.uniform(-1, 1, env.action_space.shape))
         terms = [v for k, v in info.items() if k.startswith("reward_")]
-        assert len(terms) == 8
+        assert len(terms) == 9
         assert r == sum(terms)
         fd = (info["com_position_m"] - x_prev) / env.unwrapped.dt
         assert info["x_velocity"] == pytest.approx(fd[0], abs=1e-12)

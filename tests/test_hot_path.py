@@ -9,6 +9,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from terrainrun.envs import imitation as IM
 from terrainrun.envs import rewards as R
 from terrainrun.envs import step_kernels as SK
 from terrainrun.model import constants as C
@@ -105,7 +106,17 @@ def _reference_terms(env, info, a, up_z, ax, ay):
     flipped = up_z < env.flip_cos_threshold
     return [fwd, work, R.cost_lateral(vy, w["lateral"]), R.cost_action(float(a @ a), w["action"]),
             R.reward_alive(w["alive"]), -w["fall"] if flipped else 0.0, -w["upright"] * (1.0 - up_z),
-            R.cost_heading(ax, ay, w["heading"])]
+            R.cost_heading(ax, ay, w["heading"]), _reference_imitation(env)]
+
+
+def _reference_imitation(env):
+    """The imitation term from MuJoCo's site positions and ``imitation.marker_error_m2``."""
+    d, trunk = env.data, env.sim.trunk_id
+    sites = [env.model.site(name).id for name in IM.MARKER_SITES]
+    markers = (d.site_xpos[sites] - d.xpos[trunk]) @ d.xmat[trunk].reshape(3, 3)
+    table = env._buf.imitation[1:]
+    return R.reward_imitation(IM.marker_error_m2(table, env.phase, markers), len(sites), env.w["imitation"],
+                              env.imitation_length_scale_m)
 
 
 @pytest.mark.parametrize("mode", R.REWARD_MODES)
@@ -113,7 +124,7 @@ def _reference_terms(env, info, a, up_z, ax, ay):
 def test_compiled_reward_terms_equal_rewards_py(mode, muscle_cost):
     env = gym.make("terrainrun/LizardGranular-v2", reward_mode=mode, muscle_cost=muscle_cost,
                    action_cost_weight=0.01, alive_reward=0.1, upright_cost_weight=0.5, heading_cost_weight=0.5,
-                   lateral_cost_weight=0.3, fall_penalty=2.0).unwrapped
+                   lateral_cost_weight=0.3, fall_penalty=2.0, imitation_weight=0.7).unwrapped
     env.reset(seed=1)
     rng = np.random.default_rng(2)
     for _ in range(30):
@@ -122,7 +133,8 @@ def test_compiled_reward_terms_equal_rewards_py(mode, muscle_cost):
         m = env.data.xmat[env.sim.trunk_id]
         expected = _reference_terms(env, info, np.clip(a, -1, 1), m[8], m[0], m[3])
         got = [info[k] for k in ("reward_forward", "reward_work", "reward_lateral", "reward_action",
-                                 "reward_alive", "reward_fall", "reward_upright", "reward_heading")]
+                                 "reward_alive", "reward_fall", "reward_upright", "reward_heading",
+                                 "reward_imitation")]
         np.testing.assert_allclose(got, expected, rtol=1e-14, atol=1e-17)
         assert r == sum(got)
         if term:

@@ -77,6 +77,9 @@ ENV_SCHEMA: dict[str, Setting] = {
     "fall_penalty": _WEIGHT,
     "upright_cost_weight": _WEIGHT,
     "heading_cost_weight": _WEIGHT,
+    "imitation_weight": _WEIGHT,
+    "imitation_length_scale_m": number_in(0, 1, "m (rms marker error at which the term is 1/e of its weight)",
+                                          lo_open=True),
     "target_speed_m_per_s": number_in(0, 5, "m/s (the animal's top speed is about 5 m/s)", lo_open=True),
     "init_forward_speed_m_per_s": number_in(0, 5, "m/s (the animal's top speed is about 5 m/s)"),
     "reset_noise_scale": number_in(0, 1, "rad (and rad/s)"),
@@ -168,7 +171,7 @@ class LizardEnv(gym.Env, EzPickle):
 
     ## Rewards
     ``reward = reward_forward + reward_work + reward_lateral + reward_action + reward_alive + reward_fall
-    + reward_upright + reward_heading``
+    + reward_upright + reward_heading + reward_imitation``
     (each term is in ``info``; their sum equals the reward exactly):
     * ``reward_forward``: ``f = forward_reward_weight * v_x / 1.1 m/s`` (modes ``"efficiency"``,
       ``"additive"``, ``"forward"``) or ``forward_reward_weight * (1 - |v_x - v_t| / v_t)``
@@ -189,6 +192,11 @@ class LizardEnv(gym.Env, EzPickle):
       ``reward_heading``: ``-heading_cost_weight * (1 - cos(yaw))``, yaw the angle between the
       trunk's forward axis, projected on the ground, and +x (default 0; keeps the path straight,
       which the v_y cost alone does not: a turned lizard runs straight along its new heading).
+    * ``reward_imitation`` (optional, default 0; no registered id or shipped agent uses it): DeepMimic's
+      end-effector reward on the prior's markers, ``imitation_weight * exp(-sum_e |p_e - p^_e|^2 /
+      (10 imitation_length_scale_m^2))`` over the knees, ankles, MP joints and digit tips of the hind
+      limbs and the fore feet, in the trunk frame, against the oscillator prior posed on the same
+      model at the same phase (``envs.imitation``): for a lizard whose kinematics follow the prior.
 
     ## Episode end
     Terminates when the trunk flips (trunk z-axis' vertical component < ``flip_cos_threshold``,
@@ -278,8 +286,8 @@ class LizardEnv(gym.Env, EzPickle):
                  work_baseline_cot: float = R.METABOLIC_BASELINE_COT, muscle_cost: str = "metabolic",
                  lateral_cost_weight: float = 0.5, action_cost_weight: float = 0.0,
                  alive_reward: float = 0.0, fall_penalty: float = 0.0, upright_cost_weight: float = 0.0,
-                 heading_cost_weight: float = 0.0,
-                 target_speed_m_per_s: float = 1.1,
+                 heading_cost_weight: float = 0.0, imitation_weight: float = 0.0,
+                 imitation_length_scale_m: float = 0.005, target_speed_m_per_s: float = 1.1,
                  init_forward_speed_m_per_s: float = 0.3, reset_noise_scale: float = 0.02,
                  flip_cos_threshold: float = 0.3, max_joint_speed_rad_per_s: float = 5000.0,
                  render_mode: str | None = None, width: int = 480, height: int = 360,
@@ -328,7 +336,8 @@ class LizardEnv(gym.Env, EzPickle):
         self.reward_mode = reward_mode
         self.w = dict(forward=forward_reward_weight, work=work_cost_weight, lateral=lateral_cost_weight,
                       action=action_cost_weight, alive=alive_reward, fall=fall_penalty,
-                      upright=upright_cost_weight, heading=heading_cost_weight)
+                      upright=upright_cost_weight, heading=heading_cost_weight, imitation=imitation_weight)
+        self.imitation_length_scale_m = float(imitation_length_scale_m)
         if reward_mode in ("forward", "target_speed"):
             self.w["work"] = 0.0
         self.work_baseline_cot = float(work_baseline_cot)
@@ -466,6 +475,8 @@ class LizardEnv(gym.Env, EzPickle):
         qvel[self._hinge_dof] += self.np_random.uniform(-noise, noise, len(self._hinge_dof))
         self.sim.reset_state(qpos, qvel)
         self.phase = float(self.np_random.uniform(0.0, 2 * math.pi))
+        if self.w["imitation"] != 0.0:    # this individual's and this duty factor's reference
+            self._buf.set_imitation_reference(m, self._reference_gait, self.cpg_duty_factor)
         self.time_s = 0.0
         self.sim.finish_step()
         b, sim = self._buf, self.sim
@@ -514,7 +525,7 @@ class LizardEnv(gym.Env, EzPickle):
         self._simulate()
         status, _, flipped = SK.finish(sim.mj, a, b.ctl, b.idx, b.out, b.lay, sim.elements, sim.element_index,
                                        sim.tendons, sim.tendon_index, sim.ledger.flat, sim.params, b.warn,
-                                       b.geom_side, *b.contacts(sim.data), b.board)
+                                       b.geom_side, *b.contacts(sim.data), b.board, b.imitation)
         self.time_s += self.dt
         if status != SK.OK:
             return self._unstable_step(self._unstable_cause(status))

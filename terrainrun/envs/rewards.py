@@ -94,3 +94,10 @@ def cost_action(action_sq_sum: float, weight: float) -> float:
 
 def reward_alive(weight: float) -> float:
     return weight
+
+
+def reward_imitation(marker_error_m2: float, n_markers: int, weight: float, length_scale_m: float) -> float:
+    """DeepMimic's end-effector reward (Peng et al. 2018, Eqn 9) on the prior's markers:
+    w exp(-sum_e |p_e - p^_e|^2 / (n sigma^2)), sigma the rms marker error (m) at which it is w/e.
+    ``marker_error_m2``: sum_e |p_e - p^_e|^2, m^2 (``envs.imitation``)."""
+    return weight * math.exp(-marker_error_m2 / (n_markers * length_scale_m ** 2))

@@ -25,7 +25,7 @@ from terrainrun.physics.step import mj_contact_force
  C_DIRECT, C_FOURIER, C_LOAD_N, C_WEIGHT_N, C_MASS_KG, C_SURFACE_Z, C_FLIP_COS, C_MAX_JOINT_SPEED,
  C_REWARD_MODE, C_METABOLIC, C_TARGET_SPEED, C_BASELINE_COT, C_V_REF, C_G,
  C_W_FORWARD, C_W_WORK, C_W_LATERAL, C_W_ACTION, C_W_ALIVE, C_W_FALL, C_W_UPRIGHT, C_W_HEADING,
- C_POS_EFF, C_NEG_EFF, C_N) = range(33)
+ C_POS_EFF, C_NEG_EFF, C_W_IMITATION, C_IMITATION_K, C_N) = range(35)
 # reward modes (``C_REWARD_MODE``), in ``rewards.REWARD_MODES`` order
 MODE_EFFICIENCY, MODE_ADDITIVE, MODE_FORWARD, MODE_TARGET_SPEED = 0, 1, 2, 3
 
@@ -44,11 +44,13 @@ I_CTRL_SOURCE = I_LIMB + N_CMD  # n_servos (= N_CMD): the command each commanded
 N_HINGE = 18
 I_HINGE_QPOS = I_CTRL_SOURCE + N_CMD
 I_HINGE_DOF = I_HINGE_QPOS + N_HINGE
-I_N = I_HINGE_DOF + N_HINGE
+N_MARKER = 10                   # the imitation term's markers (``imitation.MARKER_SITES``): their bodies
+I_MARKER = I_HINGE_DOF + N_HINGE
+I_N = I_MARKER + N_MARKER
 
 # ---- out: observation, reward terms, info values, the step's starting snapshot ---------------
 OBS_N = 55
-REWARD_N = 8
+REWARD_N = 9
 INFO_BASE_N = 15     # x, y, com(3), KE, PE, E_mech, stretch(2), tendon energy(2), hind force(2), phase
 INFO_STEP = INFO_BASE_N   # v(3), com velocity(3), W+, W-, metabolic, substrate(1+2), contact,
 INFO_STEP_N = 18          # tendon elastic, loss, positive(2), damping; then W+ and W- per muscle
@@ -295,9 +297,38 @@ def base_info(mj, ctl, idx, tendons, tni, prm, foot, info):
 
 
 @njit(cache=True)
-def reward_terms(mj, a, ctl, idx, info, terms):
+def imitation_error_m2(mj, ctl, idx, imitation):
+    """sum_e |p_e - p^_e(phase)|^2 (m^2, ``imitation.marker_error_m2``): the markers in the trunk
+    frame against the prior's. ``imitation[0]``: each marker's position in its body (bodies at
+    ``idx[I_MARKER:]``); ``imitation[1:]``: ``imitation.reference_table``, linearly interpolated
+    at the oscillator phase."""
+    v = K.mj_views(mj)
+    n_phase = imitation.shape[0] - 1
+    x = (ctl[C_PHASE] % (2 * math.pi)) / (2 * math.pi) * n_phase
+    k0 = int(math.floor(x)) % n_phase
+    f = x - math.floor(x)
+    k1 = (k0 + 1) % n_phase
+    trunk = idx[I_TRUNK]
+    rot, p0 = v.xmat[trunk], v.xpos[trunk]
+    err = 0.0
+    for m in range(imitation.shape[1]):
+        b, loc = idx[I_MARKER + m], imitation[0, m]
+        d = np.empty(3)
+        for r in range(3):     # marker in the world, relative to the trunk origin
+            d[r] = (v.xpos[b, r] + v.xmat[b, 3 * r] * loc[0] + v.xmat[b, 3 * r + 1] * loc[1]
+                    + v.xmat[b, 3 * r + 2] * loc[2] - p0[r])
+        for c in range(3):     # in the trunk frame, against the interpolated reference
+            local = rot[c] * d[0] + rot[3 + c] * d[1] + rot[6 + c] * d[2]
+            ref = (1.0 - f) * imitation[1 + k0, m, c] + f * imitation[1 + k1, m, c]
+            err += (local - ref) ** 2
+    return err
+
+
+@njit(cache=True)
+def reward_terms(mj, a, ctl, idx, info, terms, imitation):
     """The reward terms (``REWARD_TERMS`` order, ``envs.rewards``) of the step into ``terms``,
     from the step's CoM velocity and muscle work (``step_info`` wrote them into ``info``).
+    ``imitation``: the imitation term's marker table (``imitation_error_m2``).
     Returns the reward (their sum, in order) and whether the trunk flipped."""
     v = K.mj_views(mj)
     vx, vy = info[INFO_STEP], info[INFO_STEP + 1]
@@ -325,6 +356,9 @@ def reward_terms(mj, a, ctl, idx, info, terms):
     terms[5] = -ctl[C_W_FALL] if flipped else 0.0
     terms[6] = -ctl[C_W_UPRIGHT] * (1.0 - up_z)
     terms[7] = 0.0 if norm < 1e-9 else -ctl[C_W_HEADING] * (1.0 - ax / norm)
+    terms[8] = 0.0                                             # rewards.reward_imitation
+    if ctl[C_W_IMITATION] != 0.0:
+        terms[8] = ctl[C_W_IMITATION] * math.exp(-ctl[C_IMITATION_K] * imitation_error_m2(mj, ctl, idx, imitation))
     reward = 0.0
     for t in terms:
         reward += t
@@ -355,7 +389,8 @@ def step_info(mj, ctl, idx, out, lay, led, info):
 
 
 @njit(cache=True)
-def finish(mj, a, ctl, idx, out, lay, el, eli, tendons, tni, led, prm, warn, geom_side, cgeom, cframe_z, board):
+def finish(mj, a, ctl, idx, out, lay, el, eli, tendons, tni, led, prm, warn, geom_side, cgeom, cframe_z, board,
+           imitation):
     """After the physics: the checks (``check_state``), then the step info, reward terms, foot
     forces and observation into ``out``, and the observation's and reward's finiteness.
     Returns (status, reward, flipped)."""
@@ -364,7 +399,7 @@ def finish(mj, a, ctl, idx, out, lay, el, eli, tendons, tni, led, prm, warn, geo
         return status, 0.0, False
     info = out[lay[L_INFO]:lay[L_COM0]]
     step_info(mj, ctl, idx, out, lay, led, info)
-    reward, flipped = reward_terms(mj, a, ctl, idx, info, out[lay[L_REWARD]:lay[L_REWARD] + REWARD_N])
+    reward, flipped = reward_terms(mj, a, ctl, idx, info, out[lay[L_REWARD]:lay[L_REWARD] + REWARD_N], imitation)
     foot = out[lay[L_FOOT]:lay[L_FOOT] + 2]
     foot_forces(mj, el, eli, prm, geom_side, cgeom, cframe_z, board, foot)
     obs = out[lay[L_OBS]:lay[L_OBS] + OBS_N]

@@ -7,6 +7,7 @@ import numpy as np
 
 from terrainrun.common import GRAVITY_M_PER_S2
 from terrainrun.envs import cpg
+from terrainrun.envs import imitation as IM
 from terrainrun.envs import rewards as R
 from terrainrun.envs import step_kernels as SK
 from terrainrun.model import constants as C
@@ -14,7 +15,7 @@ from terrainrun.model.builder import TOE_SWING_TARGET_RAD
 
 # The reward terms, in the order they are summed (the reward equals their sum exactly).
 REWARD_TERMS = ("reward_forward", "reward_work", "reward_lateral", "reward_action", "reward_alive",
-                "reward_fall", "reward_upright", "reward_heading")
+                "reward_fall", "reward_upright", "reward_heading", "reward_imitation")
 # MuJoCo's divergence warnings: after one of them MuJoCo has reset the state
 DIVERGENCE_WARNINGS = ("mjWARN_BADQPOS", "mjWARN_BADQVEL", "mjWARN_BADQACC")
 
@@ -33,6 +34,9 @@ class StepBuffers:
         self.idx = np.zeros(SK.I_N, dtype=np.int64)
         self._set_commands(m, gait)
         self._set_indices(m, sim)
+        self.imitation = np.zeros((1 + IM.N_PHASE, SK.N_MARKER, 3))   # step_kernels.imitation_error_m2
+        bodies, self.imitation[0] = IM.marker_bodies(m)
+        self.idx[SK.I_MARKER:SK.I_MARKER + SK.N_MARKER] = bodies
         self.offsets = np.array([float(o) for o in cpg.LIMB_PHASE_OFFSET_RAD.values()])
         self.lay = SK.out_layout(len(sim.ledger.actuator_positive_J), len(sim.ledger.flat))
         self.out = np.zeros(self.lay[SK.L_N])
@@ -64,8 +68,15 @@ class StepBuffers:
                                                            R.NEGATIVE_WORK_EFFICIENCY)
         for key, col in (("forward", SK.C_W_FORWARD), ("work", SK.C_W_WORK), ("lateral", SK.C_W_LATERAL),
                          ("action", SK.C_W_ACTION), ("alive", SK.C_W_ALIVE), ("fall", SK.C_W_FALL),
-                         ("upright", SK.C_W_UPRIGHT), ("heading", SK.C_W_HEADING)):
+                         ("upright", SK.C_W_UPRIGHT), ("heading", SK.C_W_HEADING),
+                         ("imitation", SK.C_W_IMITATION)):
             c[col] = w[key]
+        c[SK.C_IMITATION_K] = 1.0 / (SK.N_MARKER * env.imitation_length_scale_m ** 2)
+
+    def set_imitation_reference(self, model, gait, duty_factor: float) -> None:
+        """The prior's marker table (``imitation.reference_table``) for the model and duty factor."""
+        lo, hi = self.cmd[:, SK.CMD_LO], self.cmd[:, SK.CMD_HI]
+        self.imitation[1:] = IM.reference_table(model, gait, duty_factor, lo, hi, IM.N_PHASE)
 
     def _set_commands(self, m, gait) -> None:
         """Servo target ranges (the ankle command is also the strut's) and the gait's coefficients."""

@@ -1,0 +1,81 @@
+"""The optional imitation reward (DeepMimic's end-effector term on the prior's markers)."""
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+
+from terrainrun.config import ConfigError
+from terrainrun.envs import imitation as IM
+from terrainrun.envs import step_kernels as SK
+from terrainrun.envs.registration import TASK_REWARD_AND_PRIOR, task_kwargs
+
+
+@pytest.mark.parametrize("env_id", ["terrainrun/LizardSolid-v2", "terrainrun/LizardMultiTerrain-v2"])
+def test_off_by_default_and_on_no_registered_id(env_id):
+    assert "imitation_weight" not in TASK_REWARD_AND_PRIOR
+    assert task_kwargs(env_id, {}).get("imitation_weight", 0.0) == 0.0
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    for _ in range(20):
+        _, _, _, _, info = env.step(env.action_space.sample())
+        assert info["reward_imitation"] == 0.0
+
+
+def _kernel_error(env) -> float:
+    b, sim = env._buf, env.sim
+    return SK.imitation_error_m2(sim.mj, b.ctl, b.idx, b.imitation)
+
+
+@pytest.mark.parametrize("k", [0, 37, 101])
+def test_the_reference_pose_anywhere_and_turned_any_way_has_zero_error(k):
+    """The table's pose, moved and rotated as a whole, matches its own table row exactly: the
+    error is measured in the trunk frame."""
+    env = gym.make("terrainrun/LizardGranular-v2", imitation_weight=1.0, randomize_morphology=True).unwrapped
+    env.reset(seed=k)
+    b, m, d = env._buf, env.model, env.data
+    phase = 2 * math.pi * k / IM.N_PHASE
+    qpos = IM.reference_pose_qpos(m, env._reference_gait(phase, env.cpg_duty_factor), b.cmd[:, SK.CMD_LO],
+                                  b.cmd[:, SK.CMD_HI])
+    rng = np.random.default_rng(k)
+    quat = rng.normal(size=4)
+    qpos[:3], qpos[3:7] = rng.uniform(-1, 1, 3), quat / np.linalg.norm(quat)
+    d.qpos[:] = qpos
+    mujoco.mj_kinematics(m, d)
+    env.phase = phase
+    assert _kernel_error(env) < 1e-20
+    env.phase = phase + 0.5 * 2 * math.pi / IM.N_PHASE      # between two rows: off by the interpolation only
+    assert _kernel_error(env) < (1e-3) ** 2 * SK.N_MARKER
+
+
+def _mean_imitation(residual_amplitude: float, seed: int) -> float:
+    env = gym.make("terrainrun/LizardSolid-v2", imitation_weight=1.0)
+    env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    terms = []
+    for _ in range(200):
+        a = np.zeros(15)
+        a[:14] = residual_amplitude * rng.uniform(-1, 1, 14)
+        _, _, term, _, info = env.step(a)
+        terms.append(info["reward_imitation"])
+        if term:
+            break
+    return float(np.mean(terms))
+
+
+def test_following_the_prior_scores_higher_than_departing_from_it():
+    """Decided by the servos and the ground, not by construction: the open-loop prior (zero
+    residual) must track its own markers better than the prior with random full residuals."""
+    for seed in (3, 4):
+        on_prior, off_prior = _mean_imitation(0.0, seed), _mean_imitation(1.0, seed)
+        assert 0.0 < off_prior < on_prior <= 1.0
+
+
+@pytest.mark.parametrize("key, value", [("imitation_length_scale_m", 0.0), ("imitation_length_scale_m", -1e-3),
+                                        ("imitation_weight", -1.0), ("imitation_weight", float("nan"))])
+def test_bad_imitation_keywords_name_the_key(key, value):
+    with pytest.raises(ConfigError, match=key):
+        gym.make("terrainrun/LizardSolid-v2", **{key: value})
