@@ -199,6 +199,7 @@ def test_strides_frequency_and_duty_factors(granular_run):
         n_strides = (s.t0 - info["t_td0"]) / T_STRIDE
         assert n_strides == pytest.approx(round(n_strides), abs=1e-6)      # touchdowns where constructed
     for r in g.rows:
+        assert np.isnan(r["oscillator_cycles_per_stride"])        # no phase recorded
         assert r["stride_frequency_Hz"] == pytest.approx(1 / T_STRIDE, rel=1e-9)
         assert r["duty_factor_force_based"] == pytest.approx((FORCE_OFF + 0.95 - 0.05) / PERIOD_SAMPLES, abs=1e-6)
         assert r["duty_factor_kinematic"] == pytest.approx(D_KNEE, abs=1 / PERIOD_SAMPLES)
@@ -207,6 +208,17 @@ def test_strides_frequency_and_duty_factors(granular_run):
         assert r["mean_forward_speed_m_per_s"] == pytest.approx(V0, rel=2e-3)
         assert r["stride_length_m"] == pytest.approx(V0 * T_STRIDE, rel=2e-3)
         assert r["accepted"]
+
+
+@pytest.mark.parametrize("cycles_per_stride", [1.0, 0.5, 0.75])
+def test_oscillator_cycles_per_stride(cycles_per_stride):
+    """A prior whose phase advances by cycles_per_stride per constructed stride (wrapped)."""
+    arrays, meta, info = synthetic_rollout("solid")
+    arrays["cpg_phase_rad"] = (2 * np.pi * cycles_per_stride * (arrays["t_s"] - 0.003) / T_STRIDE) % (2 * np.pi)
+    g = gait.analyse_gait(arrays, meta, warmup_s=0.1)
+    assert len(g.rows) >= 5
+    for r in g.rows:
+        assert r["oscillator_cycles_per_stride"] == pytest.approx(cycles_per_stride, rel=1e-9)
 
 
 def test_com_oscillations(granular_run):

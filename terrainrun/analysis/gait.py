@@ -97,6 +97,7 @@ EXTRAS = {
     "heading_deg": ("heading_rad", _DEG),
     "heel_load_share_midstance": ("heel_load_share_midstance", 1.0),
     "toe_load_share_midstance": ("toe_load_share_midstance", 1.0),
+    "oscillator_cycles_per_stride": ("oscillator_cycles_per_stride", 1.0),
 }
 SEGMENTS = ("metatarsus", "phalanx", "toe")   # columns of hind_foot_segment_force_N
 
@@ -413,6 +414,17 @@ def foot_load_shares(t: np.ndarray, segment_force_N: np.ndarray | None, s: Strid
             "toe_load_share_midstance": float(f[SEGMENTS.index("toe")]) / total}
 
 
+def oscillator_cycles(t: np.ndarray, phase_rad: np.ndarray | None, s: Stride) -> dict:
+    """Cycles of the oscillator prior over the stride (RH touchdown to the next): 1 when the
+    foot lands once per cycle of the prior, 0.5 when it lands twice. The phase advances by less
+    than pi per sample (2 pi f / 500 Hz, f <= 30 Hz), so unwrapping it is exact. NaN without it."""
+    if phase_rad is None:
+        return {"oscillator_cycles_per_stride": float("nan")}
+    ph = np.unwrap(np.asarray(phase_rad, dtype=float))
+    p0, p1 = np.interp([s.t0, s.t1], t, ph)
+    return {"oscillator_cycles_per_stride": float((p1 - p0) / (2 * np.pi))}
+
+
 def table2_row(si: dict) -> dict:
     """Table 2 keys (and the extras) in the paper's units: the only unit conversion."""
     out = {}
@@ -451,6 +463,7 @@ def analyse_gait(arrays: dict, meta: dict, warmup_s: float = 0.0, max_strides: i
     for k, s in enumerate(strides):
         si, cv = stride_kinematics_si(t, mk, knee, s, terrain, depth_R)
         si.update(foot_load_shares(t, arrays.get("hind_foot_segment_force_N"), s))
+        si.update(oscillator_cycles(t, arrays.get("cpg_phase_rad"), s))
         for j, name in enumerate(("contact_hind_R", "contact_hind_L", "contact_fore_R", "contact_fore_L")):
             cv[name] = resample(t, contact[:, j].astype(float), s.t0, s.t1)
         cv["tendon_stretch_R_m"] = (resample(t, arrays["tendon_stretch_m"][:, 0], s.t0, s.t1)

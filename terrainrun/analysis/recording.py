@@ -18,6 +18,7 @@ File format (all SI; ``N`` samples at ``sample_rate_Hz``):
 | ``cum_substrate_J`` | (N, 3) | cumulative work of the granular bed: total, hind R, hind L (<= 0) |
 | ``cum_tendon_J`` | (N, 4) | cumulative tendon work: slider loss, elastic, positive R, positive L |
 | ``cum_contact_J`` / ``cum_damping_J`` | (N,) | cumulative rigid-contact and joint-damping work |
+| ``cpg_phase_rad`` | (N,) | the oscillator prior's phase (wrapped to [0, 2 pi)), rad |
 | ``meta_json`` | () | JSON: terrain, mass_kg, morphology, env kwargs, sample rate, resilience, fell |
 """
 from __future__ import annotations
@@ -131,6 +132,7 @@ class RolloutRecorder:
         row["cum_tendon_J"] = led.tendon.copy()
         row["cum_contact_J"] = led.generalized[0]
         row["cum_damping_J"] = led.generalized[1]
+        row["cpg_phase_rad"] = self.env.phase
         for k, v in row.items():
             self.rows.setdefault(k, []).append(v)
 
