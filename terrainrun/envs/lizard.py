@@ -244,7 +244,9 @@ class LizardEnv(gym.Env, EzPickle):
       metabolic muscle cost (W+/0.25 + |W-|/1.2, baseline 4.5) with an upright cost 1 and fall
       penalty 10 on every terrain. ``LizardEnv``'s defaults: ``muscle_cost="metabolic"``,
       ``work_baseline_cot=4.5`` (was positive work with 0.5); ``info["metabolic_energy_J"]``;
-      Fourier gaits may carry a second harmonic.
+      Fourier gaits may carry a second harmonic. Later in v2: the optional ``imitation_weight``
+      (default 0, so observations, rewards and info values are unchanged; ``info`` gains
+      ``reward_imitation``, 0).
     * v1: the strut-spring foot. The ankle servo is replaced by the lower-leg muscle strut in
       series with the tendon (action indices 3 and 7 set the strut; the tendon's slack length
       follows it, dl = 0 in the starting pose; the strut is speed- and force-limited) and by
