@@ -78,9 +78,18 @@ def test_output_path_helpers(tmp_path, a_file):
     (["experiment", "foot-area", "--factors", "1", "-1"], "--factors has value -1.0"),
     (["experiment", "foot-area", "--seconds", "inf"], "--seconds has value inf"),
     (["sweep", "--config", "configs/sweep/tiny.yaml", "--num-cpus", "0"], "--num-cpus has value 0"),
+    (["distill", "--iterations", "0"], "--iterations has value 0"),
+    (["distill", "--episodes", "-1"], "--episodes has value -1"),
+    (["distill", "--seed", "-1"], "--seed has value -1"),
 ])
 def test_numeric_options_are_finite_and_in_range(argv, fragment, capsys):
     _fails(argv, capsys, fragment)
+
+
+def test_distill_names_a_teacher_of_the_wrong_terrain(tmp_path, capsys):
+    _fails(["distill", "--solid", "agents/LizardGranular-v2", "--out", str(tmp_path)], capsys,
+           "--solid 'agents/LizardGranular-v2' is an agent of terrainrun/LizardGranular-v2")
+    assert not (tmp_path / "distill").exists()          # nothing written
 
 
 def test_tiny_rollout_runs_at_least_one_step(capsys):

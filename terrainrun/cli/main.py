@@ -5,6 +5,7 @@ import argparse
 import sys
 
 from terrainrun.cli import bench as bench_cmd
+from terrainrun.cli import distill as distill_cmd
 from terrainrun.cli import evaluate as evaluate_cmd
 from terrainrun.cli import experiment as experiment_cmd
 from terrainrun.cli import gait_search as gait_search_cmd
@@ -19,7 +20,7 @@ from terrainrun.cli import validate as validate_cmd
 SUBCOMMANDS = {"rollout": rollout_cmd, "train": train_cmd, "play": play_cmd, "bench": bench_cmd,
                "validate": validate_cmd, "report": report_cmd, "evaluate": evaluate_cmd,
                "gait-search": gait_search_cmd, "experiment": experiment_cmd,
-               "sweep": sweep_cmd, "manifest": manifest_cmd}
+               "sweep": sweep_cmd, "manifest": manifest_cmd, "distill": distill_cmd}
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -62,9 +62,9 @@ def git_commit() -> str | None:
         return None
 
 
-def new_run_dir(out: Path, env_id: str) -> Path:
-    """The next free ``<out>/ppo/<EnvName>_<n>`` (created; safe against a concurrent ``train``)."""
-    base = Path(out) / "ppo"
+def new_run_dir(out: Path, env_id: str, kind: str = "ppo") -> Path:
+    """The next free ``<out>/<kind>/<EnvName>_<n>`` (created; safe against a concurrent ``train``)."""
+    base = Path(out) / kind
     base.mkdir(parents=True, exist_ok=True)
     name = env_id.split("/")[-1]
     n = max([int(p.name.rsplit("_", 1)[1]) for p in base.glob(f"{name}_*")

@@ -1,0 +1,54 @@
+"""``terrainrun distill``: one policy from the terrain specialists (DAgger), to fine-tune with PPO.
+
+    terrainrun distill --out runs
+    terrainrun train --env terrainrun/LizardMultiTerrain-v2 --init-from runs/distill/LizardMultiTerrain-v2_1
+
+Method and why: ``terrainrun.training.distill``.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from terrainrun.envs.registration import TERRAIN_ENV_ID
+
+DEFAULT_TEACHERS = {"solid": "agents/LizardSolid-v2", "granular": "agents/LizardGranular-v2"}
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("distill", help="distil the solid and granular agents into one multi-terrain policy (DAgger)")
+    p.add_argument("--env", default=TERRAIN_ENV_ID["multi"], choices=[TERRAIN_ENV_ID["multi"]],
+                   help="env id the student runs on (default: %(default)s)")
+    p.add_argument("--config", default="configs/ppo/lizard.yaml", help="training config (default: %(default)s)")
+    p.add_argument("--solid", default=DEFAULT_TEACHERS["solid"], help="solid teacher (default: %(default)s)")
+    p.add_argument("--granular", default=DEFAULT_TEACHERS["granular"],
+                   help="granular teacher (default: %(default)s)")
+    p.add_argument("--iterations", type=int, default=5, help="DAgger iterations (default: %(default)s)")
+    p.add_argument("--episodes", type=int, default=24, help="episodes per iteration (default: %(default)s)")
+    p.add_argument("--epochs", type=int, default=30, help="fitting epochs per iteration (default: %(default)s)")
+    p.add_argument("--seed", type=int, default=0, help="seed (default: %(default)s)")
+    p.add_argument("--out", default="runs", help="output root: <out>/distill/<EnvName>_<n>/ (default: %(default)s)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from terrainrun.cli import checks
+    from terrainrun.outputs import check_output_dir
+    from terrainrun.training.agents import inspect_agent
+    from terrainrun.training.config import load_config
+    from terrainrun.training.distill import distill
+    from terrainrun.training.train import new_run_dir
+
+    checks.numbers(args, {"iterations": ("integer", 1, 100), "episodes": ("integer", 1, 10_000),
+                          "epochs": ("integer", 1, 10_000), "seed": ("seed",)})
+    cfg = load_config(args.config, args.env)
+    teachers = {"solid": Path(args.solid), "granular": Path(args.granular)}
+    for surface, d in teachers.items():
+        files = inspect_agent(d)       # a missing or unreadable teacher fails here, before any work
+        if files.env_id != TERRAIN_ENV_ID[surface]:
+            raise ValueError(f"--{surface} {str(d)!r} is an agent of {files.env_id}; allowed: an agent of"
+                             f" {TERRAIN_ENV_ID[surface]}")
+    check_output_dir(args.out, "--out")
+    out = new_run_dir(Path(args.out), args.env, kind="distill")
+    distill(args.env, cfg, teachers, args.seed, out, args.iterations, args.episodes, args.epochs)
+    print(f"wrote {out}; fine-tune it: terrainrun train --env {args.env} --init-from {out}")
+    return 0
