@@ -15,6 +15,15 @@ def test_the_teacher_is_the_specialist_of_the_surface_under_the_lizard(course, x
     assert D.surface_under(course, x, boundary) == surface
 
 
+@pytest.mark.parametrize("x, teacher", [(0.3, "granular"), (0.39, "granular"), (0.41, "crossing"), (0.45, "crossing"),
+                                        (0.55, "crossing"), (0.61, "solid"), (2.0, "solid")])
+def test_a_crossing_teacher_labels_only_near_the_sand_to_board_boundary(x, teacher):
+    assert D.teacher_for("granular_to_solid", x, 0.5, crossing=True) == teacher
+    assert D.teacher_for("granular_to_solid", x, 0.5, crossing=False) == D.surface_under("granular_to_solid", x, 0.5)
+    for course in ("solid", "granular", "solid_to_granular"):
+        assert D.teacher_for(course, x, 0.5, crossing=True) == D.surface_under(course, x, 0.5)
+
+
 def test_critic_targets_are_discounted_returns_of_the_scaled_reward():
     rng = np.random.default_rng(0)
     eps = [{"reward": rng.normal(1.0, 0.3, 300), "truncated": True},

@@ -355,3 +355,16 @@ def test_no_history_narration_outside_the_changelog():
             if pattern.search(line):
                 offenders.append(f"{name}:{k}: {line.strip()[:80]}")
     assert not offenders, "\n".join(offenders)
+
+
+def test_evaluation_bars_by_agent_and_course():
+    """0.8 m/s on pure terrain and on a transition agent's own track, 0.6 m/s over the multi-terrain
+    agent's transitions (and a transition agent's other order)."""
+    from terrainrun.cli.evaluate import bar_m_per_s
+
+    for env_id in ("terrainrun/LizardSolid-v2", "terrainrun/LizardMultiTerrain-v2", "terrainrun/LizardTransition-v2"):
+        assert bar_m_per_s(env_id, "solid") == bar_m_per_s(env_id, "granular") == 0.8
+    assert bar_m_per_s("terrainrun/LizardTransition-v2", "solid_to_granular") == 0.8
+    assert bar_m_per_s("terrainrun/LizardTransition-v2", "granular_to_solid") == 0.6
+    for course in ("solid_to_granular", "granular_to_solid"):
+        assert bar_m_per_s("terrainrun/LizardMultiTerrain-v2", course) == 0.6

@@ -16,15 +16,27 @@ DEFAULT_TEACHERS = {"solid": "agents/LizardSolid-v2", "granular": "agents/Lizard
 
 def add_parser(sub) -> None:
     p = sub.add_parser("distill", help="distil the solid and granular agents into one multi-terrain policy (DAgger)")
-    p.add_argument("--env", default=TERRAIN_ENV_ID["multi"], choices=[TERRAIN_ENV_ID["multi"]],
-                   help="env id the student runs on (default: %(default)s)")
+    p.add_argument("--env", default=TERRAIN_ENV_ID["multi"],
+                   choices=[TERRAIN_ENV_ID["multi"], TERRAIN_ENV_ID["transition"]],
+                   help="env id the student runs on: the multi-terrain id or the transition track"
+                        " (default: %(default)s)")
     p.add_argument("--config", default="configs/ppo/lizard.yaml", help="training config (default: %(default)s)")
     p.add_argument("--solid", default=DEFAULT_TEACHERS["solid"], help="solid teacher (default: %(default)s)")
     p.add_argument("--granular", default=DEFAULT_TEACHERS["granular"],
                    help="granular teacher (default: %(default)s)")
+    p.add_argument("--crossing", metavar="AGENT_DIR",
+                   help="teacher near a sand-to-board boundary (e.g. a multi-terrain agent fine-tuned on"
+                        " course_weights={granular_to_solid: 1}); default: none, the surfaces' teachers")
+    p.add_argument("--crossing-window", type=float, nargs=2, metavar=("LO_M", "HI_M"), default=None,
+                   help="CoM positions relative to the sand-to-board boundary, m, where --crossing labels"
+                        " (default: training.distill.CROSSING_WINDOW_M)")
     p.add_argument("--iterations", type=int, default=5, help="DAgger iterations (default: %(default)s)")
     p.add_argument("--episodes", type=int, default=24, help="episodes per iteration (default: %(default)s)")
     p.add_argument("--epochs", type=int, default=30, help="fitting epochs per iteration (default: %(default)s)")
+    p.add_argument("--action-noise-std", type=float, default=0.1,
+                   help="Gaussian noise on the executed action while collecting (DART) (default: %(default)s)")
+    p.add_argument("--crossing-repeat", type=int, default=5,
+                   help="times each crossing-teacher step counts in the fit (default: %(default)s)")
     p.add_argument("--seed", type=int, default=0, help="seed (default: %(default)s)")
     p.add_argument("--out", default="runs", help="output root: <out>/distill/<EnvName>_<n>/ (default: %(default)s)")
     p.set_defaults(func=run)
@@ -39,7 +51,8 @@ def run(args) -> int:
     from terrainrun.training.train import new_run_dir
 
     checks.numbers(args, {"iterations": ("integer", 1, 100), "episodes": ("integer", 1, 10_000),
-                          "epochs": ("integer", 1, 10_000), "seed": ("seed",)})
+                          "epochs": ("integer", 1, 10_000), "crossing_repeat": ("integer", 1, 1000),
+                          "action_noise_std": ("number", 0, 2), "seed": ("seed",)})
     cfg = load_config(args.config, args.env)
     teachers = {"solid": Path(args.solid), "granular": Path(args.granular)}
     for surface, d in teachers.items():
@@ -47,8 +60,21 @@ def run(args) -> int:
         if files.env_id != TERRAIN_ENV_ID[surface]:
             raise ValueError(f"--{surface} {str(d)!r} is an agent of {files.env_id}; allowed: an agent of"
                              f" {TERRAIN_ENV_ID[surface]}")
+    from terrainrun.training.distill import CROSSING_WINDOW_M
+    window = tuple(args.crossing_window) if args.crossing_window is not None else CROSSING_WINDOW_M
+    for v in window:
+        checks.number("--crossing-window", v, -1.0, 1.0, unit="m")
+    if not window[0] < window[1]:
+        raise ValueError(f"--crossing-window has value {list(window)}; allowed: LO_M < HI_M")
+    if args.crossing is not None:
+        files = inspect_agent(args.crossing)
+        if files.env_id != args.env:
+            raise ValueError(f"--crossing {args.crossing!r} is an agent of {files.env_id}; allowed: an agent"
+                             f" of {args.env}")
+        teachers["crossing"] = Path(args.crossing)
     check_output_dir(args.out, "--out")
     out = new_run_dir(Path(args.out), args.env, kind="distill")
-    distill(args.env, cfg, teachers, args.seed, out, args.iterations, args.episodes, args.epochs)
+    distill(args.env, cfg, teachers, args.seed, out, args.iterations, args.episodes, args.epochs,
+            action_noise_std=args.action_noise_std, crossing_repeat=args.crossing_repeat, crossing_window_m=window)
     print(f"wrote {out}; fine-tune it: terrainrun train --env {args.env} --init-from {out}")
     return 0

@@ -50,28 +50,38 @@ def write_agent_readme(agent_dir: Path, res: dict) -> Path:
     meta, status = read_json("training_meta.json"), read_json("training_status.json")
     shipped = read_json("shipped.json")
     cfg = yaml.safe_load((agent_dir / "config.yaml").read_text())
-    model_text = {"best": "the EvalCallback's best model", "final": "the model at the end of training"}.get(
+    model_text = {"best": "the EvalCallback's best model", "final": "the model at the end of training"
+                  " (of the distillation for a distilled agent)"}.get(
         shipped.get("which"), "model")
     env_id = res["env_id"]
+    distilled = read_json("training_distill.json")
     lines = [f"# {env_id.split('/')[-1]} agent", "",
-             f"PPO (stable-baselines3) policy for `{env_id}`, trained with `configs/ppo/lizard.yaml`.", "",
+             f"PPO (stable-baselines3) policy for `{env_id}`, with the config `configs/ppo/lizard.yaml`.", "",
              "## Training", "",
              f"* command: `{' '.join(meta.get('command', ['terrainrun', 'train', '--env', env_id]))}`",
-             f"* git commit of the code that trained it: `{meta.get('git_commit')}`; seed {meta.get('seed')}",
-             f"* timesteps: {status.get('num_timesteps')} of {status.get('total_timesteps')} configured",
-             f"* wall clock: {status.get('wall_clock_s')} s on the 2-core CPU machine with"
-             f" {_n_envs(cfg)} environment process(es)",
-             f"* files: `model.zip` ({model_text}), `vecnormalize.pkl` (its observation statistics),"
-             " `config.yaml` (the resolved training block; env kwargs used for evaluation), `training_*.{json,csv}`",
-             "* `model.zip` and `vecnormalize.pkl` are pickles, which can run code when loaded (as stable-baselines3"
-             " documents for `load`); `load_agent` checks them against `../SHA256SUMS` first and prints a notice"
-             " for agents it does not list (docs/reliability.md)", "",
-             f"## Evaluation (`terrainrun evaluate {agent_dir} --episodes {res['episodes']}"
-             f" --seconds {res['seconds']:g} --seed {res.get('seed', 1000)}`:"
-             f" {res['episodes']} deterministic episodes of "
-             f"{res['seconds']} s, individuals sampled from Table 1, seed {res.get('seed', 1000)})", "",
-             "| course | mean forward CoM speed (m/s) | sd | falls | bar (m/s) | bar met |",
-             "|---|---|---|---|---|---|"]
+             f"* git commit of the code that trained it: `{meta.get('git_commit')}`; seed {meta.get('seed')}"]
+    if distilled:
+        hist = distilled["history"]
+        lines += [f"* distilled by DAgger (`terrainrun distill`, docs/training.md) from the teachers"
+                  f" {distilled['teachers']}: {len(hist)} iterations of {hist[-1]['episodes']} episodes,"
+                  f" {hist[-1]['samples']} labelled steps, action noise {distilled['action_noise_std']};"
+                  f" last fit: actor MSE {hist[-1]['actor_mse']:.4f}; no PPO update after it",
+                  f"* wall clock: {distilled.get('wall_clock_s')} s on the 2-core CPU machine (one process)"]
+    else:
+        lines += [f"* timesteps: {status.get('num_timesteps')} of {status.get('total_timesteps')} configured",
+                  f"* wall clock: {status.get('wall_clock_s')} s on the 2-core CPU machine with"
+                  f" {_n_envs(cfg)} environment process(es)"]
+    lines += [f"* files: `model.zip` ({model_text}), `vecnormalize.pkl` (its observation statistics),"
+              " `config.yaml` (the resolved training block; env kwargs used for evaluation), `training_*.{json,csv}`",
+              "* `model.zip` and `vecnormalize.pkl` are pickles, which can run code when loaded (as stable-baselines3"
+              " documents for `load`); `load_agent` checks them against `../SHA256SUMS` first and prints a notice"
+              " for agents it does not list (docs/reliability.md)", "",
+              f"## Evaluation (`terrainrun evaluate {agent_dir} --episodes {res['episodes']}"
+              f" --seconds {res['seconds']:g} --seed {res.get('seed', 1000)}`:"
+              f" {res['episodes']} deterministic episodes of "
+              f"{res['seconds']} s, individuals sampled from Table 1, seed {res.get('seed', 1000)})", "",
+              "| course | mean forward CoM speed (m/s) | sd | falls | bar (m/s) | bar met |",
+              "|---|---|---|---|---|---|"]
     for terrain in res["courses"]:
         r = res[terrain]
         tag = " (own)" if r["own_terrain"] else " (other)"
@@ -129,7 +139,7 @@ def ship(run_dir: Path, out: Path, which: str) -> Path:
     if cfg["normalize"]:
         shutil.copyfile(vn, dest / "vecnormalize.pkl")
     shutil.copyfile(run_dir / "config.yaml", dest / "config.yaml")
-    for extra in ("meta.json", "evaluations.csv", "status.json"):
+    for extra in ("meta.json", "evaluations.csv", "status.json", "distill.json"):
         if (run_dir / extra).is_file():
             shutil.copyfile(run_dir / extra, dest / f"training_{extra}")
     (dest / "shipped.json").write_text(json.dumps({"run_dir": str(run_dir), "which": which,
@@ -145,6 +155,17 @@ def ship(run_dir: Path, out: Path, which: str) -> Path:
 TRANSITION_COURSES = ("solid_to_granular", "granular_to_solid")
 EVAL_TRANSITION_X_M = 0.5
 BAR_M_PER_S = {"solid": 0.8, "granular": 0.8, "solid_to_granular": 0.6, "granular_to_solid": 0.6}
+OWN_TRACK_BAR_M_PER_S = 0.8     # a transition agent on its own track: the bar of its own terrain
+
+
+def bar_m_per_s(env_id: str, course: str) -> float:
+    """The speed bar of ``course`` for an agent of ``env_id``: 0.8 m/s on a pure terrain and on a
+    transition agent's own track, 0.6 m/s over a transition for the multi-terrain agent."""
+    from terrainrun.envs.registration import TASK_KWARGS
+    kw = TASK_KWARGS.get(env_id, {})
+    if kw.get("terrain") == "transition" and course == kw.get("transition_order", "solid_to_granular"):
+        return OWN_TRACK_BAR_M_PER_S
+    return BAR_M_PER_S[course]
 
 
 def agent_courses(env_id: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
@@ -214,7 +235,7 @@ def evaluate_agent(agent_dir: str | Path, episodes: int, seconds: float, seed: i
             rows.append(_episode(agent, env, seed + k, seconds))
             env.close()
         speeds = [r["speed_m_per_s"] for r in rows]
-        bar = BAR_M_PER_S[course]
+        bar = bar_m_per_s(agent.env_id, course)
         out[course] = {"own_terrain": course in own, "mean_forward_speed_m_per_s": float(np.mean(speeds)),
                        "sd_forward_speed_m_per_s": float(np.std(speeds)), "falls": int(sum(r["fell"] for r in rows)),
                        "bar_m_per_s": bar,
