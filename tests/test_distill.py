@@ -18,10 +18,14 @@ def test_the_teacher_is_the_specialist_of_the_surface_under_the_lizard(course, x
 @pytest.mark.parametrize("x, teacher", [(0.3, "granular"), (0.39, "granular"), (0.41, "crossing"), (0.45, "crossing"),
                                         (0.55, "crossing"), (0.61, "solid"), (2.0, "solid")])
 def test_a_crossing_teacher_labels_only_near_the_sand_to_board_boundary(x, teacher):
-    assert D.teacher_for("granular_to_solid", x, 0.5, crossing=True) == teacher
-    assert D.teacher_for("granular_to_solid", x, 0.5, crossing=False) == D.surface_under("granular_to_solid", x, 0.5)
+    window = (-0.10, 0.10)
+    assert D.teacher_for("granular_to_solid", x, 0.5, True, window) == teacher
+    assert D.teacher_for("granular_to_solid", x, 0.5, False, window) == D.surface_under("granular_to_solid", x, 0.5)
     for course in ("solid", "granular", "solid_to_granular"):
-        assert D.teacher_for(course, x, 0.5, crossing=True) == D.surface_under(course, x, 0.5)
+        assert D.teacher_for(course, x, 0.5, True, window) == D.surface_under(course, x, 0.5)
+    lo, hi = D.CROSSING_WINDOW_M          # the default window
+    assert D.teacher_for("granular_to_solid", 0.5 + lo, 0.5, True) == "crossing"
+    assert D.teacher_for("granular_to_solid", 0.5 + hi, 0.5, True) == "solid"
 
 
 def test_critic_targets_are_discounted_returns_of_the_scaled_reward():
