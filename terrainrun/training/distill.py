@@ -43,8 +43,8 @@ from terrainrun.training.train import _policy_kwargs, run_meta
 SURFACES = ("solid", "granular")
 CRITIC_TAIL_STEPS = 200       # the last steps of a truncated episode lack their future: no critic target
 # CoM positions relative to a sand-to-board boundary, m, where the crossing teacher labels: from
-# before the hind toes meet the edge (a stalled student stops with its CoM 3-10 cm short of it) to past it
-CROSSING_WINDOW_M = (-0.10, 0.03)
+# just before the hind toes meet the edge to the hind feet past it
+CROSSING_WINDOW_M = (-0.06, 0.10)
 
 
 def surface_under(course: str, x_m: float, boundary_m: float | None) -> str:
