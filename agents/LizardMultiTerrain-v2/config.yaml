@@ -1,5 +1,5 @@
 terrainrun/LizardMultiTerrain-v2:
-  n_envs: 2
+  n_envs: 1
   normalize:
     gamma: 0.995
   policy: MlpPolicy
@@ -29,4 +29,4 @@ terrainrun/LizardMultiTerrain-v2:
   vec_env: subproc
   torch_threads: 1
   n_timesteps: 1000000
-seed: 3
+seed: 2

@@ -1,5 +1,5 @@
 terrainrun/LizardTransition-v2:
-  n_envs: 2
+  n_envs: 1
   normalize:
     gamma: 0.995
   policy: MlpPolicy
@@ -29,4 +29,4 @@ terrainrun/LizardTransition-v2:
   vec_env: subproc
   torch_threads: 1
   n_timesteps: 300000
-seed: 1
+seed: 5
