@@ -25,8 +25,8 @@ def add_parser(sub) -> None:
     p.add_argument("--granular", default=DEFAULT_TEACHERS["granular"],
                    help="granular teacher (default: %(default)s)")
     p.add_argument("--crossing", metavar="AGENT_DIR",
-                   help="teacher near a sand-to-board boundary (e.g. a multi-terrain agent fine-tuned on"
-                        " course_weights={granular_to_solid: 1}); default: none, the surfaces' teachers")
+                   help="teacher near a sand-to-board boundary (an agent of any of the ids: they share"
+                        " observation, action and reward); default: none, the surfaces' teachers")
     p.add_argument("--crossing-window", type=float, nargs=2, metavar=("LO_M", "HI_M"), default=None,
                    help="CoM positions relative to the sand-to-board boundary, m, where --crossing labels"
                         " (default: training.distill.CROSSING_WINDOW_M)")
@@ -67,10 +67,7 @@ def run(args) -> int:
     if not window[0] < window[1]:
         raise ValueError(f"--crossing-window has value {list(window)}; allowed: LO_M < HI_M")
     if args.crossing is not None:
-        files = inspect_agent(args.crossing)
-        if files.env_id != args.env:
-            raise ValueError(f"--crossing {args.crossing!r} is an agent of {files.env_id}; allowed: an agent"
-                             f" of {args.env}")
+        inspect_agent(args.crossing)      # any task's agent: they share observation, action and reward
         teachers["crossing"] = Path(args.crossing)
     check_output_dir(args.out, "--out")
     out = new_run_dir(Path(args.out), args.env, kind="distill")

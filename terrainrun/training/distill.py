@@ -31,6 +31,7 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
+import scipy.signal
 import torch
 import yaml
 from stable_baselines3 import PPO
@@ -95,11 +96,8 @@ def _returns(episodes: list, gamma: float, eps: float = 1e-8, clip: float = 10.0
     std of the running discounted return), a mask of the steps with a complete future, and
     the return statistics (for the student's vecnormalize.pkl)."""
     ret_rms = RunningMeanStd(shape=())
-    for ep in episodes:
-        running = 0.0
-        for r in ep["reward"]:
-            running = running * gamma + r
-            ret_rms.update(np.array([running]))
+    for ep in episodes:      # VecNormalize's running discounted return, every step of the episode
+        ret_rms.update(scipy.signal.lfilter([1.0], [1.0, -gamma], ep["reward"]))
     targets, masks = [], []
     for ep in episodes:
         r = np.clip(ep["reward"] / np.sqrt(ret_rms.var + eps), -clip, clip)
@@ -137,13 +135,6 @@ def fit_student(model: PPO, obs_n: np.ndarray, labels: np.ndarray, returns: np.n
     return {"actor_mse": float(a), "critic_mse": float(c)}
 
 
-def _student_policy(model: PPO, obs_rms: RunningMeanStd, clip_obs: float, eps: float = 1e-8):
-    def act(obs):
-        o = np.clip((obs - obs_rms.mean) / np.sqrt(obs_rms.var + eps), -clip_obs, clip_obs)
-        return model.predict(o, deterministic=True)[0]
-    return act
-
-
 def distill(env_id: str, cfg: dict, teachers: dict[str, Path], seed: int, out: Path, iterations: int = 5,
             episodes: int = 24, epochs: int = 30, batch: int = 512, lr: float = 1e-3, action_noise_std: float = 0.1,
             crossing_repeat: int = 5, crossing_window_m: tuple[float, float] = CROSSING_WINDOW_M, log=print) -> Path:
@@ -177,7 +168,8 @@ def distill(env_id: str, cfg: dict, teachers: dict[str, Path], seed: int, out: P
         losses = fit_student(model, obs_n, np.concatenate([labels, labels[rep]]),
                              np.concatenate([returns, returns[rep]]), np.concatenate([mask, np.zeros(len(rep), bool)]),
                              epochs, batch, lr, seed + it)
-        student = _student_policy(model, vn.obs_rms, vn.clip_obs)
+        def student(obs):
+            return model.predict(vn.normalize_obs(obs), deterministic=True)[0]
         lengths = [len(ep["reward"]) for ep in new]
         history.append({"iteration": it, "beta": beta, "episodes": episodes, "samples": int(len(obs)),
                         "crossing_samples": int(len(cross)),
