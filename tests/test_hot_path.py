@@ -112,7 +112,7 @@ def _reference_terms(env, info, a, up_z, ax, ay):
 def _reference_imitation(env):
     """The imitation term from MuJoCo's site positions and ``imitation.marker_error_m2``."""
     d, trunk = env.data, env.sim.trunk_id
-    sites = [env.model.site(name).id for name in IM.MARKER_SITES]
+    sites = IM.marker_site_ids(env.model)
     markers = (d.site_xpos[sites] - d.xpos[trunk]) @ d.xmat[trunk].reshape(3, 3)
     table = env._buf.imitation[1:]
     return R.reward_imitation(IM.marker_error_m2(table, env.phase, markers), len(sites), env.w["imitation"],

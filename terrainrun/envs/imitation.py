@@ -26,9 +26,14 @@ MARKER_SITES = tuple(f"{s}_{side}" for side in C.SIDES for s in ("K", "A", "MP",
 N_PHASE = 128       # phase samples of the reference table (2.8 deg apart)
 
 
+def marker_site_ids(model: mujoco.MjModel) -> list[int]:
+    """The site id of every marker, in ``MARKER_SITES`` order."""
+    return [model.site(name).id for name in MARKER_SITES]
+
+
 def marker_bodies(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
     """(body id, position in that body, m) of every marker site, in ``MARKER_SITES`` order."""
-    ids = [model.site(name).id for name in MARKER_SITES]
+    ids = marker_site_ids(model)
     return model.site_bodyid[ids].astype(np.int64), model.site_pos[ids].copy()
 
 
@@ -49,7 +54,7 @@ def reference_table(model: mujoco.MjModel, gait, duty_factor: float, lo: np.ndar
     shape (n_phase, n_markers, 3). ``gait(phase_rad, duty_factor)`` gives the joint targets
     (``cpg.FourierGait`` / ``cpg.ReferenceGait``); lo, hi: the servos' target ranges, rad."""
     data = mujoco.MjData(model)
-    sites = [model.site(name).id for name in MARKER_SITES]
+    sites = marker_site_ids(model)
     trunk = model.body("trunk").id
     table = np.empty((n_phase, len(sites), 3))
     for k in range(n_phase):

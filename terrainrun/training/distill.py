@@ -101,10 +101,7 @@ def _returns(episodes: list, gamma: float, eps: float = 1e-8, clip: float = 10.0
     targets, masks = [], []
     for ep in episodes:
         r = np.clip(ep["reward"] / np.sqrt(ret_rms.var + eps), -clip, clip)
-        g, acc = np.empty_like(r), 0.0
-        for k in range(len(r) - 1, -1, -1):
-            acc = r[k] + gamma * acc
-            g[k] = acc
+        g = scipy.signal.lfilter([1.0], [1.0, -gamma], r[::-1])[::-1]     # sum_j gamma^j r[k + j]
         m = np.ones(len(r), bool)
         if ep["truncated"]:
             m[-CRITIC_TAIL_STEPS:] = False
@@ -143,8 +140,8 @@ def distill(env_id: str, cfg: dict, teachers: dict[str, Path], seed: int, out: P
     distill.json) at ``out``. The student's log-std is the surface teachers' mean."""
     started = time.monotonic()
     agents = {s: load_agent(d) for s, d in teachers.items()}
-    env = gym.make(env_id, **cfg["env_kwargs"])
     venv = DummyVecEnv([lambda: gym.make(env_id, **cfg["env_kwargs"])])
+    env = venv.envs[0]        # the episodes run on the student's own env (PPO never steps it here)
     norm_kw = cfg["normalize"] if isinstance(cfg["normalize"], dict) else {}
     vn = VecNormalize(venv, **norm_kw)
     model = PPO(cfg["policy"], vn, seed=seed, verbose=0, policy_kwargs=_policy_kwargs(cfg), **cfg["ppo"])
@@ -183,7 +180,6 @@ def distill(env_id: str, cfg: dict, teachers: dict[str, Path], seed: int, out: P
                                                  "crossing_repeat": crossing_repeat,
                                                  "crossing_window_m": list(crossing_window_m), "history": history,
                                                  "wall_clock_s": round(time.monotonic() - started, 1)})
-    env.close()
     vn.close()
     return out
 
