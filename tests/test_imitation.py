@@ -75,6 +75,7 @@ def test_following_the_prior_scores_higher_than_departing_from_it():
 
 
 @pytest.mark.parametrize("key, value", [("imitation_length_scale_m", 0.0), ("imitation_length_scale_m", -1e-3),
+                                        ("imitation_length_scale_m", 6e-177),
                                         ("imitation_weight", -1.0), ("imitation_weight", float("nan"))])
 def test_bad_imitation_keywords_name_the_key(key, value):
     with pytest.raises(ConfigError, match=key):

@@ -78,8 +78,8 @@ ENV_SCHEMA: dict[str, Setting] = {
     "upright_cost_weight": _WEIGHT,
     "heading_cost_weight": _WEIGHT,
     "imitation_weight": _WEIGHT,
-    "imitation_length_scale_m": number_in(0, 1, "m (rms marker error at which the term is 1/e of its weight)",
-                                          lo_open=True),
+    # from 1 um: below it 1 / (10 sigma^2) leaves the floats (a tiny sigma underflows to 0)
+    "imitation_length_scale_m": number_in(1e-6, 1, "m (rms marker error at which the term is 1/e of its weight)"),
     "target_speed_m_per_s": number_in(0, 5, "m/s (the animal's top speed is about 5 m/s)", lo_open=True),
     "init_forward_speed_m_per_s": number_in(0, 5, "m/s (the animal's top speed is about 5 m/s)"),
     "reset_noise_scale": number_in(0, 1, "rad (and rad/s)"),
