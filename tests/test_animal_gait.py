@@ -47,11 +47,12 @@ def test_stance_keyframes_put_the_tip_on_the_ground_at_the_sprawl_angle():
 
 @pytest.mark.parametrize("substrate", ["solid", "granular"])
 def test_the_papers_postures_are_reachable_with_the_task_residual(substrate):
-    """Each substrate's keyframe targets lie within prior +- residual_scale x half range."""
+    """Each substrate's stance keyframe targets (the paper's postures; the swing keyframes are
+    assumed, not the paper's) lie within prior +- residual_scale x half range."""
     kw = TASK_KWARGS["terrainrun/LizardSolid-v2"]
     shared = cpg.load_gait(kw["cpg_gait"])
     h = ag.hind_keyframes(substrate)
-    for k, psi in enumerate(ag._KEYFRAME_PSI):
+    for k, psi in enumerate(ag._KEYFRAME_PSI[:3]):
         for j in ("hip_add", "hip_flex", "knee", "ankle"):
             target = h["frames"][0]["ankle"] if j == "ankle" else h["targets_rad"][k][j]
             lo, hi = JOINT_RANGE[j]
@@ -83,3 +84,32 @@ def test_reward_work_uses_the_metabolic_energy_in_info():
         if term:
             break
     env.close()
+
+
+@pytest.mark.parametrize("substrate", ["shared", "solid", "granular"])
+def test_swing_keyframes_lift_the_whole_foot(substrate):
+    """Pose the early- and late-swing keyframes and measure: the digit tip at the clearance, the
+    ankle and MP joint no lower, the tip behind the hip early and ahead of it late."""
+    h = ag.hind_keyframes(substrate)
+    p, t = ag._poser(), h["targets"]
+    for frame, sign in zip(h["frames"][3:], (-1.0, 1.0)):
+        p.pose(t["pelvis_height_m"], t["trunk_pitch_rad"], frame)
+        z = {n: p.data.site_xpos[p.site[n], 2] for n in ("A", "MP", "T")}
+        assert z["T"] - p.tip_r == pytest.approx(ag.SWING_CLEARANCE_M, abs=1e-3)
+        assert min(z["A"], z["MP"]) >= z["T"] - 1e-3
+        assert sign * (p.data.site_xpos[p.site["T"], 0] - p.data.site_xpos[p.site["H"], 0]) > 0.005
+
+
+def test_swing_clearance_tells_a_lifted_swing_from_a_dragging_one():
+    g = cpg.load_gait("animal")
+    assert ag.swing_clearance_m(g) == pytest.approx(ag.SWING_CLEARANCE_M, abs=1e-3)
+    low = {**g, "joints": {**g["joints"], "hip_add": [c + (0.3 if k == 0 else 0.0)        # adducted: foot down
+                                                      for k, c in enumerate(g["joints"]["hip_add"])]}}
+    assert ag.swing_clearance_m(low) < 0.5 * ag.SWING_CLEARANCE_M
+
+
+def test_refine_keeps_the_swing_clearance():
+    from terrainrun.training import gait_search as gs
+    g = cpg.load_gait("animal_lifted")
+    assert ag.swing_clearance_m(g) >= gs.REFINE_MIN_CLEARANCE_SHARE * ag.swing_clearance_m(cpg.load_gait("animal"))
+    assert g["refine"]["swing_clearance_m"] == pytest.approx(ag.swing_clearance_m(g), abs=1e-9)

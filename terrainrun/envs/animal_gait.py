@@ -2,8 +2,8 @@
 
 Method. For a substrate's Table 2 means (or the mean of both substrates, ``"shared"``, the prior
 every task uses) the right hind limb is posed at four keyframes of the stance-warped phase psi
-(``envs.cpg.stance_phase``): touchdown (psi = 0), mid-stance (pi/2), takeoff (pi) and mid-swing
-(3 pi/2). At each keyframe a least-squares fit (``scipy.optimize.least_squares``, 1 cm weighed
+(``envs.cpg.stance_phase``): touchdown (psi = 0), mid-stance (pi/2), takeoff (pi), early swing
+(5 pi/4) and late swing (7 pi/4). At each keyframe a least-squares fit (``scipy.optimize.least_squares``, 1 cm weighed
 as 1 rad) finds hip adduction, hip protraction and ankle with the trunk at the paper's pelvis
 height and pitch and the knee at the paper's interior angle, such that
 
@@ -11,7 +11,10 @@ height and pitch and the knee at the paper's interior angle, such that
   model, 0, 0.71 and 1 cm; the shared prior at half of it), at the stance sweep's fore-aft position relative
   to the hip, and the hip-to-tip line makes the paper's sprawl angle in the posterior view;
 * at touchdown the foot (MP -> T, toes straight) makes the paper's touchdown foot angle;
-* in mid-swing the tip is ``SWING_CLEARANCE_M`` above the ground under the hip.
+* in early and late swing the digit tip is ``SWING_CLEARANCE_M`` above the ground, half the
+  stance sweep behind and ahead of the hip, with the ankle and MP joint at least as high (the
+  knee free, kept near its mid-stance angle): the whole foot is lifted, not only the toes, so the
+  heel does not drag on a board nor the foot stay in the sand through the swing.
 
 The servos are compliant (a muscle's stiffness, ``model.builder.ACTUATOR_GAINS``), so a target
 equal to the posture sags under the body's weight. The mid-stance targets of hip and knee are
@@ -26,13 +29,13 @@ command sets the strut in series with the tendon (``C.STRUT_COMMAND``): it is he
 touchdown ankle angle all cycle, so the tendon is slack-free at touchdown (the paper's
 Appendix: "dl = 0 at touchdown") and the strut is isometric in stance, the paper's strut-spring
 (Fig. 7B); everything else about the ankle is for the policy to learn. Each joint's four
-keyframes, interpolated exactly by c + a cos psi + b sin psi + a2 cos 2 psi, and the mirror-image
-left limb give a Fourier gait (``envs.cpg``).
+keyframes, interpolated exactly by c + a cos psi + b sin psi + a2 cos 2 psi + b2 sin 2 psi, and
+the mirror-image left limb give a Fourier gait (``envs.cpg``).
 
 The fore limbs are not in the paper. They follow the same construction with assumed numbers:
 fore foot on the ground at the model's fore sprawl, a stance sweep of ``FORE_SWEEP_SHARE`` of
 the hind sweep (the fore limb is about half as long), elbow kept straight-ish at 0, and a
-swing clearance of half the hind one. Stride frequency and duty factor are Table 2's.
+swing clearance of half the hind one in early and late swing. Stride frequency and duty factor are Table 2's.
 
 Every number this prior fixes is "prior-constrained" in the report (``PRIOR_TABLE2_KEYS``).
 """
@@ -49,7 +52,8 @@ from scipy.optimize import least_squares
 from terrainrun.model import constants as C
 
 SUBSTRATES = ("shared", "solid", "granular")
-SWING_CLEARANCE_M = 0.010      # mid-swing tip height (assumed: the paper gives no swing kinematics)
+SWING_CLEARANCE_M = 0.010      # early/late-swing foot height (assumed: the paper gives no swing kinematics)
+SWING_REACH_SHARE = 0.5        # early/late-swing tip position behind/ahead of the hip, share of the half sweep
 FORE_SWEEP_SHARE = 0.4         # fore stance sweep / hind stance sweep (assumed)
 FORE_SWING_CLEARANCE_M = 0.005
 MIDSTANCE_FORCE_N = 0.3        # hind-foot ground reaction force at mid-stance (Appendix; li2012.json)
@@ -58,7 +62,7 @@ PRIOR_TABLE2_KEYS = ("stride_frequency_Hz", "duty_factor", "mean_pelvis_height_c
                      "touchdown_knee_angle_deg", "lowest_knee_angle_deg", "highest_knee_angle_deg",
                      "knee_extension_stance_deg", "mean_leg_sprawl_angle_stance_deg",
                      "touchdown_foot_angle_deg", "stride_length_m")
-_KEYFRAME_PSI = (0.0, 0.5 * math.pi, math.pi, 1.5 * math.pi)
+_KEYFRAME_PSI = (0.0, 0.5 * math.pi, math.pi, 1.25 * math.pi, 1.75 * math.pi)
 
 
 def _table2() -> dict:
@@ -106,7 +110,7 @@ class _Poser:
         self.model, self.data = self.sim.model, self.sim.data
         m = self.model
         self.qadr = {j: int(m.jnt_qposadr[m.joint(C.joint(j, "R")).id]) for j in C.HIND_JOINTS + C.FORE_JOINTS}
-        self.site = {n: m.site(C.marker_site(n)).id for n in ("H", "MP", "T")}
+        self.site = {n: m.site(C.marker_site(n)).id for n in ("H", "A", "MP", "T")}
         self.tip_r = float(m.geom_size[m.geom(C.hind_foot_geoms("R")[-1]).id][0])
         ff = m.geom(C.fore_foot_geoms("R")[0]).id
         self.fore_geom, self.fore_r = ff, float(m.geom_size[ff][0])
@@ -178,7 +182,7 @@ def _sprawl(hip: np.ndarray, tip: np.ndarray) -> float:
 
 
 def hind_keyframes(substrate: str = "shared") -> dict:
-    """Right hind joint angles (rad) at touchdown, mid-stance, takeoff and mid-swing, and the
+    """Right hind joint angles (rad) at touchdown, mid-stance, takeoff, early and late swing, and the
     worst fit residual (m as cm-weighted, rad). See the module docstring for the constraints."""
     t, p = paper_targets(substrate), _poser()
     half_sweep = 0.5 * t["stride_length_m"] * t["duty_factor"]
@@ -207,17 +211,27 @@ def hind_keyframes(substrate: str = "shared") -> dict:
     p.pose(t["pelvis_height_m"], t["trunk_pitch_rad"], frames[1])
     hold = p.hold_offsets(MIDSTANCE_FORCE_N)
 
-    def swing(q):
-        hip, tip = q.data.site_xpos[q.site["H"]], q.data.site_xpos[q.site["T"]]
-        return [(tip[2] - q.tip_r - SWING_CLEARANCE_M) * 100.0, (tip[0] - hip[0]) * 100.0]
-
-    q, err = _solve(p, {"knee": knee[1], "ankle": frames[0]["ankle"]}, ("hip_add", "hip_flex"), swing,
-                    t["pelvis_height_m"], t["trunk_pitch_rad"], frames[1])
-    frames.append(q)
+    for dx in (-SWING_REACH_SHARE * half_sweep, SWING_REACH_SHARE * half_sweep):
+        q, err = _solve(p, {"ankle": frames[0]["ankle"]}, ("hip_add", "hip_flex", "knee"),
+                        _swing_residual(dx, knee[1]), t["pelvis_height_m"], t["trunk_pitch_rad"], frames[-1])
+        frames.append(q)
+        worst = max(worst, err)
     targets = [dict(f) for f in frames]
     targets[1].update({j: frames[1][j] + hold[j] for j in hold})
     return {"frames": frames, "targets_rad": targets, "hold_offsets_rad": hold,
-            "worst_residual": max(worst, err), "targets": t}
+            "worst_residual": worst, "targets": t}
+
+
+def _swing_residual(dx_m: float, knee_rad: float):
+    """Swing keyframe: tip ``SWING_CLEARANCE_M`` up at ``dx_m`` ahead of the hip, ankle and MP no
+    lower (one-sided), the knee weakly (0.1 per rad) held at ``knee_rad``."""
+    def res(q):
+        hip, tip = q.data.site_xpos[q.site["H"]], q.data.site_xpos[q.site["T"]]
+        lift = [min(0.0, q.data.site_xpos[q.site[n], 2] - tip[2]) * 100.0 for n in ("A", "MP")]
+        knee = q.data.qpos[q.qadr["knee"]]
+        return [(tip[2] - q.tip_r - SWING_CLEARANCE_M) * 100.0, (tip[0] - hip[0] - dx_m) * 100.0, *lift,
+                0.1 * (knee - knee_rad)]
+    return res
 
 
 def fore_keyframes(substrate: str = "shared") -> dict:
@@ -225,7 +239,9 @@ def fore_keyframes(substrate: str = "shared") -> dict:
     t, p = paper_targets(substrate), _poser()
     half_sweep = FORE_SWEEP_SHARE * 0.5 * t["stride_length_m"] * t["duty_factor"]
     frames, worst = [], 0.0
-    for dx, clearance in ((half_sweep, 0.0), (0.0, 0.0), (-half_sweep, 0.0), (0.0, FORE_SWING_CLEARANCE_M)):
+    reach = SWING_REACH_SHARE * half_sweep
+    for dx, clearance in ((half_sweep, 0.0), (0.0, 0.0), (-half_sweep, 0.0), (-reach, FORE_SWING_CLEARANCE_M),
+                          (reach, FORE_SWING_CLEARANCE_M)):
         def res(q, dx=dx, clearance=clearance):
             tip, sh = q.fore_tip(), q.data.xpos[q.shoulder_body]
             return [(tip[2] - q.fore_r - clearance) * 100.0, (tip[0] - sh[0] - dx) * 100.0]
@@ -236,16 +252,31 @@ def fore_keyframes(substrate: str = "shared") -> dict:
     return {"frames": frames, "worst_residual": worst}
 
 
+def swing_clearance_m(gait: dict, substrate: str = "shared", n: int = 9) -> float:
+    """Lowest height above the ground, m, of the right hind ankle, MP joint and digit tip (less the
+    tip's radius) over the gait's early-to-late swing (psi in [5 pi/4, 7 pi/4], ``n`` points), the
+    limb posed kinematically at the paper's pelvis height and pitch: whether the prior lifts the
+    whole foot. ``gait`` is a ``cpg.load_gait`` mapping."""
+    t, p = paper_targets(substrate), _poser()
+    lowest = math.inf
+    for psi in np.linspace(1.25 * math.pi, 1.75 * math.pi, n):
+        basis = (1.0, math.cos(psi), math.sin(psi), math.cos(2 * psi), math.sin(2 * psi))
+        q = {j: float(np.dot(gait["joints"][j], basis)) for j in C.HIND_ACTUATED}
+        p.pose(t["pelvis_height_m"], t["trunk_pitch_rad"], q)
+        lowest = min(lowest, min(float(p.data.site_xpos[p.site[s], 2]) for s in ("A", "MP", "T")) - p.tip_r)
+    return lowest
+
+
 @functools.lru_cache(maxsize=1)
 def _poser() -> _Poser:
     return _Poser()
 
 
 def _harmonic(values) -> list[float]:
-    """[c, a, b, a2, 0] of c + a cos psi + b sin psi + a2 cos 2psi through the keyframes at
-    psi = 0, pi/2, pi, 3pi/2 (four values, four coefficients: exact)."""
-    td, ms, to, sw = values
-    return [0.25 * (td + ms + to + sw), 0.5 * (td - to), 0.5 * (ms - sw), 0.25 * (td - ms + to - sw), 0.0]
+    """[c, a, b, a2, b2] of c + a cos psi + b sin psi + a2 cos 2psi + b2 sin 2psi through the
+    keyframes at ``_KEYFRAME_PSI`` (five values, five coefficients: exact)."""
+    basis = np.array([[1.0, math.cos(x), math.sin(x), math.cos(2 * x), math.sin(2 * x)] for x in _KEYFRAME_PSI])
+    return [float(c) for c in np.linalg.solve(basis, np.asarray(values, float))]
 
 
 @functools.lru_cache(maxsize=len(SUBSTRATES))

@@ -115,7 +115,7 @@ class ReferenceGait:
 GAIT_JOINTS = C.HIND_ACTUATED + C.FORE_ACTUATED
 # granular_diagonal: the granular preset searched on with --diagonal-penalty 1, whose
 # fore feet land with the diagonal hind foot; "granular" (speed only) is kept for its agent.
-GAIT_PRESETS = ("handset", "animal", "animal_refined", "solid", "granular", "granular_diagonal")
+GAIT_PRESETS = ("handset", "animal", "animal_refined", "animal_lifted", "solid", "granular", "granular_diagonal")
 
 
 def _gait_dir():
