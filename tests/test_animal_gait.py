@@ -52,7 +52,7 @@ def test_the_papers_postures_are_reachable_with_the_task_residual(substrate):
     kw = TASK_KWARGS["terrainrun/LizardSolid-v2"]
     shared = cpg.load_gait(kw["cpg_gait"])
     h = ag.hind_keyframes(substrate)
-    for k, psi in enumerate(ag._KEYFRAME_PSI[:3]):
+    for k, psi in enumerate(ag.KEYFRAME_PSI["mid"][:3]):
         for j in ("hip_add", "hip_flex", "knee", "ankle"):
             target = h["frames"][0]["ankle"] if j == "ankle" else h["targets_rad"][k][j]
             lo, hi = JOINT_RANGE[j]
@@ -87,10 +87,10 @@ def test_reward_work_uses_the_metabolic_energy_in_info():
 
 
 @pytest.mark.parametrize("substrate", ["shared", "solid", "granular"])
-def test_swing_keyframes_lift_the_whole_foot(substrate):
+def test_lifted_swing_keyframes_lift_the_whole_foot(substrate):
     """Pose the early- and late-swing keyframes and measure: the digit tip at the clearance, the
     ankle and MP joint no lower, the tip behind the hip early and ahead of it late."""
-    h = ag.hind_keyframes(substrate)
+    h = ag.hind_keyframes(substrate, swing="lifted")
     p, t = ag._poser(), h["targets"]
     for frame, sign in zip(h["frames"][3:], (-1.0, 1.0)):
         p.pose(t["pelvis_height_m"], t["trunk_pitch_rad"], frame)
@@ -101,15 +101,22 @@ def test_swing_keyframes_lift_the_whole_foot(substrate):
 
 
 def test_swing_clearance_tells_a_lifted_swing_from_a_dragging_one():
-    g = cpg.load_gait("animal")
+    g = cpg.load_gait("animal_lifted")
     assert ag.swing_clearance_m(g) == pytest.approx(ag.SWING_CLEARANCE_M, abs=1e-3)
     low = {**g, "joints": {**g["joints"], "hip_add": [c + (0.3 if k == 0 else 0.0)        # adducted: foot down
                                                       for k, c in enumerate(g["joints"]["hip_add"])]}}
     assert ag.swing_clearance_m(low) < 0.5 * ag.SWING_CLEARANCE_M
 
 
-def test_refine_keeps_the_swing_clearance():
-    from terrainrun.training import gait_search as gs
-    g = cpg.load_gait("animal_lifted")
-    assert ag.swing_clearance_m(g) >= gs.REFINE_MIN_CLEARANCE_SHARE * ag.swing_clearance_m(cpg.load_gait("animal"))
+def test_the_lifted_refined_prior_kept_its_swing_clearance():
+    g = cpg.load_gait("animal_lifted_refined")
+    share = g["refine"]["min_clearance_share"]
+    assert share > 0 and ag.swing_clearance_m(g) >= share * ag.swing_clearance_m(cpg.load_gait("animal_lifted"))
     assert g["refine"]["swing_clearance_m"] == pytest.approx(ag.swing_clearance_m(g), abs=1e-9)
+
+
+def test_the_mid_swing_prior_lifts_only_the_tip_and_is_unknown_swing_rejected():
+    mid, lifted = cpg.load_gait("animal"), cpg.load_gait("animal_lifted")
+    assert ag.swing_clearance_m(mid) < ag.swing_clearance_m(lifted)
+    with pytest.raises(ValueError, match="swing has value 'high'"):
+        ag.animal_gait(swing="high")

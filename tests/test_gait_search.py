@@ -112,3 +112,21 @@ def test_refine_moves_each_first_harmonic_by_at_most_its_share_and_keeps_the_tim
         step = gs.REFINE_SHARE * 0.5 * (hi - lo)
         assert np.allclose(np.array(moved["joints"][j][:3]) - base["joints"][j][:3], step)
         assert moved["joints"][j][3:] == base["joints"][j][3:]          # second harmonic untouched
+
+
+def test_refine_with_a_clearance_share_never_scores_a_dragging_swing(monkeypatch):
+    from terrainrun.envs import animal_gait as ag
+    base = cpg.load_gait("animal_lifted")
+    floor = 0.9 * ag.swing_clearance_m(base)
+    scored = []
+
+    def fake_fitness(gait, task, seeds, **kw):      # the reward is not what this test is about
+        scored.append(ag.swing_clearance_m(gait))
+        return -sum(abs(c) for c in gait["joints"]["hip_add"])
+
+    monkeypatch.setattr(gs, "reward_fitness", fake_fitness)
+    out = gs.refine(base, {}, generations=3, popsize=8, sigma0=0.5, min_clearance_share=0.9, log=lambda s: None)
+    assert scored and min(scored) >= floor - 1e-12
+    assert out["refine"]["swing_clearance_m"] >= floor - 1e-12
+    with pytest.raises(ValueError, match="min_clearance_share has value 1.5"):
+        gs.refine(base, {}, generations=1, min_clearance_share=1.5)

@@ -23,6 +23,9 @@ def add_parser(sub) -> None:
                    help="std of the Gaussian residual actions during evaluation (robustness)")
     p.add_argument("--diagonal-penalty", type=float, default=0.0,
                    help="m/s per unit of diagonal deficit (fore feet not diagonal with the right hind; 0: off)")
+    p.add_argument("--min-swing-clearance", type=float, default=0.0, metavar="SHARE",
+                   help="--refine only: keep at least SHARE (0..1) of the start's swing clearance of the whole"
+                        " hind foot (animal_gait.swing_clearance_m; default 0: no constraint)")
     p.add_argument("--out", required=True, help="gait JSON to write (history beside it)")
     p.set_defaults(func=run)
 
@@ -35,10 +38,13 @@ def run(args) -> int:
     checks.numbers(args, {"generations": ("integer", 1, 10000), "popsize": ("integer", 2, 10000),
                           "sigma0": ("number", 0, 10, {"lo_open": True}), "seed": ("seed",),
                           "episodes": ("integer", 1, 1000), "duration_s": ("number", 0.05, 600, {"unit": "s"}),
-                          "action_noise_std": ("number", 0, 10), "diagonal_penalty": ("number", 0, 1000)})
+                          "action_noise_std": ("number", 0, 10), "diagonal_penalty": ("number", 0, 1000),
+                          "min_swing_clearance": ("number", 0, 1)})
     check_output_file(args.out, "--out", (".json",))      # the history and the plot go beside it
     if args.refine:
         return _refine(args)
+    if args.min_swing_clearance:
+        raise ValueError(f"--min-swing-clearance has value {args.min_swing_clearance!r}; allowed only with --refine")
     if args.terrain is None:
         raise ValueError("--terrain is required for the speed search (allowed: solid, granular); or give --refine")
     start = _load_start(args.start)
@@ -66,7 +72,8 @@ def _refine(args) -> int:
     base = _load_start(args.start)
     task = {k: v for k, v in TASK_REWARD_AND_PRIOR.items() if k != "cpg_gait"}
     gait = gs.refine(base, task, generations=args.generations, popsize=args.popsize or 10, seed=args.seed,
-                     episodes=args.episodes, log=lambda s: print(s, flush=True))
+                     episodes=args.episodes, min_clearance_share=args.min_swing_clearance,
+                     log=lambda s: print(s, flush=True))
     history = gait["refine"].pop("history")
     gait["refine"]["history_holdout"] = [round(r["holdout"], 4) for r in history]
     Path(args.out).write_text(json.dumps(gait, indent=1))

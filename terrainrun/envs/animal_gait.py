@@ -1,9 +1,10 @@
 """The animal's gait as the oscillator prior: Table 2 kinematics, by inverse kinematics on the model.
 
 Method. For a substrate's Table 2 means (or the mean of both substrates, ``"shared"``, the prior
-every task uses) the right hind limb is posed at four keyframes of the stance-warped phase psi
-(``envs.cpg.stance_phase``): touchdown (psi = 0), mid-stance (pi/2), takeoff (pi), early swing
-(5 pi/4) and late swing (7 pi/4). At each keyframe a least-squares fit (``scipy.optimize.least_squares``, 1 cm weighed
+every task uses) the right hind limb is posed at four or five keyframes of the stance-warped phase psi
+(``envs.cpg.stance_phase``): touchdown (psi = 0), mid-stance (pi/2), takeoff (pi) and, by the
+``swing`` style, mid-swing (3 pi/2; "mid") or early and late swing (5 pi/4, 7 pi/4; "lifted").
+At each keyframe a least-squares fit (``scipy.optimize.least_squares``, 1 cm weighed
 as 1 rad) finds hip adduction, hip protraction and ankle with the trunk at the paper's pelvis
 height and pitch and the knee at the paper's interior angle, such that
 
@@ -11,10 +12,11 @@ height and pitch and the knee at the paper's interior angle, such that
   model, 0, 0.71 and 1 cm; the shared prior at half of it), at the stance sweep's fore-aft position relative
   to the hip, and the hip-to-tip line makes the paper's sprawl angle in the posterior view;
 * at touchdown the foot (MP -> T, toes straight) makes the paper's touchdown foot angle;
-* in early and late swing the digit tip is ``SWING_CLEARANCE_M`` above the ground, half the
-  stance sweep behind and ahead of the hip, with the ankle and MP joint at least as high (the
-  knee free, kept near its mid-stance angle): the whole foot is lifted, not only the toes, so the
-  heel does not drag on a board nor the foot stay in the sand through the swing.
+* "mid": in mid-swing the tip is ``SWING_CLEARANCE_M`` above the ground under the hip, knee at
+  its mid-stance angle (the registered tasks' prior, ``animal_refined``, was refined from this);
+* "lifted": in early and late swing the digit tip is ``SWING_CLEARANCE_M`` above the ground,
+  half the stance sweep behind and ahead of the hip, with the ankle and MP joint at least as high
+  (the knee free, kept near its mid-stance angle): the whole foot is lifted, not only the toes.
 
 The servos are compliant (a muscle's stiffness, ``model.builder.ACTUATOR_GAINS``), so a target
 equal to the posture sags under the body's weight. The mid-stance targets of hip and knee are
@@ -29,13 +31,13 @@ command sets the strut in series with the tendon (``C.STRUT_COMMAND``): it is he
 touchdown ankle angle all cycle, so the tendon is slack-free at touchdown (the paper's
 Appendix: "dl = 0 at touchdown") and the strut is isometric in stance, the paper's strut-spring
 (Fig. 7B); everything else about the ankle is for the policy to learn. Each joint's four
-keyframes, interpolated exactly by c + a cos psi + b sin psi + a2 cos 2 psi + b2 sin 2 psi, and
-the mirror-image left limb give a Fourier gait (``envs.cpg``).
+keyframes, interpolated exactly by c + a cos psi + b sin psi + a2 cos 2 psi (four keyframes) or
+with + b2 sin 2 psi (five), and the mirror-image left limb give a Fourier gait (``envs.cpg``).
 
 The fore limbs are not in the paper. They follow the same construction with assumed numbers:
 fore foot on the ground at the model's fore sprawl, a stance sweep of ``FORE_SWEEP_SHARE`` of
 the hind sweep (the fore limb is about half as long), elbow kept straight-ish at 0, and a
-swing clearance of half the hind one in early and late swing. Stride frequency and duty factor are Table 2's.
+swing clearance of half the hind one at the swing keyframes. Stride frequency and duty factor are Table 2's.
 
 Every number this prior fixes is "prior-constrained" in the report (``PRIOR_TABLE2_KEYS``).
 """
@@ -52,8 +54,8 @@ from scipy.optimize import least_squares
 from terrainrun.model import constants as C
 
 SUBSTRATES = ("shared", "solid", "granular")
-SWING_CLEARANCE_M = 0.010      # early/late-swing foot height (assumed: the paper gives no swing kinematics)
-SWING_REACH_SHARE = 0.5        # early/late-swing tip position behind/ahead of the hip, share of the half sweep
+SWING_CLEARANCE_M = 0.010      # swing-keyframe tip height (assumed: the paper gives no swing kinematics)
+SWING_REACH_SHARE = 0.5        # "lifted": early/late-swing tip behind/ahead of the hip, share of the half sweep
 FORE_SWEEP_SHARE = 0.4         # fore stance sweep / hind stance sweep (assumed)
 FORE_SWING_CLEARANCE_M = 0.005
 MIDSTANCE_FORCE_N = 0.3        # hind-foot ground reaction force at mid-stance (Appendix; li2012.json)
@@ -62,7 +64,11 @@ PRIOR_TABLE2_KEYS = ("stride_frequency_Hz", "duty_factor", "mean_pelvis_height_c
                      "touchdown_knee_angle_deg", "lowest_knee_angle_deg", "highest_knee_angle_deg",
                      "knee_extension_stance_deg", "mean_leg_sprawl_angle_stance_deg",
                      "touchdown_foot_angle_deg", "stride_length_m")
-_KEYFRAME_PSI = (0.0, 0.5 * math.pi, math.pi, 1.25 * math.pi, 1.75 * math.pi)
+# swing styles: "mid" (one mid-swing keyframe lifting the digit tip; the registered tasks' prior
+# was refined from it) and "lifted" (early- and late-swing keyframes lifting the whole foot)
+SWINGS = ("mid", "lifted")
+KEYFRAME_PSI = {"mid": (0.0, 0.5 * math.pi, math.pi, 1.5 * math.pi),
+                "lifted": (0.0, 0.5 * math.pi, math.pi, 1.25 * math.pi, 1.75 * math.pi)}
 
 
 def _table2() -> dict:
@@ -181,9 +187,11 @@ def _sprawl(hip: np.ndarray, tip: np.ndarray) -> float:
     return math.atan2(-v[2], abs(v[1]))
 
 
-def hind_keyframes(substrate: str = "shared") -> dict:
-    """Right hind joint angles (rad) at touchdown, mid-stance, takeoff, early and late swing, and the
-    worst fit residual (m as cm-weighted, rad). See the module docstring for the constraints."""
+def hind_keyframes(substrate: str = "shared", swing: str = "mid") -> dict:
+    """Right hind joint angles (rad) at touchdown, mid-stance, takeoff and the swing keyframes of
+    ``swing`` (``KEYFRAME_PSI``), and the worst fit residual (m as cm-weighted, rad). See the
+    module docstring for the constraints."""
+    _check_swing(swing)
     t, p = paper_targets(substrate), _poser()
     half_sweep = 0.5 * t["stride_length_m"] * t["duty_factor"]
     knee = [k - math.pi / 2 for k in t["knee_interior_rad"]]    # knee 0 = 90 deg interior
@@ -211,15 +219,32 @@ def hind_keyframes(substrate: str = "shared") -> dict:
     p.pose(t["pelvis_height_m"], t["trunk_pitch_rad"], frames[1])
     hold = p.hold_offsets(MIDSTANCE_FORCE_N)
 
-    for dx in (-SWING_REACH_SHARE * half_sweep, SWING_REACH_SHARE * half_sweep):
-        q, err = _solve(p, {"ankle": frames[0]["ankle"]}, ("hip_add", "hip_flex", "knee"),
-                        _swing_residual(dx, knee[1]), t["pelvis_height_m"], t["trunk_pitch_rad"], frames[-1])
+    if swing == "mid":
+        q, err = _solve(p, {"knee": knee[1], "ankle": frames[0]["ankle"]}, ("hip_add", "hip_flex"), _mid_swing,
+                        t["pelvis_height_m"], t["trunk_pitch_rad"], frames[1])
         frames.append(q)
         worst = max(worst, err)
+    else:
+        for dx in (-SWING_REACH_SHARE * half_sweep, SWING_REACH_SHARE * half_sweep):
+            q, err = _solve(p, {"ankle": frames[0]["ankle"]}, ("hip_add", "hip_flex", "knee"),
+                            _swing_residual(dx, knee[1]), t["pelvis_height_m"], t["trunk_pitch_rad"], frames[-1])
+            frames.append(q)
+            worst = max(worst, err)
     targets = [dict(f) for f in frames]
     targets[1].update({j: frames[1][j] + hold[j] for j in hold})
     return {"frames": frames, "targets_rad": targets, "hold_offsets_rad": hold,
             "worst_residual": worst, "targets": t}
+
+
+def _check_swing(swing: str) -> None:
+    if swing not in SWINGS:
+        raise ValueError(f"swing has value {swing!r}; allowed: {SWINGS}")
+
+
+def _mid_swing(q):
+    """Mid-swing keyframe of the "mid" swing: the tip ``SWING_CLEARANCE_M`` up, under the hip."""
+    hip, tip = q.data.site_xpos[q.site["H"]], q.data.site_xpos[q.site["T"]]
+    return [(tip[2] - q.tip_r - SWING_CLEARANCE_M) * 100.0, (tip[0] - hip[0]) * 100.0]
 
 
 def _swing_residual(dx_m: float, knee_rad: float):
@@ -234,14 +259,16 @@ def _swing_residual(dx_m: float, knee_rad: float):
     return res
 
 
-def fore_keyframes(substrate: str = "shared") -> dict:
-    """Right fore joint angles (rad) at the four keyframes (assumed numbers, module docstring)."""
+def fore_keyframes(substrate: str = "shared", swing: str = "mid") -> dict:
+    """Right fore joint angles (rad) at the keyframes of ``swing`` (assumed numbers, module docstring)."""
+    _check_swing(swing)
     t, p = paper_targets(substrate), _poser()
     half_sweep = FORE_SWEEP_SHARE * 0.5 * t["stride_length_m"] * t["duty_factor"]
     frames, worst = [], 0.0
     reach = SWING_REACH_SHARE * half_sweep
-    for dx, clearance in ((half_sweep, 0.0), (0.0, 0.0), (-half_sweep, 0.0), (-reach, FORE_SWING_CLEARANCE_M),
-                          (reach, FORE_SWING_CLEARANCE_M)):
+    swings = ([(0.0, FORE_SWING_CLEARANCE_M)] if swing == "mid" else
+              [(-reach, FORE_SWING_CLEARANCE_M), (reach, FORE_SWING_CLEARANCE_M)])
+    for dx, clearance in [(half_sweep, 0.0), (0.0, 0.0), (-half_sweep, 0.0), *swings]:
         def res(q, dx=dx, clearance=clearance):
             tip, sh = q.fore_tip(), q.data.xpos[q.shoulder_body]
             return [(tip[2] - q.fore_r - clearance) * 100.0, (tip[0] - sh[0] - dx) * 100.0]
@@ -272,27 +299,33 @@ def _poser() -> _Poser:
     return _Poser()
 
 
-def _harmonic(values) -> list[float]:
+def _harmonic(values, swing: str) -> list[float]:
     """[c, a, b, a2, b2] of c + a cos psi + b sin psi + a2 cos 2psi + b2 sin 2psi through the
-    keyframes at ``_KEYFRAME_PSI`` (five values, five coefficients: exact)."""
-    basis = np.array([[1.0, math.cos(x), math.sin(x), math.cos(2 * x), math.sin(2 * x)] for x in _KEYFRAME_PSI])
+    keyframes at ``KEYFRAME_PSI[swing]``: four values give four coefficients (b2 = 0), five give
+    five; exact either way."""
+    if swing == "mid":          # psi = 0, pi/2, pi, 3pi/2 in closed form
+        td, ms, to, sw = values
+        return [0.25 * (td + ms + to + sw), 0.5 * (td - to), 0.5 * (ms - sw), 0.25 * (td - ms + to - sw), 0.0]
+    basis = np.array([[1.0, math.cos(x), math.sin(x), math.cos(2 * x), math.sin(2 * x)] for x in KEYFRAME_PSI[swing]])
     return [float(c) for c in np.linalg.solve(basis, np.asarray(values, float))]
 
 
-@functools.lru_cache(maxsize=len(SUBSTRATES))
-def _animal_gait(substrate: str) -> dict:
-    hind, fore = hind_keyframes(substrate), fore_keyframes(substrate)
-    joints = {j: _harmonic([f[j] for f in hind["targets_rad"]]) for j in C.HIND_ACTUATED}
+@functools.lru_cache(maxsize=len(SUBSTRATES) * len(SWINGS))
+def _animal_gait(substrate: str, swing: str) -> dict:
+    hind, fore = hind_keyframes(substrate, swing), fore_keyframes(substrate, swing)
+    joints = {j: _harmonic([f[j] for f in hind["targets_rad"]], swing) for j in C.HIND_ACTUATED}
     joints["ankle"] = [hind["frames"][0]["ankle"], 0.0, 0.0, 0.0, 0.0]        # strut held at touchdown length
-    joints.update({j: _harmonic([f[j] for f in fore["frames"]]) for j in C.FORE_ACTUATED})
+    joints.update({j: _harmonic([f[j] for f in fore["frames"]], swing) for j in C.FORE_ACTUATED})
     t = hind["targets"]
+    lifted = "" if swing == "mid" else ", swing lifting the whole foot"
     return {"frequency_Hz": t["frequency_Hz"], "duty_factor": t["duty_factor"], "joints": joints,
-            "source": f"Li et al. 2012 Table 2 ({substrate}), inverse kinematics (terrainrun.envs.animal_gait)",
+            "source": f"Li et al. 2012 Table 2 ({substrate}), inverse kinematics (terrainrun.envs.animal_gait){lifted}",
             "keyframes": {"hind": hind["frames"], "fore": fore["frames"]},
             "worst_residual": max(hind["worst_residual"], fore["worst_residual"])}
 
 
-def animal_gait(substrate: str = "shared") -> dict:
+def animal_gait(substrate: str = "shared", swing: str = "mid") -> dict:
     """The prior as a gait mapping for ``cpg_gait`` (``envs.cpg.load_gait``), a new dict (the
-    inverse kinematics runs once per substrate)."""
-    return copy.deepcopy(_animal_gait(substrate))
+    inverse kinematics runs once per substrate and swing)."""
+    _check_swing(swing)
+    return copy.deepcopy(_animal_gait(substrate, swing))

@@ -107,15 +107,18 @@ class ReferenceGait:
 # Fourier gaits: one or two harmonics per joint in the stance-warped phase psi
 #   target_j(psi) = c_j + a_j cos(psi) + b_j sin(psi) [+ a2_j cos(2 psi) + b2_j sin(2 psi)]   (rad)
 # shared by the limbs of a pair (left and right joint axes are mirrored in the model, so the
-# same angles give mirror-image motion). The ``animal`` preset is built from the paper's kinematics
-# by inverse kinematics on the model (``envs.animal_gait``); the speed-searched presets were found
+# same angles give mirror-image motion). The ``animal`` and ``animal_lifted`` presets are built from
+# the paper's kinematics by inverse kinematics on the model (``envs.animal_gait``, its "mid" and
+# "lifted" swings), ``*_refined`` are them tuned on the task reward (``gait_search.refine``); the
+# speed-searched presets were found
 # by ``terrainrun gait-search`` (an open-loop CMA-ES search, ``terrainrun.training.gait_search``)
 # and are stored as JSON beside this module. A gait is a mapping
 # {"frequency_Hz", "duty_factor", "joints": {joint: [c, a, b] or [c, a, b, a2, b2]}}.
 GAIT_JOINTS = C.HIND_ACTUATED + C.FORE_ACTUATED
 # granular_diagonal: the granular preset searched on with --diagonal-penalty 1, whose
 # fore feet land with the diagonal hind foot; "granular" (speed only) is kept for its agent.
-GAIT_PRESETS = ("handset", "animal", "animal_refined", "animal_lifted", "solid", "granular", "granular_diagonal")
+GAIT_PRESETS = ("handset", "animal", "animal_refined", "animal_lifted", "animal_lifted_refined", "solid", "granular",
+                "granular_diagonal")
 
 
 def _gait_dir():
@@ -129,9 +132,9 @@ def load_gait(spec) -> dict | None:
     import json
     if spec == "handset":
         return None
-    if spec == "animal":
+    if spec in ("animal", "animal_lifted"):      # computed: the inverse kinematics of envs.animal_gait
         from terrainrun.envs.animal_gait import animal_gait
-        return load_gait(animal_gait())
+        return load_gait(animal_gait(swing="mid" if spec == "animal" else "lifted"))
     if isinstance(spec, str):
         if spec not in GAIT_PRESETS:
             raise ValueError(f"cpg_gait has value {spec!r}; allowed: {GAIT_PRESETS} or a mapping")

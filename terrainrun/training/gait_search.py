@@ -277,11 +277,10 @@ def plot_history(histories: dict[str, list], out_png: str | Path) -> Path:
 # the paper's; each joint's first harmonic (c, a, b) may move by at most REFINE_SHARE of the
 # joint's half range, so the refined prior stays near the inverse-kinematics one.
 REFINE_SHARE = 0.3
-# ...and it must still lift the whole hind foot in swing (``animal_gait.swing_clearance_m``, posed
-# kinematically) by at least this share of the prior's own clearance: a constraint on the search
-# space, not a cost: the reward alone may trade the foot's lift for speed on a low, dragging
-# swing, which the animal does not do.
-REFINE_MIN_CLEARANCE_SHARE = 0.5
+# Optionally (``min_clearance_share`` > 0) it must still lift the whole hind foot in swing
+# (``animal_gait.swing_clearance_m``, posed kinematically) by at least that share of the start's
+# own clearance: a constraint on the search space, not a cost (the reward alone may trade the
+# foot's lift for speed on a low, dragging swing, which the animal does not do).
 INFEASIBLE_FITNESS = -1.0      # below any reward per step of a running gait (about -0.05..0.1)
 
 
@@ -322,18 +321,20 @@ def reward_fitness(gait: dict, task: dict, seeds, duration_s: float = 2.0, actio
 
 
 def refine(base: dict, task: dict, generations: int = 12, popsize: int = 10, sigma0: float = 0.3,
-           seed: int = 0, episodes: int = 2, log=print) -> dict:
+           seed: int = 0, episodes: int = 2, min_clearance_share: float = 0.0, log=print) -> dict:
     """CMA-ES on ``_refined``'s 21 numbers maximizing ``reward_fitness`` (fresh individuals per
-    generation, common to its candidates) among the gaits that keep the swing clearance
-    (``REFINE_MIN_CLEARANCE_SHARE``); the held-out best (the start included) is returned."""
+    generation, common to its candidates) among the gaits that keep ``min_clearance_share`` of the
+    start's swing clearance (0: all); the held-out best (the start included) is returned."""
     import cma
 
     from terrainrun.envs.animal_gait import swing_clearance_m
-    min_clearance_m = REFINE_MIN_CLEARANCE_SHARE * swing_clearance_m(base)
+    if not 0.0 <= min_clearance_share <= 1.0:
+        raise ValueError(f"min_clearance_share has value {min_clearance_share!r}; allowed: 0..1")
+    min_clearance_m = min_clearance_share * swing_clearance_m(base) if min_clearance_share > 0 else -math.inf
 
     def fitness(x, seeds, **kw):
         gait = _refined(base, x)
-        if swing_clearance_m(gait) < min_clearance_m:
+        if min_clearance_share > 0 and swing_clearance_m(gait) < min_clearance_m:
             return INFEASIBLE_FITNESS
         return reward_fitness(gait, task, seeds, **kw)
 
@@ -368,7 +369,7 @@ def refine(base: dict, task: dict, generations: int = 12, popsize: int = 10, sig
     gait = _refined(base, x)
     gait["source"] = base.get("source", "") + "; refined by CMA-ES on the task reward (gait_search.refine)"
     gait["refine"] = {"generations": len(history), "popsize": popsize, "seed": seed, "share": REFINE_SHARE,
-                      "min_swing_clearance_m": min_clearance_m, "swing_clearance_m": swing_clearance_m(gait),
+                      "min_clearance_share": min_clearance_share, "swing_clearance_m": swing_clearance_m(gait),
                       "episodes": episodes, "task": dict(task),
                       "selected_generation": gen, "holdout_seeds": list(holdout),
                       "start_holdout_reward_per_step": start, "holdout_reward_per_step": fit,
