@@ -88,24 +88,32 @@ def test_reward_work_uses_the_metabolic_energy_in_info():
 
 @pytest.mark.parametrize("substrate", ["shared", "solid", "granular"])
 def test_lifted_swing_keyframes_lift_the_whole_foot(substrate):
-    """Pose the early- and late-swing keyframes and measure: the digit tip at the clearance, the
-    ankle and MP joint no lower, the tip behind the hip early and ahead of it late."""
+    """Pose the early- and late-swing keyframes and measure: the digit tip near the clearance (a
+    soft constraint, traded against smoothness), the ankle and MP joint off the ground, the tip behind
+    the hip early and ahead of it late."""
     h = ag.hind_keyframes(substrate, swing="lifted")
     p, t = ag._poser(), h["targets"]
     for frame, sign in zip(h["frames"][3:], (-1.0, 1.0)):
         p.pose(t["pelvis_height_m"], t["trunk_pitch_rad"], frame)
         z = {n: p.data.site_xpos[p.site[n], 2] for n in ("A", "MP", "T")}
-        assert z["T"] - p.tip_r == pytest.approx(ag.SWING_CLEARANCE_M, abs=1e-3)
-        assert min(z["A"], z["MP"]) >= z["T"] - 1e-3
+        assert 0.7 * ag.SWING_CLEARANCE_M <= z["T"] - p.tip_r <= ag.SWING_CLEARANCE_M + 1e-3
+        assert min(z["A"], z["MP"]) - p.tip_r >= 0.5 * ag.SWING_CLEARANCE_M       # the whole foot is off the ground
         assert sign * (p.data.site_xpos[p.site["T"], 0] - p.data.site_xpos[p.site["H"], 0]) > 0.005
 
 
 def test_swing_clearance_tells_a_lifted_swing_from_a_dragging_one():
     g = cpg.load_gait("animal_lifted")
-    assert ag.swing_clearance_m(g) == pytest.approx(ag.SWING_CLEARANCE_M, abs=1e-3)
+    assert ag.swing_clearance_m(g) >= 0.7 * ag.SWING_CLEARANCE_M
     low = {**g, "joints": {**g["joints"], "hip_add": [c + (0.3 if k == 0 else 0.0)        # adducted: foot down
                                                       for k, c in enumerate(g["joints"]["hip_add"])]}}
     assert ag.swing_clearance_m(low) < 0.5 * ag.SWING_CLEARANCE_M
+
+
+def test_the_lifted_swing_does_not_swing_the_knee_far_past_its_keyframes():
+    g, h = ag.animal_gait(swing="lifted"), ag.hind_keyframes(swing="lifted")
+    knee = ag._basis(np.linspace(0.0, 2 * math.pi, 129)) @ np.array(g["joints"]["knee"])
+    keys = [f["knee"] for f in h["targets_rad"]]
+    assert knee.min() >= min(keys) - 0.2 and knee.max() <= max(keys) + 0.2
 
 
 def test_the_lifted_refined_prior_kept_its_swing_clearance():

@@ -16,7 +16,9 @@ height and pitch and the knee at the paper's interior angle, such that
   its mid-stance angle (the registered tasks' prior, ``animal_refined``, was refined from this);
 * "lifted": in early and late swing the digit tip is ``SWING_CLEARANCE_M`` above the ground,
   half the stance sweep behind and ahead of the hip, with the ankle and MP joint at least as high
-  (the knee free, kept near its mid-stance angle): the whole foot is lifted, not only the toes.
+  (the knee free): the whole foot is lifted, not only the toes. The two keyframes are fitted
+  together with a small cost on the second harmonics (``SWING_SMOOTHING``), so that the curve
+  through them does not swing the joints far past them.
 
 The servos are compliant (a muscle's stiffness, ``model.builder.ACTUATOR_GAINS``), so a target
 equal to the posture sags under the body's weight. The mid-stance targets of hip and knee are
@@ -56,6 +58,7 @@ from terrainrun.model import constants as C
 SUBSTRATES = ("shared", "solid", "granular")
 SWING_CLEARANCE_M = 0.010      # swing-keyframe tip height (assumed: the paper gives no swing kinematics)
 SWING_REACH_SHARE = 0.5        # "lifted": early/late-swing tip behind/ahead of the hip, share of the half sweep
+SWING_SMOOTHING = 1.0          # "lifted": weight per rad of second harmonic against 1 cm of swing-foot error
 FORE_SWEEP_SHARE = 0.4         # fore stance sweep / hind stance sweep (assumed)
 FORE_SWING_CLEARANCE_M = 0.005
 MIDSTANCE_FORCE_N = 0.3        # hind-foot ground reaction force at mid-stance (Appendix; li2012.json)
@@ -224,16 +227,48 @@ def hind_keyframes(substrate: str = "shared", swing: str = "mid") -> dict:
                         t["pelvis_height_m"], t["trunk_pitch_rad"], frames[1])
         frames.append(q)
         worst = max(worst, err)
-    else:
-        for dx in (-SWING_REACH_SHARE * half_sweep, SWING_REACH_SHARE * half_sweep):
-            q, err = _solve(p, {"ankle": frames[0]["ankle"]}, ("hip_add", "hip_flex", "knee"),
-                            _swing_residual(dx, knee[1]), t["pelvis_height_m"], t["trunk_pitch_rad"], frames[-1])
-            frames.append(q)
-            worst = max(worst, err)
     targets = [dict(f) for f in frames]
     targets[1].update({j: frames[1][j] + hold[j] for j in hold})
+    if swing == "lifted":
+        for dx in (-SWING_REACH_SHARE * half_sweep, SWING_REACH_SHARE * half_sweep):
+            q, _ = _solve(p, {"ankle": frames[0]["ankle"]}, ("hip_add", "hip_flex", "knee"),
+                          _swing_residual(dx, knee[1]), t["pelvis_height_m"], t["trunk_pitch_rad"], frames[-1])
+            frames.append(q)
+        frames[3:], err = _smooth_swing(p, t, targets, frames[3:], half_sweep)
+        worst = max(worst, err)
+    targets += [dict(f) for f in frames[len(targets):]]
     return {"frames": frames, "targets_rad": targets, "hold_offsets_rad": hold,
             "worst_residual": worst, "targets": t}
+
+
+def _smooth_swing(p: _Poser, t: dict, stance_targets: list, starts: list, half_sweep_m: float):
+    """The "lifted" swing keyframes refit together: the foot constraints of ``_swing_residual``
+    (without its knee term) at both, plus ``SWING_SMOOTHING`` x the second-harmonic coefficients
+    of hip adduction, hip protraction and knee through all five keyframes, so that the exact
+    interpolation does not swing the knee far past its keyframes (the harmonic through
+    separately solved keyframes flexed it to -0.65 rad between them, both at -0.19). Returns the
+    two frames and the worst foot residual."""
+    joints, ankle = ("hip_add", "hip_flex", "knee"), starts[0]["ankle"]
+    ids = [p.model.joint(C.joint(n, "R")).id for n in joints]
+    lo, hi = np.tile(p.model.jnt_range[ids, 0], 2), np.tile(p.model.jnt_range[ids, 1], 2)
+    basis = _basis(KEYFRAME_PSI["lifted"])
+    dxs = (-SWING_REACH_SHARE * half_sweep_m, SWING_REACH_SHARE * half_sweep_m)
+
+    def residual(x):
+        r = []
+        for k, dx in enumerate(dxs):
+            pose = {"ankle": ankle, **dict(zip(joints, x[3 * k:3 * k + 3]))}
+            p.pose(t["pelvis_height_m"], t["trunk_pitch_rad"], pose)
+            r += _swing_residual(dx, None)(p)
+        for i, j in enumerate(joints):
+            coef = np.linalg.solve(basis, [*(f[j] for f in stance_targets), x[i], x[3 + i]])
+            r += [SWING_SMOOTHING * coef[3], SWING_SMOOTHING * coef[4]]
+        return r
+
+    x0 = np.clip([f[j] for f in starts for j in joints], lo + 1e-6, hi - 1e-6)
+    fit = least_squares(residual, x0=x0, bounds=(lo, hi), xtol=1e-10, ftol=1e-10)
+    frames = [{"ankle": ankle, **{j: float(fit.x[3 * k + i]) for i, j in enumerate(joints)}} for k in range(2)]
+    return frames, float(np.max(np.abs(fit.fun[:8])))
 
 
 def _check_swing(swing: str) -> None:
@@ -247,15 +282,16 @@ def _mid_swing(q):
     return [(tip[2] - q.tip_r - SWING_CLEARANCE_M) * 100.0, (tip[0] - hip[0]) * 100.0]
 
 
-def _swing_residual(dx_m: float, knee_rad: float):
+def _swing_residual(dx_m: float, knee_rad: float | None):
     """Swing keyframe: tip ``SWING_CLEARANCE_M`` up at ``dx_m`` ahead of the hip, ankle and MP no
-    lower (one-sided), the knee weakly (0.1 per rad) held at ``knee_rad``."""
+    lower (one-sided), the knee weakly (0.1 per rad) held at ``knee_rad`` (None: free)."""
     def res(q):
         hip, tip = q.data.site_xpos[q.site["H"]], q.data.site_xpos[q.site["T"]]
         lift = [min(0.0, q.data.site_xpos[q.site[n], 2] - tip[2]) * 100.0 for n in ("A", "MP")]
-        knee = q.data.qpos[q.qadr["knee"]]
-        return [(tip[2] - q.tip_r - SWING_CLEARANCE_M) * 100.0, (tip[0] - hip[0] - dx_m) * 100.0, *lift,
-                0.1 * (knee - knee_rad)]
+        r = [(tip[2] - q.tip_r - SWING_CLEARANCE_M) * 100.0, (tip[0] - hip[0] - dx_m) * 100.0, *lift]
+        if knee_rad is not None:
+            r.append(0.1 * (q.data.qpos[q.qadr["knee"]] - knee_rad))
+        return r
     return res
 
 
@@ -286,8 +322,7 @@ def swing_clearance_m(gait: dict, substrate: str = "shared", n: int = 9) -> floa
     whole foot. ``gait`` is a ``cpg.load_gait`` mapping."""
     t, p = paper_targets(substrate), _poser()
     lowest = math.inf
-    for psi in np.linspace(1.25 * math.pi, 1.75 * math.pi, n):
-        basis = (1.0, math.cos(psi), math.sin(psi), math.cos(2 * psi), math.sin(2 * psi))
+    for basis in _basis(np.linspace(1.25 * math.pi, 1.75 * math.pi, n)):
         q = {j: float(np.dot(gait["joints"][j], basis)) for j in C.HIND_ACTUATED}
         p.pose(t["pelvis_height_m"], t["trunk_pitch_rad"], q)
         lowest = min(lowest, min(float(p.data.site_xpos[p.site[s], 2]) for s in ("A", "MP", "T")) - p.tip_r)
@@ -306,8 +341,12 @@ def _harmonic(values, swing: str) -> list[float]:
     if swing == "mid":          # psi = 0, pi/2, pi, 3pi/2 in closed form
         td, ms, to, sw = values
         return [0.25 * (td + ms + to + sw), 0.5 * (td - to), 0.5 * (ms - sw), 0.25 * (td - ms + to - sw), 0.0]
-    basis = np.array([[1.0, math.cos(x), math.sin(x), math.cos(2 * x), math.sin(2 * x)] for x in KEYFRAME_PSI[swing]])
-    return [float(c) for c in np.linalg.solve(basis, np.asarray(values, float))]
+    return [float(c) for c in np.linalg.solve(_basis(KEYFRAME_PSI[swing]), np.asarray(values, float))]
+
+
+def _basis(psis) -> np.ndarray:
+    """Rows (1, cos psi, sin psi, cos 2psi, sin 2psi) of the Fourier gait at ``psis`` (rad)."""
+    return np.array([[1.0, math.cos(x), math.sin(x), math.cos(2 * x), math.sin(2 * x)] for x in psis])
 
 
 @functools.lru_cache(maxsize=len(SUBSTRATES) * len(SWINGS))
