@@ -121,7 +121,7 @@ def test_joint_limits_hold_the_paper_tension_plus_two_body_weights():
 
 
 def test_swing_servos_act_only_in_the_air():
-    env = gym.make("terrainrun/LizardSolid-v2").unwrapped
+    env = gym.make("terrainrun/LizardSolid-v3").unwrapped
     env.reset(seed=0)
     sim, m = env.sim, env.sim.model
     ids = [m.actuator(C.actuator(j, "R")).id for j in C.SWING_SERVOS]
@@ -158,32 +158,42 @@ def test_strut_is_strength_and_speed_limited():
     assert B.STRUT_MAX_FORCE_N * 0.99 <= sim.k_tendon * x <= B.STRUT_MAX_FORCE_N * 1.001
 
 
-# Granular at the task's residual (0.75 half-ranges) is not in this test: bang-bang strut commands
-# at the bottom of the ankle's range pre-stretch the tendon, which snaps the unloaded foot toward
-# the bony stop at 150-330 rad/s, i.e. 0.08-0.17 rad per 0.5 ms substep, more than the stiff limit
-# can stop within one substep (measured: 0.111 rad past the range, in 6 of 6000 substeps, seed 11;
-# docs/physics.md). At residual 0.5 (the v1 task's scale) the sand case stays within 0.05 rad.
-@pytest.mark.parametrize("terrain, overrides", [("Solid", {}), ("Granular", {"residual_scale": 0.5})])
-def test_random_and_bang_bang_actions_keep_hinges_within_0_05_rad(terrain, overrides):
-    env = gym.make(f"terrainrun/Lizard{terrain}-v2", max_episode_steps=None, flip_cos_threshold=-1.0,
-                   **overrides).unwrapped
-    env.reset(seed=11)
+# Measured at the task's residual (0.75 half-ranges), seeds 11-15, both terrains, both the v2 and
+# the v3 prior: bang-bang strut commands at the bottom of the ankle's range pre-stretch the
+# tendon, which snaps the unloaded foot toward the bony stop at 150-330 rad/s, i.e. 0.08-0.17 rad
+# per 0.5 ms substep, more than the stiff limit can stop within one substep. The ankle then runs
+# up to 0.111 rad past its range, in at most 10 of 6000 substeps; the toes stay within 0.056 rad
+# and every other hinge within 0.05 (docs/physics.md).
+LIMIT_OVERSHOOT_RAD = {"ankle": 0.12, "mp": 0.06, "pp": 0.06}
+
+
+@pytest.mark.parametrize("seed", [11, 13])
+@pytest.mark.parametrize("terrain", ["Solid", "Granular"])
+def test_random_and_bang_bang_actions_keep_hinges_near_their_ranges(terrain, seed):
+    env = gym.make(f"terrainrun/Lizard{terrain}-v3", max_episode_steps=None, flip_cos_threshold=-1.0).unwrapped
+    env.reset(seed=seed)
     m, d = env.sim.model, env.sim.data
     hinges = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
-    worst = [0.0]
+    worst = {m.joint(j).name.rsplit("_", 1)[0]: 0.0 for j in hinges}
+    ankle_past = [0, 0]          # substeps with the ankle > 0.05 rad past its range, substeps
 
     def hook(e):
+        ankle_past[1] += 1
         for j in hinges:
             lo, hi = m.jnt_range[j]
             v = d.qpos[m.jnt_qposadr[j]]
-            worst[0] = max(worst[0], lo - v, v - hi)
+            name = m.joint(j).name.rsplit("_", 1)[0]
+            worst[name] = max(worst[name], lo - v, v - hi)
+            ankle_past[0] += name == "ankle" and max(lo - v, v - hi) > 0.05
 
     env.substep_hook = hook
-    rng = np.random.default_rng(12)
+    rng = np.random.default_rng(seed + 1)
     for k in range(600):      # 3 s: random, then bang-bang
         a = rng.uniform(-1, 1, env.action_space.shape)
         _, _, term, _, _ = env.step(np.sign(a) if k >= 300 else a)
         if term:
             env.reset(seed=k)
     env.close()
-    assert worst[0] <= 0.05
+    for name, past in worst.items():
+        assert past <= LIMIT_OVERSHOOT_RAD.get(name, 0.05), (name, past)
+    assert ankle_past[0] <= 0.005 * ankle_past[1]

@@ -7,7 +7,7 @@
 # alternatives gave: docs/training.md.
 # n_envs 1 per run: on the 2-core machine two runs (one per terrain) train side by side, one core
 # each, which gives the same total throughput as one run with 2 subprocess envs.
-terrainrun/LizardSolid-v2:
+terrainrun/LizardSolid-v3:
   n_timesteps: 1000000
   n_envs: 1
   normalize: {gamma: 0.995}
@@ -21,7 +21,7 @@ terrainrun/LizardSolid-v2:
   eval_episode_steps: 400
   checkpoint_freq: 50000
 
-terrainrun/LizardGranular-v2:
+terrainrun/LizardGranular-v3:
   n_timesteps: 1000000
   n_envs: 1
   normalize: {gamma: 0.995}
@@ -37,8 +37,8 @@ terrainrun/LizardGranular-v2:
 
 # Solid -> granular at 0.5 m (the lizard starts at x = 0 and crosses after ~0.6 s). Fine-tuned from the
 # multi-terrain agent (which already crosses both ways):
-# terrainrun train --env terrainrun/LizardTransition-v2 --init-from agents/LizardMultiTerrain-v2
-terrainrun/LizardTransition-v2:
+# terrainrun train --env terrainrun/LizardTransition-v3 --init-from agents/LizardMultiTerrain-v3
+terrainrun/LizardTransition-v3:
   n_timesteps: 300000
   n_envs: 1
   normalize: {gamma: 0.995}
@@ -54,8 +54,8 @@ terrainrun/LizardTransition-v2:
 
 # Every episode draws solid, granular or a transition either way (TASK_KWARGS). Trained as a
 # curriculum: fine-tuned from the solid agent (it starts with a gait),
-# terrainrun train --env terrainrun/LizardMultiTerrain-v2 --init-from agents/LizardSolid-v2
-terrainrun/LizardMultiTerrain-v2:
+# terrainrun train --env terrainrun/LizardMultiTerrain-v3 --init-from agents/LizardSolid-v3
+terrainrun/LizardMultiTerrain-v3:
   n_timesteps: 1000000
   n_envs: 1
   normalize: {gamma: 0.995}

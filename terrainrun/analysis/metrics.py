@@ -269,9 +269,11 @@ def run_statistics(results: dict) -> dict:
 # frequency and duty factor.
 DEFAULT_PRIOR_CONSTRAINED = frozenset({"stride_frequency_Hz", "duty_factor"})
 # the prior built from the paper's Table 2 by inverse kinematics (envs.animal_gait), and the same
-# prior refined by CMA-ES ("animal_refined"): it sets the same entries (its own list), to other values
+# prior refined by CMA-ES ("*_refined"), either swing: they set the same entries (its own list), to
+# other values
 _ANIMAL = frozenset(PRIOR_TABLE2_KEYS)
-PRIOR_CONSTRAINED: dict[str, frozenset] = {"animal": _ANIMAL, "animal_refined": _ANIMAL}
+PRIOR_CONSTRAINED: dict[str, frozenset] = {name: _ANIMAL for name in ("animal", "animal_refined", "animal_lifted",
+                                                                      "animal_lifted_refined")}
 NOT_COUNTED = ("E_touchdown",)    # 1 by the normalization itself, not a measurement
 
 

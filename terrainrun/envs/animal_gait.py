@@ -13,7 +13,7 @@ height and pitch and the knee at the paper's interior angle, such that
   to the hip, and the hip-to-tip line makes the paper's sprawl angle in the posterior view;
 * at touchdown the foot (MP -> T, toes straight) makes the paper's touchdown foot angle;
 * "mid": in mid-swing the tip is ``SWING_CLEARANCE_M`` above the ground under the hip, knee at
-  its mid-stance angle (the registered tasks' prior, ``animal_refined``, was refined from this);
+  its mid-stance angle (the v2 tasks' prior, ``animal_refined``, was refined from this);
 * "lifted": in early and late swing the digit tip is ``SWING_CLEARANCE_M`` above the ground,
   half the stance sweep behind and ahead of the hip, with the ankle and MP joint at least as high
   (the knee free): the whole foot is lifted, not only the toes. The two keyframes are fitted

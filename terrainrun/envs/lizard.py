@@ -58,8 +58,9 @@ ENV_SCHEMA: dict[str, Setting] = {
     "timestep_s": number_in(1e-6, 0.002, "s"),
     "frame_skip": int_in(1, 1000, "physics substeps per control step"),
     "action_mode": one_of("cpg_residual", "direct"),
-    "cpg_gait": Setting((str, dict), "'animal' (the paper's gait), 'animal_refined', 'handset', 'solid',"
-                        " 'granular', 'granular_diagonal' (presets) or a gait mapping",
+    "cpg_gait": Setting((str, dict), "'animal', 'animal_lifted' (the paper's gait, two swings),"
+                        " 'animal_refined', 'animal_lifted_refined', 'handset', 'solid', 'granular',"
+                        " 'granular_diagonal' (presets) or a gait mapping",
                         lambda v: isinstance(v, dict) or v in cpg.GAIT_PRESETS),
     "cpg_frequency_Hz": number_in(*_CPG_FREQUENCY_HZ, "Hz", lo_open=True, optional="the gait's"),
     "cpg_frequency_range": number_in(0, 1, hi_open=True),
@@ -223,7 +224,7 @@ class LizardEnv(gym.Env, EzPickle):
     energy and total mechanical energy (J), hind-foot vertical force (N), the reward terms.
 
     ## Arguments
-    ``gym.make("terrainrun/LizardGranular-v2", alpha=3.5e5, ...)``; every keyword of ``__init__``
+    ``gym.make("terrainrun/LizardGranular-v3", alpha=3.5e5, ...)``; every keyword of ``__init__``
     is listed in ``ENV_SCHEMA`` with its allowed values: numbers are finite and in a physical
     range (e.g. ``cpg_frequency_Hz`` in (0, 30] Hz, ``init_forward_speed_m_per_s`` in [0, 5] m/s).
     ``morphology`` must be a zebra-tailed lizard (``Morphology``'s animal ranges, e.g. mass
@@ -238,6 +239,10 @@ class LizardEnv(gym.Env, EzPickle):
     copy that silently lost the state.
 
     ## Version history
+    * v3: the prior's swing lifts the whole hind foot: ``cpg_gait="animal_lifted_refined"``
+      (``envs.animal_gait`` with ``swing="lifted"``, refined on the task reward keeping half its
+      swing clearance); v2's ``animal_refined`` lifted only the digit tip in mid-swing and its
+      refinement let the heel drag. Observation, action space and reward unchanged.
     * v2: one prior and one reward for every task. The registered ids use the animal's gait
       (Table 2 by inverse kinematics, ``envs.animal_gait``, refined on the task reward) with
       residuals of 0.75 x each joint's half range and a stride frequency action of +-50%, and the

@@ -6,7 +6,7 @@ override (e.g. ``randomize_morphology``), and a loaded agent runs on them plus i
 ``PPO.load`` + ``VecNormalize.load`` on a plain ``gym.make(id)`` is the task the agent solves.
 
 Registration happens on ``import terrainrun`` (and on ``import gymnasium`` through the installed
-``terrainrun-gymnasium.pth``); ``gym.make("terrainrun:terrainrun/LizardSolid-v2")`` (Gymnasium's
+``terrainrun-gymnasium.pth``); ``gym.make("terrainrun:terrainrun/LizardSolid-v3")`` (Gymnasium's
 module-prefix form) imports terrainrun first and so works without either.
 """
 from __future__ import annotations
@@ -17,26 +17,27 @@ import copy
 from gymnasium.envs.registration import register, registry
 
 # One prior and one reward for every task, so that every difference between terrains is learned:
-# the animal's gait (Table 2 by inverse kinematics, ``envs.animal_gait``; "animal_refined" is it
-# tuned on this reward, ``training.gait_search.refine``), residuals wide enough to reach the
+# the animal's gait with a swing that lifts the whole hind foot (Table 2 by inverse kinematics,
+# ``envs.animal_gait``, swing "lifted"; "animal_lifted_refined" is it tuned on this reward keeping
+# half its swing clearance, ``training.gait_search.refine``), residuals wide enough to reach the
 # paper's solid and granular postures (tests/test_animal_gait.py), stride frequency action
 # +-50% (Table 2: 7.5 +- 1.6 and 8.1 +- 2.0 Hz), the metabolic muscle cost (W+/0.25 + |W-|/1.2)
 # with the 11 g animal's metabolic cost of transport as baseline, an upright cost of
 # 1 * (1 - cos tilt) per step and a fall penalty of 10 on the step the lizard flips (about 30-50
 # steps of running reward; flipping is the main early failure).
-TASK_REWARD_AND_PRIOR = {"cpg_gait": "animal_refined", "residual_scale": 0.75, "cpg_frequency_range": 0.5,
+TASK_REWARD_AND_PRIOR = {"cpg_gait": "animal_lifted_refined", "residual_scale": 0.75, "cpg_frequency_range": 0.5,
                          "reward_mode": "efficiency", "muscle_cost": "metabolic", "work_baseline_cot": 4.5,
                          "upright_cost_weight": 1.0, "fall_penalty": 10.0}
 TASK_KWARGS: dict[str, dict] = {
-    "terrainrun/LizardSolid-v2": {"terrain": "solid", **TASK_REWARD_AND_PRIOR},
-    "terrainrun/LizardGranular-v2": {"terrain": "granular", **TASK_REWARD_AND_PRIOR},
+    "terrainrun/LizardSolid-v3": {"terrain": "solid", **TASK_REWARD_AND_PRIOR},
+    "terrainrun/LizardGranular-v3": {"terrain": "granular", **TASK_REWARD_AND_PRIOR},
     # board, then bed from x = 0.5 m
-    "terrainrun/LizardTransition-v2": {"terrain": "transition", **TASK_REWARD_AND_PRIOR,
+    "terrainrun/LizardTransition-v3": {"terrain": "transition", **TASK_REWARD_AND_PRIOR,
                                        "transition_order": "solid_to_granular", "transition_distance_m": 0.5},
     # every episode draws its course: solid, granular, or a transition either way with its boundary
     # 0.3-1.0 m ahead (the lizard crosses it after 0.3-1 s); the policy senses the ground only
     # through its feet and body, never a terrain label (the observation is the other ids')
-    "terrainrun/LizardMultiTerrain-v2": {"terrain": "multi", **TASK_REWARD_AND_PRIOR,
+    "terrainrun/LizardMultiTerrain-v3": {"terrain": "multi", **TASK_REWARD_AND_PRIOR,
                                          "course_weights": {"solid": 1.0, "granular": 1.0,
                                                             "solid_to_granular": 1.0, "granular_to_solid": 1.0},
                                          "transition_distance_range_m": (0.3, 1.0)},

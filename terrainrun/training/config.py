@@ -2,7 +2,7 @@
 
 Example (``configs/ppo/lizard.yaml``)::
 
-    terrainrun/LizardSolid-v2:
+    terrainrun/LizardSolid-v3:
       n_timesteps: 1.0e6
       n_envs: 2
       normalize: {gamma: 0.98}
