@@ -60,6 +60,9 @@ def write_agent_readme(agent_dir: Path, res: dict) -> Path:
              "## Training", "",
              f"* command: `{' '.join(meta.get('command', ['terrainrun', 'train', '--env', env_id]))}`",
              f"* git commit of the code that trained it: `{meta.get('git_commit')}`; seed {meta.get('seed')}"]
+    if meta.get("relabeled"):
+        r = meta["relabeled"]
+        lines.append(f"* relabeled from `{r['from_env_id']}` to `{r['to_env_id']}`: {r['why']}")
     if distilled:
         hist = distilled["history"]
         lines += [f"* distilled by DAgger (`terrainrun distill`, docs/training.md) from the teachers"

@@ -1,4 +1,4 @@
-terrainrun/LizardSolid-v2:
+terrainrun/LizardSolid-v3:
   n_envs: 2
   normalize:
     gamma: 0.995
@@ -29,4 +29,4 @@ terrainrun/LizardSolid-v2:
   vec_env: subproc
   torch_threads: 1
   n_timesteps: 1000000
-seed: 1
+seed: 11
