@@ -35,9 +35,9 @@ terrainrun/LizardGranular-v3:
   eval_episode_steps: 400
   checkpoint_freq: 50000
 
-# Solid -> granular at 0.5 m (the lizard starts at x = 0 and crosses after ~0.6 s). Fine-tuned from the
-# multi-terrain agent (which already crosses both ways):
-# terrainrun train --env terrainrun/LizardTransition-v3 --init-from agents/LizardMultiTerrain-v3
+# Solid -> granular at 0.5 m (the lizard starts at x = 0 and crosses after ~0.6 s). The shipped agent
+# is the two specialists distilled on this track (terrainrun distill --env terrainrun/LizardTransition-v3,
+# its README); this block is its student policy and what `train --init-from` continues it with.
 terrainrun/LizardTransition-v3:
   n_timesteps: 300000
   n_envs: 1
@@ -52,9 +52,9 @@ terrainrun/LizardTransition-v3:
   eval_episode_steps: 400
   checkpoint_freq: 50000
 
-# Every episode draws solid, granular or a transition either way (TASK_KWARGS). Trained as a
-# curriculum: fine-tuned from the solid agent (it starts with a gait),
-# terrainrun train --env terrainrun/LizardMultiTerrain-v3 --init-from agents/LizardSolid-v3
+# Every episode draws solid, granular or a transition either way (TASK_KWARGS). The shipped agent is
+# the two specialists distilled (terrainrun distill, its README); PPO fine-tunes from a specialist
+# (train --init-from) stayed below the bar (docs/training.md).
 terrainrun/LizardMultiTerrain-v3:
   n_timesteps: 1000000
   n_envs: 1
