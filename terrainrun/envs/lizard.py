@@ -241,8 +241,9 @@ class LizardEnv(gym.Env, EzPickle):
     ## Version history
     * v3: the prior's swing lifts the whole hind foot: ``cpg_gait="animal_lifted_refined"``
       (``envs.animal_gait`` with ``swing="lifted"``, refined on the task reward keeping half its
-      swing clearance); v2's ``animal_refined`` lifted only the digit tip in mid-swing and its
-      refinement let the heel drag. Observation, action space and reward unchanged.
+      swing clearance); open loop, v2's ``animal_refined`` had the foot back on the ground in
+      about two thirds of its early swing (``training.prior_check``). Observation, action space,
+      reward and foot unchanged.
     * v2: one prior and one reward for every task. The registered ids use the animal's gait
       (Table 2 by inverse kinematics, ``envs.animal_gait``, refined on the task reward) with
       residuals of 0.75 x each joint's half range and a stride frequency action of +-50%, and the
