@@ -32,7 +32,7 @@ their times: assigning them to mid-stance and takeoff follows Fig. 6's knee cour
 command sets the strut in series with the tendon (``C.STRUT_COMMAND``): it is held at the
 touchdown ankle angle all cycle, so the tendon is slack-free at touchdown (the paper's
 Appendix: "dl = 0 at touchdown") and the strut is isometric in stance, the paper's strut-spring
-(Fig. 7B); everything else about the ankle is for the policy to learn. Each joint's four
+(Fig. 7B); everything else about the ankle is for the policy to learn. Each joint's
 keyframes, interpolated exactly by c + a cos psi + b sin psi + a2 cos 2 psi (four keyframes) or
 with + b2 sin 2 psi (five), and the mirror-image left limb give a Fourier gait (``envs.cpg``).
 
@@ -67,8 +67,8 @@ PRIOR_TABLE2_KEYS = ("stride_frequency_Hz", "duty_factor", "mean_pelvis_height_c
                      "touchdown_knee_angle_deg", "lowest_knee_angle_deg", "highest_knee_angle_deg",
                      "knee_extension_stance_deg", "mean_leg_sprawl_angle_stance_deg",
                      "touchdown_foot_angle_deg", "stride_length_m")
-# swing styles: "mid" (one mid-swing keyframe lifting the digit tip; the registered tasks' prior
-# was refined from it) and "lifted" (early- and late-swing keyframes lifting the whole foot)
+# swing styles: "mid" (one mid-swing keyframe lifting the digit tip; v2's registered prior was
+# refined from it) and "lifted" (early- and late-swing keyframes lifting the whole foot; v3's)
 SWINGS = ("mid", "lifted")
 KEYFRAME_PSI = {"mid": (0.0, 0.5 * math.pi, math.pi, 1.5 * math.pi),
                 "lifted": (0.0, 0.5 * math.pi, math.pi, 1.25 * math.pi, 1.75 * math.pi)}
