@@ -330,7 +330,7 @@ def refine(base: dict, task: dict, generations: int = 12, popsize: int = 10, sig
     from terrainrun.envs.animal_gait import swing_clearance_m
     if not 0.0 <= min_clearance_share <= 1.0:
         raise ValueError(f"min_clearance_share has value {min_clearance_share!r}; allowed: 0..1")
-    min_clearance_m = min_clearance_share * swing_clearance_m(base) if min_clearance_share > 0 else -math.inf
+    min_clearance_m = min_clearance_share * swing_clearance_m(base)
 
     def fitness(x, seeds, **kw):
         gait = _refined(base, x)
