@@ -12,11 +12,6 @@ from terrainrun.model.builder import JOINT_RANGE, SERVO_RANGE_INSET_RAD
 from terrainrun.reference import load_li2012
 
 
-def _value(coef, psi):
-    basis = (1.0, math.cos(psi), math.sin(psi), math.cos(2 * psi), math.sin(2 * psi))
-    return sum(c * b for c, b in zip(coef, basis))
-
-
 def test_every_task_uses_one_prior_and_one_reward():
     course = {"terrain", "transition_order", "transition_distance_m", "course_weights",
               "transition_distance_range_m"}      # where the lizard runs, not how it is rewarded
@@ -57,7 +52,7 @@ def test_the_papers_postures_are_reachable_with_the_task_residual(substrate):
             target = h["frames"][0]["ankle"] if j == "ankle" else h["targets_rad"][k][j]
             lo, hi = JOINT_RANGE[j]
             half = 0.5 * (hi - lo) - SERVO_RANGE_INSET_RAD
-            ref = _value(shared["joints"][j], psi)
+            ref = float(cpg.fourier_basis(psi) @ shared["joints"][j])
             assert abs(target - ref) <= kw["residual_scale"] * half + 1e-9, (substrate, k, j, target, ref)
 
 
@@ -111,7 +106,7 @@ def test_swing_clearance_tells_a_lifted_swing_from_a_dragging_one():
 
 def test_the_lifted_swing_does_not_swing_the_knee_far_past_its_keyframes():
     g, h = ag.animal_gait(swing="lifted"), ag.hind_keyframes(swing="lifted")
-    knee = ag._basis(np.linspace(0.0, 2 * math.pi, 129)) @ np.array(g["joints"]["knee"])
+    knee = cpg.fourier_basis(np.linspace(0.0, 2 * math.pi, 129)) @ np.array(g["joints"]["knee"])
     keys = [f["knee"] for f in h["targets_rad"]]
     assert knee.min() >= min(keys) - 0.2 and knee.max() <= max(keys) + 0.2
 

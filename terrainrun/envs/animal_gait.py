@@ -53,6 +53,7 @@ import mujoco
 import numpy as np
 from scipy.optimize import least_squares
 
+from terrainrun.envs.cpg import fourier_basis
 from terrainrun.model import constants as C
 
 SUBSTRATES = ("shared", "solid", "granular")
@@ -251,7 +252,7 @@ def _smooth_swing(p: _Poser, t: dict, stance_targets: list, starts: list, half_s
     joints, ankle = ("hip_add", "hip_flex", "knee"), starts[0]["ankle"]
     ids = [p.model.joint(C.joint(n, "R")).id for n in joints]
     lo, hi = np.tile(p.model.jnt_range[ids, 0], 2), np.tile(p.model.jnt_range[ids, 1], 2)
-    basis = _basis(KEYFRAME_PSI["lifted"])
+    basis = fourier_basis(KEYFRAME_PSI["lifted"])
     dxs = (-SWING_REACH_SHARE * half_sweep_m, SWING_REACH_SHARE * half_sweep_m)
 
     def residual(x):
@@ -322,7 +323,7 @@ def swing_clearance_m(gait: dict, substrate: str = "shared", n: int = 9) -> floa
     whole foot. ``gait`` is a ``cpg.load_gait`` mapping."""
     t, p = paper_targets(substrate), _poser()
     lowest = math.inf
-    for basis in _basis(np.linspace(1.25 * math.pi, 1.75 * math.pi, n)):
+    for basis in fourier_basis(np.linspace(1.25 * math.pi, 1.75 * math.pi, n)):
         q = {j: float(np.dot(gait["joints"][j], basis)) for j in C.HIND_ACTUATED}
         p.pose(t["pelvis_height_m"], t["trunk_pitch_rad"], q)
         lowest = min(lowest, min(float(p.data.site_xpos[p.site[s], 2]) for s in ("A", "MP", "T")) - p.tip_r)
@@ -341,12 +342,8 @@ def _harmonic(values, swing: str) -> list[float]:
     if swing == "mid":          # psi = 0, pi/2, pi, 3pi/2 in closed form
         td, ms, to, sw = values
         return [0.25 * (td + ms + to + sw), 0.5 * (td - to), 0.5 * (ms - sw), 0.25 * (td - ms + to - sw), 0.0]
-    return [float(c) for c in np.linalg.solve(_basis(KEYFRAME_PSI[swing]), np.asarray(values, float))]
+    return [float(c) for c in np.linalg.solve(fourier_basis(KEYFRAME_PSI[swing]), np.asarray(values, float))]
 
-
-def _basis(psis) -> np.ndarray:
-    """Rows (1, cos psi, sin psi, cos 2psi, sin 2psi) of the Fourier gait at ``psis`` (rad)."""
-    return np.array([[1.0, math.cos(x), math.sin(x), math.cos(2 * x), math.sin(2 * x)] for x in psis])
 
 
 @functools.lru_cache(maxsize=len(SUBSTRATES) * len(SWINGS))

@@ -165,6 +165,13 @@ def load_gait(spec) -> dict | None:
     return out
 
 
+def fourier_basis(psis) -> np.ndarray:
+    """Rows (1, cos psi, sin psi, cos 2psi, sin 2psi) at ``psis`` (rad): a Fourier gait's joint
+    targets at those phases are ``fourier_basis(psis) @ coef``."""
+    psis = np.asarray(psis, float)
+    return np.stack([np.ones_like(psis), np.cos(psis), np.sin(psis), np.cos(2 * psis), np.sin(2 * psis)], axis=-1)
+
+
 class FourierGait:
     """Reference targets of a tuned gait (see ``load_gait``) for a fixed actuator order."""
 
