@@ -49,7 +49,7 @@ def test_fitting_brings_the_student_to_the_teacher():
     import gymnasium as gym
     from stable_baselines3 import PPO
 
-    env = gym.make("terrainrun/LizardSolid-v3")
+    env = gym.make("terrainrun/LizardSolid-v4")
     model = PPO("MlpPolicy", env, seed=0, policy_kwargs={"net_arch": [64, 64]}, n_steps=64, batch_size=64)
     rng = np.random.default_rng(1)
     obs = rng.normal(size=(4000, 55)).astype(np.float32)
@@ -69,10 +69,10 @@ def test_a_tiny_distillation_writes_an_agent_ppo_can_fine_tune(tmp_path):
     from terrainrun.training.manifest import write_manifest
     from terrainrun.training.train import _init_from_files
 
-    env_id = "terrainrun/LizardMultiTerrain-v3"
+    env_id = "terrainrun/LizardMultiTerrain-v4"
     cfg = load_config("configs/ppo/lizard.yaml", env_id)
-    teachers = {"solid": Path("agents/LizardSolid-v3"), "granular": Path("agents/LizardGranular-v3")}
-    out = D.distill(env_id, cfg, teachers, 0, tmp_path / "LizardMultiTerrain-v3", iterations=2, episodes=1,
+    teachers = {"solid": Path("agents/LizardSolid-v4"), "granular": Path("agents/LizardGranular-v4")}
+    out = D.distill(env_id, cfg, teachers, 0, tmp_path / "LizardMultiTerrain-v4", iterations=2, episodes=1,
                     epochs=1, log=lambda s: None)
     write_manifest(tmp_path)
     agent = load_agent(out)

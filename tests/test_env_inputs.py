@@ -23,7 +23,7 @@ from terrainrun.model.morphology import (
     table1_mean_sd,
 )
 
-SOLID = "terrainrun/LizardSolid-v3"
+SOLID = "terrainrun/LizardSolid-v4"
 NUMERIC_KEYS = sorted(k for k, s in ENV_SCHEMA.items()
                       if float in (s.type if isinstance(s.type, tuple) else (s.type,)))
 
@@ -177,7 +177,7 @@ def test_a_draw_with_the_trunk_longer_than_the_svl_is_drawn_again():
         def standard_normal(self):
             return self.z.pop(0)
 
-    m = sample_morphology(Rng(), 3.0)
+    m = sample_morphology(Rng(), 3.0, size_correlation=0.0)
     mean = table1_mean_sd()["svl_m"]
     assert m.svl_m == pytest.approx(mean[0] + 0.5 * mean[1]) and m.trunk_length_m < m.svl_m
 

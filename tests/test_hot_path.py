@@ -82,7 +82,7 @@ def test_state_views_are_the_groups_the_kernels_use():
 
 @pytest.mark.parametrize("gait", ["handset", "animal_refined", "solid", "granular_diagonal"])
 def test_compiled_gait_equals_cpg(gait):
-    env = gym.make("terrainrun/LizardSolid-v3", cpg_gait=gait).unwrapped
+    env = gym.make("terrainrun/LizardSolid-v4", cpg_gait=gait).unwrapped
     b, ref = env._buf, env._reference_gait
     out = np.empty(len(C.COMMANDS))
     for phase in np.linspace(-7.0, 13.0, 301):
@@ -122,7 +122,7 @@ def _reference_imitation(env):
 @pytest.mark.parametrize("mode", R.REWARD_MODES)
 @pytest.mark.parametrize("muscle_cost", R.MUSCLE_COSTS)
 def test_compiled_reward_terms_equal_rewards_py(mode, muscle_cost):
-    env = gym.make("terrainrun/LizardGranular-v3", reward_mode=mode, muscle_cost=muscle_cost,
+    env = gym.make("terrainrun/LizardGranular-v4", reward_mode=mode, muscle_cost=muscle_cost,
                    action_cost_weight=0.01, alive_reward=0.1, upright_cost_weight=0.5, heading_cost_weight=0.5,
                    lateral_cost_weight=0.3, fall_penalty=2.0, imitation_weight=0.7).unwrapped
     env.reset(seed=1)
@@ -153,8 +153,8 @@ def _reference_obs(env):
                            deepest, [math.sin(env.phase), math.cos(env.phase)]])
 
 
-@pytest.mark.parametrize("env_id", ["terrainrun/LizardSolid-v3", "terrainrun/LizardGranular-v3",
-                                    "terrainrun/LizardTransition-v3"])
+@pytest.mark.parametrize("env_id", ["terrainrun/LizardSolid-v4", "terrainrun/LizardGranular-v4",
+                                    "terrainrun/LizardTransition-v4"])
 def test_compiled_observation_and_info_equal_the_numpy_reference(env_id):
     env = gym.make(env_id, transition_distance_m=0.02).unwrapped if "Transition" in env_id else \
         gym.make(env_id).unwrapped
@@ -187,7 +187,7 @@ def test_numpy_order_sum(n):
     assert SK._np_sum(x) == pytest.approx(x.sum(), rel=1e-15, abs=0)
 
 
-@pytest.mark.parametrize("env_id", ["terrainrun/LizardSolid-v3", "terrainrun/LizardGranular-v3"])
+@pytest.mark.parametrize("env_id", ["terrainrun/LizardSolid-v4", "terrainrun/LizardGranular-v4"])
 def test_a_step_is_a_few_python_calls(env_id):
     """Python does only Gymnasium's bookkeeping per step: the command, the physics and the outputs
     are three compiled calls (the earlier step made ~100 Python calls; this counts them, so it

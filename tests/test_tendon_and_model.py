@@ -118,6 +118,37 @@ def test_individuals_are_reproducible_and_within_table1():
         assert np.all(np.abs(vals - mean) <= 2 * sd + 1e-15)
 
 
+@pytest.mark.parametrize("r", [0.0, 0.35, 0.8, 0.95])
+def test_sampled_dimensions_keep_table1_and_correlate_by_size_correlation(r):
+    # wide clipping so the sample sd is Table 1's (at 2 sd it is 0.88 of it)
+    inds = sample_individuals(4000, seed=17, clip_sd=3.0, size_correlation=r)
+    names = list(table1_mean_sd())
+    x = np.array([[getattr(m, n) for n in names] for m in inds])
+    for j, n in enumerate(names):
+        mean, sd = table1_mean_sd()[n]
+        assert abs(x[:, j].mean() - mean) < 4 * sd / np.sqrt(len(inds)), n
+        assert x[:, j].std() == pytest.approx(sd, rel=0.05), n
+    corr = np.corrcoef(x.T)[np.triu_indices(len(names), 1)]
+    assert np.all(np.abs(corr - r) < 0.06), corr
+
+
+def test_independent_draws_are_the_earlier_sampler_bit_for_bit():
+    """size_correlation=0 is v3's sampler: one standard normal per Table 1 field, clipped."""
+    for seed in (0, 5, 123):
+        rng = np.random.default_rng(seed)
+        ref = {n: mean + float(np.clip(rng.standard_normal(), -2.0, 2.0)) * sd
+               for n, (mean, sd) in table1_mean_sd().items()}
+        got = sample_individuals(1, seed=seed, size_correlation=0.0)[0]
+        assert {n: getattr(got, n) for n in ref} == ref
+        assert got.tail_length_m == Morphology().tail_length_m * ref["svl_m"] / Morphology().svl_m
+
+
+@pytest.mark.parametrize("bad", [-0.1, 1.0, float("nan"), True, "0.8"])
+def test_bad_size_correlation_names_the_key_and_the_range(bad):
+    with pytest.raises(MorphologyError, match=r"size_correlation has value .*allowed: a finite number in \[0, 1\)"):
+        sample_individuals(3, seed=0, size_correlation=bad)
+
+
 @pytest.mark.parametrize("changes, key", [({"mass_kg": -1.0}, "mass_kg"), ({"svl": 0.07}, "svl"),
                                           ({"hind_limb_resilience": 1.5}, "hind_limb_resilience")])
 def test_bad_morphology_names_key_and_value(changes, key):

@@ -9,15 +9,17 @@ from terrainrun.config import ConfigError
 MAX_SEED = 2**31 - 1        # numpy seeds must stay < 2**32 after the commands add their offsets
 
 
-def number(flag: str, value, lo: float, hi: float, *, lo_open: bool = False, unit: str = "") -> float | None:
-    """``value`` finite with lo <= value <= hi (lo < value if ``lo_open``); None passes (a default)."""
+def number(flag: str, value, lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False,
+           unit: str = "") -> float | None:
+    """``value`` finite with lo <= value <= hi (lo < value if ``lo_open``, value < hi if
+    ``hi_open``); None passes (a default)."""
     if value is None:
         return None
     ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) \
-        and (value > lo if lo_open else value >= lo) and value <= hi
+        and (value > lo if lo_open else value >= lo) and (value < hi if hi_open else value <= hi)
     if not ok:
         raise ConfigError(f"{flag} has value {value!r}; allowed: a finite number in {'(' if lo_open else '['}"
-                          f"{lo:g}, {hi:g}]{' ' + unit if unit else ''}")
+                          f"{lo:g}, {hi:g}{')' if hi_open else ']'}{' ' + unit if unit else ''}")
     return value
 
 

@@ -1,7 +1,7 @@
 """``terrainrun distill``: one policy from the terrain specialists (DAgger), to fine-tune with PPO.
 
     terrainrun distill --out runs
-    terrainrun train --env terrainrun/LizardMultiTerrain-v3 --init-from runs/distill/LizardMultiTerrain-v3_1
+    terrainrun train --env terrainrun/LizardMultiTerrain-v4 --init-from runs/distill/LizardMultiTerrain-v4_1
 
 Method and why: ``terrainrun.training.distill``.
 """
@@ -11,7 +11,7 @@ from pathlib import Path
 
 from terrainrun.envs.registration import TERRAIN_ENV_ID
 
-DEFAULT_TEACHERS = {"solid": "agents/LizardSolid-v3", "granular": "agents/LizardGranular-v3"}
+DEFAULT_TEACHERS = {"solid": "agents/LizardSolid-v4", "granular": "agents/LizardGranular-v4"}
 
 
 def add_parser(sub) -> None:

@@ -31,6 +31,9 @@ def add_parser(sub) -> None:
     p.add_argument("--episodes", type=int, default=5, help="episodes per terrain, one individual each")
     p.add_argument("--seconds", type=float, default=2.0, help="simulated seconds per episode")
     p.add_argument("--seed", type=int, default=1000, help="seed of the individuals; episode k uses seed + k")
+    p.add_argument("--size-correlation", type=float, default=None, metavar="R",
+                   help="correlation of any two Table 1 dimensions of the individuals (default:"
+                        " model.morphology.SIZE_CORRELATION; 0: independent draws)")
     p.add_argument("--ship", metavar="RUN_DIR", help="copy RUN_DIR's model into --out/<EnvName>/ first")
     p.add_argument("--which", choices=["best", "final"], default="best", help="model of RUN_DIR to ship")
     p.add_argument("--out", default="agents", help="where --ship puts the agent (<out>/<EnvName>/)")
@@ -219,18 +222,20 @@ def _episode(agent, env, seed: int, seconds: float) -> dict:
             "final_heading_deg": yaw, **gait_check(env.unwrapped.dt, log)}
 
 
-def evaluate_agent(agent_dir: str | Path, episodes: int, seconds: float, seed: int) -> dict:
+def evaluate_agent(agent_dir: str | Path, episodes: int, seconds: float, seed: int,
+                   size_correlation: float | None = None) -> dict:
     """Deterministic episodes on every course of ``agent_courses``: one individual (Table 1) and
     seed ``seed + k`` per episode k, the same individuals on every course."""
     from terrainrun.analysis.recording import RolloutRecorder  # noqa: F401  (same env stack)
-    from terrainrun.model.morphology import sample_individuals
+    from terrainrun.model.morphology import SIZE_CORRELATION, sample_individuals
     from terrainrun.training.agents import load_agent
 
+    r = SIZE_CORRELATION if size_correlation is None else size_correlation
+    individuals = sample_individuals(episodes, seed, size_correlation=r)
     agent = load_agent(agent_dir)
     courses, own = agent_courses(agent.env_id)
     out = {"agent": str(agent_dir), "env_id": agent.env_id, "episodes": episodes, "seconds": seconds, "seed": seed,
-           "courses": list(courses), "own_courses": list(own)}
-    individuals = sample_individuals(episodes, seed)
+           "size_correlation": r, "courses": list(courses), "own_courses": list(own)}
     for course in courses:
         rows = []
         for k, ind in enumerate(individuals):
@@ -238,13 +243,24 @@ def evaluate_agent(agent_dir: str | Path, episodes: int, seconds: float, seed: i
             rows.append(_episode(agent, env, seed + k, seconds))
             env.close()
         speeds = [r["speed_m_per_s"] for r in rows]
+        falls = int(sum(r["fell"] for r in rows))
         bar = bar_m_per_s(agent.env_id, course)
         out[course] = {"own_terrain": course in own, "mean_forward_speed_m_per_s": float(np.mean(speeds)),
-                       "sd_forward_speed_m_per_s": float(np.std(speeds)), "falls": int(sum(r["fell"] for r in rows)),
-                       "bar_m_per_s": bar,
+                       "sd_forward_speed_m_per_s": float(np.std(speeds)), "falls": falls,
+                       "fall_rate_ci95": fall_rate_ci95(falls, len(rows)), "bar_m_per_s": bar,
                        "meets_bar": bool(np.mean(speeds) >= bar and not any(r["fell"] for r in rows)),
                        "episodes": rows}
     return out
+
+
+def fall_rate_ci95(falls: int, episodes: int) -> list[float]:
+    """Wilson 95% interval of the per-episode fall probability (statsmodels): 0 falls in 5
+    episodes still allows a rate up to 0.43, so a fall rate needs many individuals
+    (``--episodes 50``)."""
+    from statsmodels.stats.proportion import proportion_confint
+
+    lo, hi = proportion_confint(falls, episodes, alpha=0.05, method="wilson")
+    return [float(lo), float(hi)]
 
 
 def run(args) -> int:
@@ -252,7 +268,8 @@ def run(args) -> int:
     from terrainrun.outputs import check_output_dir
 
     checks.numbers(args, {"episodes": ("integer", 1, 1000),
-                          "seconds": ("number", 0, 3600, {"lo_open": True, "unit": "s"}), "seed": ("seed",)})
+                          "seconds": ("number", 0, 3600, {"lo_open": True, "unit": "s"}), "seed": ("seed",),
+                          "size_correlation": ("number", 0, 1, {"hi_open": True})})
     agent_dir = args.agent
     if args.ship:
         check_output_dir(args.out, "--out")
@@ -262,7 +279,7 @@ def run(args) -> int:
         raise ValueError("give an agent directory or --ship RUN_DIR")
     if args.write_readme:
         check_output_dir(agent_dir, "agent directory (--write-readme)")
-    res = evaluate_agent(agent_dir, args.episodes, args.seconds, args.seed)
+    res = evaluate_agent(agent_dir, args.episodes, args.seconds, args.seed, args.size_correlation)
     if args.write_readme:
         print(f"wrote {write_agent_readme(Path(agent_dir), res)}")
     if args.json:
@@ -272,7 +289,8 @@ def run(args) -> int:
         r = res[terrain]
         tag = "own" if r["own_terrain"] else "other"
         print(f"{terrain:17s} ({tag}): speed {r['mean_forward_speed_m_per_s']:.3f} +- "
-              f"{r['sd_forward_speed_m_per_s']:.3f} m/s, falls {r['falls']}/{len(r['episodes'])}, "
+              f"{r['sd_forward_speed_m_per_s']:.3f} m/s, falls {r['falls']}/{len(r['episodes'])}"
+              f" (rate 95% CI {r['fall_rate_ci95'][0]:.3f}-{r['fall_rate_ci95'][1]:.3f}), "
               f"bar {r['bar_m_per_s']} m/s {'MET' if r['meets_bar'] else 'not met'}")
         for e in r["episodes"]:
             print(f"    {e['speed_m_per_s']:.3f} m/s  fell={e['fell']}  drift {e['lateral_drift_m'] * 100:.1f} cm"

@@ -15,7 +15,7 @@ from terrainrun.envs import rewards as R
 from terrainrun.envs import step_kernels as SK
 from terrainrun.envs.step_state import DIVERGENCE_WARNINGS, REWARD_TERMS, StepBuffers, StepScalar
 from terrainrun.model import constants as C
-from terrainrun.model.morphology import MAX_CLIP_SD, Morphology, MorphologyError, sample_morphology
+from terrainrun.model.morphology import MAX_CLIP_SD, SIZE_CORRELATION, Morphology, MorphologyError, sample_morphology
 from terrainrun.sim import GranularParams, LizardSim, standing_qpos
 
 # Every numeric keyword is a finite number in a physical range (no inf, NaN or booleans).
@@ -55,6 +55,7 @@ ENV_SCHEMA: dict[str, Setting] = {
     "morphology": Setting((Morphology, dict, type(None)), "a Morphology, a mapping of Morphology fields, or None"),
     "randomize_morphology": boolean(),
     "morphology_clip_sd": number_in(0, MAX_CLIP_SD, "sd of Table 1", lo_open=True),
+    "morphology_size_correlation": number_in(0, 1, "(correlation of any two Table 1 dimensions)", hi_open=True),
     "timestep_s": number_in(1e-6, 0.002, "s"),
     "frame_skip": int_in(1, 1000, "physics substeps per control step"),
     "action_mode": one_of("cpg_residual", "direct"),
@@ -212,10 +213,12 @@ class LizardEnv(gym.Env, EzPickle):
     surface, joint angles perturbed by U(-reset_noise_scale, reset_noise_scale) rad, forward speed
     ``init_forward_speed_m_per_s`` (+-10% noise), a uniformly random oscillator phase; with
     ``randomize_morphology`` a new individual is drawn from Table 1 (mean +- sd, clipped at
-    ``morphology_clip_sd`` <= 3 sd; a draw with the trunk not shorter than the SVL is drawn again,
-    so reset never raises) each reset. ``reset(options=...)``: LizardEnv takes no options
-    (``RESET_OPTIONS`` is empty); any key raises ``ValueError``. ``step()`` before the first
-    ``reset()`` (or after ``close()``) raises ``gymnasium.error.ResetNeeded``.
+    ``morphology_clip_sd`` <= 3 sd, any two dimensions correlated by
+    ``morphology_size_correlation``, default 0.8: one shared size factor; a draw with the trunk not
+    shorter than the SVL is drawn again, so reset never raises) each reset.
+    ``reset(options=...)``: LizardEnv takes no options (``RESET_OPTIONS`` is empty); any key
+    raises ``ValueError``. ``step()`` before the first ``reset()`` (or after ``close()``) raises
+    ``gymnasium.error.ResetNeeded``.
 
     ## Info
     Per control step: CoM position and velocity, muscle work (positive, negative, per actuator, J),
@@ -224,7 +227,7 @@ class LizardEnv(gym.Env, EzPickle):
     energy and total mechanical energy (J), hind-foot vertical force (N), the reward terms.
 
     ## Arguments
-    ``gym.make("terrainrun/LizardGranular-v3", alpha=3.5e5, ...)``; every keyword of ``__init__``
+    ``gym.make("terrainrun/LizardGranular-v4", alpha=3.5e5, ...)``; every keyword of ``__init__``
     is listed in ``ENV_SCHEMA`` with its allowed values: numbers are finite and in a physical
     range (e.g. ``cpg_frequency_Hz`` in (0, 30] Hz, ``init_forward_speed_m_per_s`` in [0, 5] m/s).
     ``morphology`` must be a zebra-tailed lizard (``Morphology``'s animal ranges, e.g. mass
@@ -239,6 +242,11 @@ class LizardEnv(gym.Env, EzPickle):
     copy that silently lost the state.
 
     ## Version history
+    * v4: ``randomize_morphology`` draws individuals whose Table 1 dimensions share one size
+      factor (``morphology_size_correlation``, default 0.8; ``model.morphology.SIZE_CORRELATION``);
+      v3 drew each dimension independently (``morphology_size_correlation=0`` reproduces its
+      draws), which made short-bodied animals on long legs that the v3 agents could not keep
+      upright. The default (mean) animal, observation, action space and reward are unchanged.
     * v3: the prior's swing lifts the whole hind foot: ``cpg_gait="animal_lifted_refined"``
       (``envs.animal_gait`` with ``swing="lifted"``, refined on the task reward keeping half its
       swing clearance); open loop, v2's ``animal_refined`` had the foot back on the ground in
@@ -285,7 +293,8 @@ class LizardEnv(gym.Env, EzPickle):
                  course_weights: dict | None = None,
                  transition_distance_range_m: tuple[float, float] = (0.3, 1.0),
                  morphology: Morphology | dict | None = None, randomize_morphology: bool = False,
-                 morphology_clip_sd: float = 2.0, timestep_s: float = 5e-4, frame_skip: int = 10,
+                 morphology_clip_sd: float = 2.0, morphology_size_correlation: float = SIZE_CORRELATION,
+                 timestep_s: float = 5e-4, frame_skip: int = 10,
                  action_mode: str = "cpg_residual", cpg_gait: str | dict = "handset",
                  cpg_frequency_Hz: float | None = None,
                  cpg_frequency_range: float = 0.3, cpg_duty_factor: float | None = None,
@@ -324,6 +333,7 @@ class LizardEnv(gym.Env, EzPickle):
             raise ConfigError(f"LizardEnv: key 'morphology': {err}") from err
         self.randomize_morphology = randomize_morphology
         self.morphology_clip_sd = morphology_clip_sd
+        self.morphology_size_correlation = morphology_size_correlation
         self.timestep_s = float(timestep_s)
         self.frame_skip = int(frame_skip)
         self.action_mode = action_mode
@@ -471,7 +481,7 @@ class LizardEnv(gym.Env, EzPickle):
         if self.terrain == "multi":
             self._draw_course()
         if self.randomize_morphology:
-            self._build(sample_morphology(self.np_random, self.morphology_clip_sd))
+            self._build(sample_morphology(self.np_random, self.morphology_clip_sd, self.morphology_size_correlation))
         elif self.terrain == "multi":
             self._build(self.base_morphology)
         m = self.sim.model

@@ -60,6 +60,13 @@ ANIMAL_SD = 6.0                 # Table 1 fields: within this many sd of the mea
 ANIMAL_MIN_FRACTION = 0.25      # ... and at least this fraction of the mean (mass: 6 sd < 0)
 ANATOMY_FACTOR = 4.0            # single-valued anatomy fields: within this factor of the paper's
 MAX_CLIP_SD = 3.0               # sampled individuals: at most this many sd from the mean
+# Correlation between any two Table 1 dimensions of a sampled individual (one shared size
+# factor). Table 1 gives means and sds only. Its coefficients of variation point to size: mass
+# varies by 25%, three times the lengths' 6-12% (SVL 8%), as isometric scaling (mass ~ length^3)
+# predicts. Independent draws (0) make chimeras a real animal is not: a 6.0 cm SVL with a 4.4 cm
+# trunk (a head a third shorter than the mean animal's) on mean-length legs. r = 0.8 is an
+# assumption (docs/physics.md says what it changes, measured).
+SIZE_CORRELATION = 0.8
 _UNITS = {"_N_per_m": "N/m", "_m2": "m^2", "_m": "m", "_kg": "kg", "_rad": "rad"}
 
 
@@ -203,23 +210,39 @@ def animal_ranges() -> dict[str, tuple[float, float, str]]:
     return _ANIMAL_RANGES
 
 
-def sample_morphology(rng: np.random.Generator, clip_sd: float = 2.0) -> Morphology:
-    """Draw one individual from Table 1: each field normal(mean, sd), clipped to +-clip_sd.
-
-    The tail length follows the sampled SVL (same ratio as the mean animal). ``clip_sd`` is in
-    (0, MAX_CLIP_SD]: beyond 3 sd a draw is no longer one of the paper's animals. A draw whose
-    trunk is not shorter than its SVL (possible only for clip_sd > 2.8) is drawn again, so a valid
-    ``clip_sd`` never makes this raise (the random stream is unchanged for clip_sd <= 2.8).
-    """
+def _check_sampling(clip_sd, size_correlation) -> None:
     if isinstance(clip_sd, bool) or not isinstance(clip_sd, (int, float)) \
             or not (math.isfinite(clip_sd) and 0 < clip_sd <= MAX_CLIP_SD):
         raise MorphologyError(f"clip_sd has value {clip_sd!r}; allowed: a finite number in"
                               f" (0, {MAX_CLIP_SD:g}] (sd of Table 1)")
+    if isinstance(size_correlation, bool) or not isinstance(size_correlation, (int, float)) \
+            or not (math.isfinite(size_correlation) and 0 <= size_correlation < 1):
+        raise MorphologyError(f"size_correlation has value {size_correlation!r}; allowed: a finite"
+                              " number in [0, 1) (correlation between any two Table 1 dimensions)")
+
+
+def sample_morphology(rng: np.random.Generator, clip_sd: float = 2.0,
+                      size_correlation: float = SIZE_CORRELATION) -> Morphology:
+    """Draw one individual from Table 1: each field normal(mean, sd), clipped to +-clip_sd.
+
+    The fields share one size factor: z_i = sqrt(r) s + sqrt(1 - r) e_i with s, e_i standard
+    normal, so every field keeps Table 1's mean and sd and any two fields correlate by r =
+    ``size_correlation`` (0: independent draws). Table 1 gives no covariances; the shared factor
+    is the assumption that its sds are mostly differences in size (``SIZE_CORRELATION``).
+    The tail length follows the sampled SVL (same ratio as the mean animal). ``clip_sd`` is in
+    (0, MAX_CLIP_SD]: beyond 3 sd a draw is no longer one of the paper's animals. A draw whose
+    trunk is not shorter than its SVL (possible only for clip_sd > 2.8) is drawn again, so a valid
+    ``clip_sd`` never makes this raise.
+    """
+    _check_sampling(clip_sd, size_correlation)
     base = Morphology()
+    shared, own = math.sqrt(size_correlation), math.sqrt(1.0 - size_correlation)
     for _ in range(1000):
+        # no shared draw at r = 0, so independent sampling keeps its random stream
+        size = rng.standard_normal() if size_correlation > 0 else 0.0
         values = {}
         for name, (mean, sd) in table1_mean_sd().items():
-            z = float(np.clip(rng.standard_normal(), -clip_sd, clip_sd))
+            z = float(np.clip(shared * size + own * rng.standard_normal(), -clip_sd, clip_sd))
             values[name] = mean + z * sd
         if values["trunk_length_m"] < values["svl_m"]:
             break
@@ -227,13 +250,16 @@ def sample_morphology(rng: np.random.Generator, clip_sd: float = 2.0) -> Morphol
     return base.replace(**values)
 
 
-def sample_individuals(n: int, seed: int, clip_sd: float = 2.0) -> list[Morphology]:
-    """``n`` individuals sampled reproducibly from Table 1 (same seed -> same animals)."""
+def sample_individuals(n: int, seed: int, clip_sd: float = 2.0,
+                       size_correlation: float = SIZE_CORRELATION) -> list[Morphology]:
+    """``n`` individuals sampled reproducibly from Table 1 (same seed -> same animals;
+    ``sample_morphology``)."""
     if not isinstance(n, int) or n < 1:
         raise MorphologyError(f"number of individuals has value {n!r}; allowed: an integer >= 1")
+    _check_sampling(clip_sd, size_correlation)
     rng = np.random.default_rng(seed)
-    return [sample_morphology(rng, clip_sd) for _ in range(n)]
+    return [sample_morphology(rng, clip_sd, size_correlation) for _ in range(n)]
 
 
-__all__ = ["Morphology", "MorphologyError", "sample_individuals", "sample_morphology",
+__all__ = ["Morphology", "MorphologyError", "sample_individuals", "sample_morphology", "SIZE_CORRELATION",
            "table1_mean_sd", "animal_ranges", "MORPHOLOGY_FIELDS", "MAX_CLIP_SD"]

@@ -1,5 +1,5 @@
-terrainrun/LizardTransition-v3:
-  n_envs: 1
+terrainrun/LizardSolid-v4:
+  n_envs: 2
   normalize:
     gamma: 0.995
   policy: MlpPolicy
@@ -22,11 +22,12 @@ terrainrun/LizardTransition-v3:
     clip_range: 0.2
   env_kwargs:
     randomize_morphology: true
+    morphology_size_correlation: 0.0
   eval_freq: 25000
   n_eval_episodes: 3
   eval_episode_steps: 400
   checkpoint_freq: 50000
   vec_env: subproc
   torch_threads: 1
-  n_timesteps: 300000
-seed: 5
+  n_timesteps: 1000000
+seed: 11

@@ -1,4 +1,4 @@
-terrainrun/LizardMultiTerrain-v3:
+terrainrun/LizardMultiTerrain-v4:
   n_envs: 1
   normalize:
     gamma: 0.995
@@ -22,6 +22,7 @@ terrainrun/LizardMultiTerrain-v3:
     clip_range: 0.2
   env_kwargs:
     randomize_morphology: true
+    morphology_size_correlation: 0.0
   eval_freq: 25000
   n_eval_episodes: 4
   eval_episode_steps: 400
