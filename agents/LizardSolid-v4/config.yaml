@@ -22,7 +22,7 @@ terrainrun/LizardSolid-v4:
     clip_range: 0.2
   env_kwargs:
     randomize_morphology: true
-    morphology_size_correlation: 0.0
+    morphology_size_correlation: 0.8
   eval_freq: 25000
   n_eval_episodes: 3
   eval_episode_steps: 400
