@@ -22,7 +22,6 @@ terrainrun/LizardMultiTerrain-v4:
     clip_range: 0.2
   env_kwargs:
     randomize_morphology: true
-    morphology_size_correlation: 0.0
   eval_freq: 25000
   n_eval_episodes: 4
   eval_episode_steps: 400
