@@ -42,6 +42,9 @@ def _with(section, **values):
     (_with(None, n_timesteps=float("inf")), "'n_timesteps' has value inf"),
     (_with(None, n_timesteps=True), "'n_timesteps' has value True"),
     (_with(None, eval_freq=0), "'eval_freq' has value 0"),
+    (_with(None, critic_warmup_timesteps=-1), "'critic_warmup_timesteps' has value -1; allowed: an integer >= 0"),
+    (_with(None, critic_warmup_timesteps=True), "'critic_warmup_timesteps' has value True"),
+    (_with(None, critic_warmup_timesteps=2.5), "'critic_warmup_timesteps' has value 2.5"),
     (_with("env_kwargs", morphology={"mass_kg": -1.0}), "env_kwargs key 'morphology': morphology key 'mass_kg'"),
     (_with("env_kwargs", morphology={"foot": 1.0}), "env_kwargs key 'morphology': unknown morphology key"),
     (_with("env_kwargs", cpg_gait={"frequency_Hz": 5}), "env_kwargs key 'cpg_gait'"),
@@ -84,3 +87,30 @@ def test_bad_training_config_writes_nothing(tmp_path):
     path = tmp_path / "c.yaml"
     path.write_text(yaml.safe_dump({ENV_ID: GOOD}))
     assert load_config(path, ENV_ID)["ppo"]["batch_size"] == 64
+
+
+def _params(module) -> list:
+    return [p.detach().clone() for p in module.parameters()]
+
+
+def _changed(before: list, module) -> bool:
+    return any(not (a == b).all() for a, b in zip(before, module.parameters()))
+
+
+def test_critic_warmup_trains_only_the_critic_until_its_timesteps():
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+
+    from terrainrun.training.callbacks import CriticWarmup
+
+    model = PPO("MlpPolicy", gym.make("Pendulum-v1"), n_steps=64, batch_size=32, n_epochs=2, seed=0,
+                learning_rate=1e-2, device="cpu")
+    pol = model.policy
+    actor = [pol.mlp_extractor.policy_net, pol.action_net]
+    a0, c0, s0 = [_params(m) for m in actor], _params(pol.value_net), pol.log_std.detach().clone()
+    model.learn(128, callback=CriticWarmup(256))
+    assert not any(_changed(b, m) for b, m in zip(a0, actor)) and (pol.log_std == s0).all()
+    assert _changed(c0, pol.value_net)
+    model.learn(256, callback=CriticWarmup(256), reset_num_timesteps=False)   # past the warm-up
+    assert all(_changed(b, m) for b, m in zip(a0, actor))
+    assert all(p.requires_grad for p in pol.parameters())

@@ -208,6 +208,41 @@ class StopOnSignal(BaseCallback):
             signal.signal(sig, old)
 
 
+class CriticWarmup(BaseCallback):
+    """Train only the critic for the first ``until_timesteps`` (config ``critic_warmup_timesteps``):
+    the actor (its MLP, action head and log-std) gets no gradient until then. A fine-tuned agent's
+    critic may not fit its returns on the new task (a distilled student's was fitted to returns of
+    teacher-led episodes), and PPO's first updates then follow noisy advantages."""
+
+    def __init__(self, until_timesteps: int):
+        super().__init__()
+        self.until_timesteps = int(until_timesteps)
+
+    def _actor_parameters(self):
+        pol = self.model.policy
+        yield from pol.mlp_extractor.policy_net.parameters()
+        yield from pol.action_net.parameters()
+        yield pol.log_std
+
+    def _set_actor_trainable(self, trainable: bool) -> None:
+        for p in self._actor_parameters():
+            p.requires_grad_(trainable)
+
+    def _on_training_start(self) -> None:
+        self._set_actor_trainable(self.model.num_timesteps >= self.until_timesteps)
+
+    def _on_rollout_end(self) -> None:
+        # PPO trains right after each rollout: the actor joins once the warm-up is spent
+        if self.model.num_timesteps >= self.until_timesteps:
+            self._set_actor_trainable(True)
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_training_end(self) -> None:
+        self._set_actor_trainable(True)
+
+
 class ProgressBar(BaseCallback):
     """A tqdm bar over timesteps showing the latest evaluation speed."""
 

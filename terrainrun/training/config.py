@@ -71,6 +71,8 @@ BLOCK_SCHEMA = {
     "checkpoint_freq": positive_int(),
     "vec_env": Setting(str, "'subproc' or 'dummy'", lambda v: v in ("subproc", "dummy")),
     "torch_threads": positive_int(),
+    "critic_warmup_timesteps": Setting(int, "an integer >= 0 (steps that train only the critic; 0: none)",
+                                       lambda v: not isinstance(v, bool) and v >= 0),
 }
 PPO_SCHEMA = {
     "learning_rate": Setting((int, float), "a finite number in (0, 1]", lambda v: is_finite_number(v) and 0 < v <= 1),
@@ -108,7 +110,7 @@ NORMALIZE_SCHEMA = {
 SB3_DEFAULTS = {"n_steps": 2048, "batch_size": 64}
 DEFAULTS = {"n_envs": 2, "normalize": True, "policy": "MlpPolicy", "policy_kwargs": {}, "ppo": {},
             "env_kwargs": {}, "eval_freq": 20000, "n_eval_episodes": 3, "eval_episode_steps": 400,
-            "checkpoint_freq": 50000, "vec_env": "subproc", "torch_threads": 1}
+            "checkpoint_freq": 50000, "vec_env": "subproc", "torch_threads": 1, "critic_warmup_timesteps": 0}
 
 
 # ---------------------------------------------------------------- YAML

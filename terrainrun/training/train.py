@@ -30,7 +30,7 @@ import terrainrun
 from terrainrun.common import to_jsonable
 from terrainrun.config import ConfigError
 from terrainrun.outputs import check_output_dir
-from terrainrun.training.callbacks import CheckpointEvery, LizardEvalCallback, ProgressBar, StopOnSignal
+from terrainrun.training.callbacks import CheckpointEvery, CriticWarmup, LizardEvalCallback, ProgressBar, StopOnSignal
 from terrainrun.training.checkpoints import (
     CheckpointError,
     atomic_write_json,
@@ -108,6 +108,8 @@ def _callbacks(run: Path, cfg: dict, eval_env, total: int, wall_clock_offset_s: 
     stop = StopOnSignal()
     cbs = [stop, eval_cb, CheckpointEvery(run / "checkpoints", cfg["checkpoint_freq"], clock=eval_cb.wall_clock_s),
            ProgressBar(total, eval_cb)]
+    if cfg["critic_warmup_timesteps"]:
+        cbs.insert(0, CriticWarmup(cfg["critic_warmup_timesteps"]))
     return CallbackList(cbs), stop, eval_cb
 
 
