@@ -71,6 +71,9 @@ def test_output_path_helpers(tmp_path, a_file):
     (["bench", "--rounds", "0"], "--rounds has value 0"),
     (["evaluate", "x", "--seconds", "inf"], "--seconds has value inf"),
     (["evaluate", "x", "--episodes", "0"], "--episodes has value 0"),
+    (["evaluate", "x", "--size-correlation", "1"],
+     "--size-correlation has value 1.0; allowed: a finite number in [0, 1)"),
+    (["evaluate", "x", "--size-correlation", "nan"], "--size-correlation has value nan"),
     (["play", "x", "--seconds", "1e9"], "--seconds has value 1000000000.0"),
     (["report", "--warmup", "inf"], "--warmup has value inf"),
     (["report", "--individuals", "0"], "--individuals has value 0"),
@@ -103,3 +106,12 @@ def test_os_error_is_one_line_naming_the_path(tmp_path, capsys):
     (tmp_path / "agents" / "SHA256SUMS").mkdir()           # cannot be replaced by a file
     err = _fails(["manifest", str(tmp_path / "agents")], capsys, "Is a directory")
     assert "SHA256SUMS" in err
+
+
+def test_fall_rate_interval_is_wilson_and_wide_for_five_episodes():
+    from terrainrun.cli.evaluate import fall_rate_ci95
+
+    lo, hi = fall_rate_ci95(0, 5)
+    assert lo == 0.0 and hi == pytest.approx(0.4345, abs=1e-4)     # z^2 / (n + z^2), z = 1.96
+    lo, hi = fall_rate_ci95(7, 100)
+    assert lo < 0.07 < hi and hi - lo < 0.11
