@@ -230,12 +230,12 @@ def evaluate_agent(agent_dir: str | Path, episodes: int, seconds: float, seed: i
     from terrainrun.model.morphology import SIZE_CORRELATION, sample_individuals
     from terrainrun.training.agents import load_agent
 
-    r = SIZE_CORRELATION if size_correlation is None else size_correlation
-    individuals = sample_individuals(episodes, seed, size_correlation=r)
+    corr = SIZE_CORRELATION if size_correlation is None else size_correlation
+    individuals = sample_individuals(episodes, seed, size_correlation=corr)
     agent = load_agent(agent_dir)
     courses, own = agent_courses(agent.env_id)
     out = {"agent": str(agent_dir), "env_id": agent.env_id, "episodes": episodes, "seconds": seconds, "seed": seed,
-           "size_correlation": r, "courses": list(courses), "own_courses": list(own)}
+           "size_correlation": corr, "courses": list(courses), "own_courses": list(own)}
     for course in courses:
         rows = []
         for k, ind in enumerate(individuals):
@@ -248,7 +248,7 @@ def evaluate_agent(agent_dir: str | Path, episodes: int, seconds: float, seed: i
         out[course] = {"own_terrain": course in own, "mean_forward_speed_m_per_s": float(np.mean(speeds)),
                        "sd_forward_speed_m_per_s": float(np.std(speeds)), "falls": falls,
                        "fall_rate_ci95": fall_rate_ci95(falls, len(rows)), "bar_m_per_s": bar,
-                       "meets_bar": bool(np.mean(speeds) >= bar and not any(r["fell"] for r in rows)),
+                       "meets_bar": bool(np.mean(speeds) >= bar and falls == 0),
                        "episodes": rows}
     return out
 

@@ -256,7 +256,6 @@ def sample_individuals(n: int, seed: int, clip_sd: float = 2.0,
     ``sample_morphology``)."""
     if not isinstance(n, int) or n < 1:
         raise MorphologyError(f"number of individuals has value {n!r}; allowed: an integer >= 1")
-    _check_sampling(clip_sd, size_correlation)
     rng = np.random.default_rng(seed)
     return [sample_morphology(rng, clip_sd, size_correlation) for _ in range(n)]
 
