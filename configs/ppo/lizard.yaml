@@ -53,7 +53,8 @@ terrainrun/LizardTransition-v4:
   checkpoint_freq: 50000
 
 # Every episode draws solid, granular or a transition either way (TASK_KWARGS). The shipped agent is
-# the two specialists distilled (terrainrun distill, its README); PPO fine-tunes from a specialist
+# the two specialists distilled (terrainrun distill), then PPO on the sand-to-board course
+# (configs/ppo/multiterrain_crossing.yaml, its README); PPO fine-tunes from a specialist
 # (train --init-from) stayed below the bar (docs/training.md).
 terrainrun/LizardMultiTerrain-v4:
   n_timesteps: 1000000
