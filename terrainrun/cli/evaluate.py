@@ -58,14 +58,18 @@ def write_agent_readme(agent_dir: Path, res: dict) -> Path:
         shipped.get("which"), "model")
     env_id = res["env_id"]
     distilled = read_json("training_distill.json")
+    command = meta.get("command", ["terrainrun", "train", "--env", env_id])
+    config = command[command.index("--config") + 1] if "--config" in command[:-1] else "configs/ppo/lizard.yaml"
     lines = [f"# {env_id.split('/')[-1]} agent", "",
-             f"PPO (stable-baselines3) policy for `{env_id}`, with the config `configs/ppo/lizard.yaml`.", "",
+             f"PPO (stable-baselines3) policy for `{env_id}`, with the config `{config}`.", "",
              "## Training", "",
-             f"* command: `{' '.join(meta.get('command', ['terrainrun', 'train', '--env', env_id]))}`",
+             f"* command: `{' '.join(command)}`",
              f"* git commit of the code that trained it: `{meta.get('git_commit')}`; seed {meta.get('seed')}"]
     if meta.get("relabeled"):
         r = meta["relabeled"]
         lines.append(f"* relabeled from `{r['from_env_id']}` to `{r['to_env_id']}`: {r['why']}")
+    if meta.get("provenance"):        # what the command's paths held when it ran
+        lines.append(f"* provenance: {meta['provenance']}")
     if distilled:
         hist = distilled["history"]
         lines += [f"* distilled by DAgger (`terrainrun distill`, docs/training.md) from the teachers"
