@@ -13,7 +13,7 @@ from terrainrun.model.morphology import Morphology
 # v1 agents (trained on the strut-spring foot) rather than run a v0 policy on v1 physics.
 NEEDS_V1_AGENT = pytest.mark.skipif(
     not (Path(__file__).resolve().parents[1] / "agents" / "LizardGranular-v4").is_dir(),
-    reason="no agents/LizardGranular-v4 yet (agents are retrained on the v1 foot)")
+    reason="no agents/LizardGranular-v4 in this checkout")
 
 
 def test_substrate_energy_scales_as_one_over_foot_area():

@@ -9,7 +9,7 @@ from terrainrun.experiments import sweep as S
 # v1 agents (trained on the strut-spring foot) rather than run a v0 policy on v1 physics.
 NEEDS_V1_AGENT = pytest.mark.skipif(
     not (Path(__file__).resolve().parents[1] / "agents" / "LizardGranular-v4").is_dir(),
-    reason="no agents/LizardGranular-v4 yet (agents are retrained on the v1 foot)")
+    reason="no agents/LizardGranular-v4 in this checkout")
 
 
 def test_grid_is_the_product_of_its_axes():
