@@ -1,8 +1,8 @@
 """Register terrainrun's ids with Gymnasium as soon as Gymnasium is imported, without importing it.
 
-Gymnasium 1.x has no entry-point plugin system, so ``gym.make("terrainrun/LizardSolid-v4")`` would
+Gymnasium 1.x has no entry-point plugin system, so ``gym.make("terrainrun/LizardSolid-v5")`` would
 need an ``import terrainrun`` first (or the module-prefix form
-``gym.make("terrainrun:terrainrun/LizardSolid-v4")``, which imports it). The installed
+``gym.make("terrainrun:terrainrun/LizardSolid-v5")``, which imports it). The installed
 ``terrainrun-gymnasium.pth`` imports this small module at interpreter start, and ``import
 terrainrun`` does too; it only installs an import hook (no Gymnasium, MuJoCo or NumPy import) that
 registers the envs right after ``gymnasium.envs`` finishes loading, or registers them at once when

@@ -22,7 +22,7 @@ def test_every_task_uses_one_prior_and_one_reward():
 
 def test_the_prior_keeps_the_papers_timing():
     t2 = load_li2012()["gait_table2"]
-    g = cpg.load_gait(TASK_KWARGS["terrainrun/LizardSolid-v4"]["cpg_gait"])
+    g = cpg.load_gait(TASK_KWARGS["terrainrun/LizardSolid-v5"]["cpg_gait"])
     assert g["frequency_Hz"] == pytest.approx(0.5 * (t2["stride_frequency_Hz"][0][0] + t2["stride_frequency_Hz"][1][0]))
     assert g["duty_factor"] == pytest.approx(0.5 * (t2["duty_factor"][0][0] + t2["duty_factor"][1][0]))
 
@@ -44,7 +44,7 @@ def test_stance_keyframes_put_the_tip_on_the_ground_at_the_sprawl_angle():
 def test_the_papers_postures_are_reachable_with_the_task_residual(substrate):
     """Each substrate's stance keyframe targets (the paper's postures; the swing keyframes are
     assumed, not the paper's) lie within prior +- residual_scale x half range."""
-    kw = TASK_KWARGS["terrainrun/LizardSolid-v4"]
+    kw = TASK_KWARGS["terrainrun/LizardSolid-v5"]
     shared = cpg.load_gait(kw["cpg_gait"])
     h = ag.hind_keyframes(substrate)
     for k, psi in enumerate(ag.KEYFRAME_PSI["mid"][:3]):

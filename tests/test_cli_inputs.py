@@ -90,8 +90,8 @@ def test_numeric_options_are_finite_and_in_range(argv, fragment, capsys):
 
 
 def test_distill_names_a_teacher_of_the_wrong_terrain(tmp_path, capsys):
-    _fails(["distill", "--solid", "agents/LizardGranular-v4", "--out", str(tmp_path)], capsys,
-           "--solid 'agents/LizardGranular-v4' is an agent of terrainrun/LizardGranular-v4")
+    _fails(["distill", "--solid", "agents/LizardGranular-v5", "--out", str(tmp_path)], capsys,
+           "--solid 'agents/LizardGranular-v5' is an agent of terrainrun/LizardGranular-v5")
     assert not (tmp_path / "distill").exists()          # nothing written
 
 

@@ -20,7 +20,7 @@ def test_mechanical_energy_change_equals_work_of_all_forces(terrain, prior):
     kw = {"transition_distance_m": 0.0} if terrain == "Transition" else {}
     if prior is not None:
         kw["cpg_gait"] = prior                          # None: the registered task's prior
-    env = gym.make(f"terrainrun/Lizard{terrain}-v4", max_episode_steps=None,
+    env = gym.make(f"terrainrun/Lizard{terrain}-v5", max_episode_steps=None,
                    flip_cos_threshold=-1.0, **kw).unwrapped
     _, info = env.reset(seed=0)
     e0 = info["mechanical_energy_J"]

@@ -27,7 +27,7 @@ def test_sb3_check_env(env_id):
 
 
 def test_make_works_without_importing_terrainrun():
-    code = ("import sys, gymnasium as gym; e = gym.make('terrainrun/LizardGranular-v4');"
+    code = ("import sys, gymnasium as gym; e = gym.make('terrainrun/LizardGranular-v5');"
             " e.reset(seed=0); e.step(e.action_space.sample()); print('ok')")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
@@ -39,7 +39,7 @@ def test_any_first_import_registers_without_warnings(first_import):
     # importing the env module first loads gymnasium.envs from inside terrainrun.envs.registration;
     # the import hook must not re-enter the half-initialized module (it used to warn)
     code = (f"import {first_import}, gymnasium as gym;"
-            " assert 'terrainrun/LizardSolid-v4' in gym.registry; print('ok')")
+            " assert 'terrainrun/LizardSolid-v5' in gym.registry; print('ok')")
     out = subprocess.run([sys.executable, "-W", "error", "-c", code], capture_output=True, text=True,
                          timeout=120)
     assert out.returncode == 0, out.stderr
@@ -70,7 +70,7 @@ def test_same_seed_same_trajectory_and_reset_is_randomized(env_id):
 
 
 def test_randomized_morphology_is_seeded():
-    env = gym.make("terrainrun/LizardSolid-v4", randomize_morphology=True)
+    env = gym.make("terrainrun/LizardSolid-v5", randomize_morphology=True)
     env.reset(seed=5)
     m1 = env.unwrapped.morphology
     env.reset(seed=6)
@@ -121,7 +121,7 @@ def test_heading_cost_in_env_follows_trunk_yaw():
     """A trunk turned by yaw at reset pays -w (1 - cos yaw) on its first step (it cannot turn back
     in 50 ms); at yaw 0 the term is ~0."""
     for yaw in (0.0, 0.6):
-        env = gym.make("terrainrun/LizardSolid-v4", heading_cost_weight=1.0, reset_noise_scale=0.0).unwrapped
+        env = gym.make("terrainrun/LizardSolid-v5", heading_cost_weight=1.0, reset_noise_scale=0.0).unwrapped
         env.reset(seed=0)
         q, v = env.sim.data.qpos.copy(), env.sim.data.qvel.copy()
         q[3:7] = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
@@ -132,7 +132,7 @@ def test_heading_cost_in_env_follows_trunk_yaw():
 
 def test_standing_still_is_not_rewarded():
     """Zero speed earns no forward reward and any muscle work costs: reward <= 0 at rest."""
-    env = gym.make("terrainrun/LizardSolid-v4", init_forward_speed_m_per_s=0.0)
+    env = gym.make("terrainrun/LizardSolid-v5", init_forward_speed_m_per_s=0.0)
     env.reset(seed=0)
     for _ in range(50):
         _, r, _, _, info = env.step(np.zeros(env.action_space.shape))
@@ -166,7 +166,7 @@ def test_random_actions_ten_simulated_seconds_stay_stable(env_id):
 
 
 def test_bad_action_and_bad_kwargs_give_clear_errors():
-    env = gym.make("terrainrun/LizardSolid-v4")
+    env = gym.make("terrainrun/LizardSolid-v5")
     env.reset(seed=0)
     a = np.zeros(env.action_space.shape)
     a[3] = np.nan
@@ -176,17 +176,17 @@ def test_bad_action_and_bad_kwargs_give_clear_errors():
     env.step(big)  # clipped, documented
     from terrainrun.config import ConfigError
     with pytest.raises(ConfigError, match="'terrain'.*'sand'"):
-        gym.make("terrainrun/LizardSolid-v4", terrain="sand")
+        gym.make("terrainrun/LizardSolid-v5", terrain="sand")
     with pytest.raises(ConfigError, match="'alpha'.*-1"):
-        gym.make("terrainrun/LizardSolid-v4", alpha=-1.0)
+        gym.make("terrainrun/LizardSolid-v5", alpha=-1.0)
     with pytest.raises(ConfigError, match="unknown key 'alpah'.*did you mean 'alpha'"):
-        gym.make("terrainrun/LizardSolid-v4", alpah=3e5)
+        gym.make("terrainrun/LizardSolid-v5", alpah=3e5)
     with pytest.raises(ConfigError, match="mass_kg"):
-        gym.make("terrainrun/LizardSolid-v4", morphology={"mass_kg": 0.0})
+        gym.make("terrainrun/LizardSolid-v5", morphology={"mass_kg": 0.0})
 
 
 def test_render_rgb_array_headless():
-    env = gym.make("terrainrun/LizardSolid-v4", render_mode="rgb_array", width=64, height=48)
+    env = gym.make("terrainrun/LizardSolid-v5", render_mode="rgb_array", width=64, height=48)
     env.reset(seed=0)
     try:
         frame = env.render()
@@ -195,11 +195,12 @@ def test_render_rgb_array_headless():
     assert frame.shape == (48, 64, 3) and frame.std() > 0
 
 
-@pytest.mark.parametrize("old", ["v0", "v1", "v2", "v3"])
+@pytest.mark.parametrize("old", ["v0", "v1", "v2", "v3", "v4"])
 @pytest.mark.parametrize("name", ["LizardSolid", "LizardGranular", "LizardTransition", "LizardMultiTerrain"])
-def test_old_ids_raise_an_error_naming_v4(name, old):
+def test_old_ids_raise_an_error_naming_v5(name, old):
     """v1 changed the foot (strut, not servo); v2 the prior (the animal's, shared) and the reward
     (metabolic cost, shared); v3 the prior's swing (the whole foot lifted), so the actions mean
-    something else; v4 the individuals ``randomize_morphology`` draws (one size factor)."""
-    with pytest.raises(gym.error.DeprecatedEnv, match=f"terrainrun/{name}-v4"):
+    something else; v4 the individuals ``randomize_morphology`` draws (one size factor); v5 the
+    observation (the ground-force vectors of all four feet and the fore feet's depth)."""
+    with pytest.raises(gym.error.DeprecatedEnv, match=f"terrainrun/{name}-v5"):
         gym.make(f"terrainrun/{name}-{old}")

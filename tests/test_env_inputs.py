@@ -23,7 +23,7 @@ from terrainrun.model.morphology import (
     table1_mean_sd,
 )
 
-SOLID = "terrainrun/LizardSolid-v4"
+SOLID = "terrainrun/LizardSolid-v5"
 NUMERIC_KEYS = sorted(k for k, s in ENV_SCHEMA.items()
                       if float in (s.type if isinstance(s.type, tuple) else (s.type,)))
 

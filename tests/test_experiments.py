@@ -12,8 +12,8 @@ from terrainrun.model.morphology import Morphology
 # The agents in agents/ were trained on the v0 foot; these run an agent, so they wait for the
 # v1 agents (trained on the strut-spring foot) rather than run a v0 policy on v1 physics.
 NEEDS_V1_AGENT = pytest.mark.skipif(
-    not (Path(__file__).resolve().parents[1] / "agents" / "LizardGranular-v4").is_dir(),
-    reason="no agents/LizardGranular-v4 in this checkout")
+    not (Path(__file__).resolve().parents[1] / "agents" / "LizardGranular-v5").is_dir(),
+    reason="no agents/LizardGranular-v5 in this checkout")
 
 
 def test_substrate_energy_scales_as_one_over_foot_area():

@@ -121,7 +121,7 @@ def test_joint_limits_hold_the_paper_tension_plus_two_body_weights():
 
 
 def test_swing_servos_act_only_in_the_air():
-    env = gym.make("terrainrun/LizardSolid-v4").unwrapped
+    env = gym.make("terrainrun/LizardSolid-v5").unwrapped
     env.reset(seed=0)
     sim, m = env.sim, env.sim.model
     ids = [m.actuator(C.actuator(j, "R")).id for j in C.SWING_SERVOS]
@@ -170,7 +170,7 @@ LIMIT_OVERSHOOT_RAD = {"ankle": 0.12, "mp": 0.06, "pp": 0.06}
 @pytest.mark.parametrize("seed", [11, 13])
 @pytest.mark.parametrize("terrain", ["Solid", "Granular"])
 def test_random_and_bang_bang_actions_keep_hinges_near_their_ranges(terrain, seed):
-    env = gym.make(f"terrainrun/Lizard{terrain}-v4", max_episode_steps=None, flip_cos_threshold=-1.0).unwrapped
+    env = gym.make(f"terrainrun/Lizard{terrain}-v5", max_episode_steps=None, flip_cos_threshold=-1.0).unwrapped
     env.reset(seed=seed)
     m, d = env.sim.model, env.sim.data
     hinges = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]

@@ -17,7 +17,7 @@ import yaml
 from terrainrun.envs.registration import TASK_KWARGS, task_kwargs
 
 ROOT = Path(__file__).resolve().parents[1]
-ENV_ID = "terrainrun/LizardSolid-v4"
+ENV_ID = "terrainrun/LizardSolid-v5"
 TINY = {"n_timesteps": 256, "n_envs": 1, "vec_env": "dummy", "normalize": {"gamma": 0.98},
         "policy_kwargs": {"net_arch": {"pi": [16], "vf": [16]}},
         "ppo": {"n_steps": 128, "batch_size": 64, "n_epochs": 1},
@@ -65,7 +65,7 @@ def test_task_kwargs_merge_and_reject_unknown_ids():
 
 
 def test_module_prefix_form_works_in_a_fresh_interpreter():
-    code = ("import gymnasium as gym; e = gym.make('terrainrun:terrainrun/LizardGranular-v4');"
+    code = ("import gymnasium as gym; e = gym.make('terrainrun:terrainrun/LizardGranular-v5');"
             "print(e.unwrapped.residual_scale, e.spec.kwargs['cpg_gait'])")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert out.returncode == 0, out.stderr
@@ -128,9 +128,9 @@ def test_readme_loading_snippet_is_the_generated_one_and_runs(agent_dir):
     from terrainrun.training.agents import loading_snippet
 
     snippet = _readme_snippet()
-    assert snippet == loading_snippet("agents/LizardSolid-v4", ENV_ID)
+    assert snippet == loading_snippet("agents/LizardSolid-v5", ENV_ID)
     assert len(snippet.strip().splitlines()) <= 15
-    code = snippet.replace("agents/LizardSolid-v4", str(agent_dir)).replace("range(400)", "range(40)")
+    code = snippet.replace("agents/LizardSolid-v5", str(agent_dir)).replace("range(400)", "range(40)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=180, cwd=ROOT)
     assert out.returncode == 0, out.stderr
     assert re.fullmatch(r"mean forward speed -?\d+\.\d\d m/s\n", out.stdout), out.stdout
@@ -207,8 +207,8 @@ def test_play_default_video_is_outside_the_agent(tmp_path, monkeypatch):
     from terrainrun.cli.play import default_video_path
 
     monkeypatch.chdir(tmp_path)
-    path = default_video_path(ROOT / "agents" / "LizardSolid-v4", "solid")
-    assert path == Path("play") / "LizardSolid-v4_solid.gif"
+    path = default_video_path(ROOT / "agents" / "LizardSolid-v5", "solid")
+    assert path == Path("play") / "LizardSolid-v5_solid.gif"
     assert "agents" not in path.parts
 
 
@@ -296,7 +296,7 @@ def test_rendering_without_mujoco_gl_works_in_a_fresh_interpreter():
     if not __import__("ctypes.util").util.find_library("EGL"):
         pytest.skip("no libEGL on this machine")
     code = ("import gymnasium as gym; from gymnasium.utils.env_checker import check_env;"
-            "env = gym.make('terrainrun/LizardSolid-v4', render_mode='rgb_array', width=64, height=48);"
+            "env = gym.make('terrainrun/LizardSolid-v5', render_mode='rgb_array', width=64, height=48);"
             "env.reset(seed=0); f = env.render(); check_env(env.unwrapped, skip_render_check=False);"
             "import os; print(f.shape, os.environ['MUJOCO_GL'])")
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
@@ -362,9 +362,9 @@ def test_evaluation_bars_by_agent_and_course():
     agent's transitions (and a transition agent's other order)."""
     from terrainrun.cli.evaluate import bar_m_per_s
 
-    for env_id in ("terrainrun/LizardSolid-v4", "terrainrun/LizardMultiTerrain-v4", "terrainrun/LizardTransition-v4"):
+    for env_id in ("terrainrun/LizardSolid-v5", "terrainrun/LizardMultiTerrain-v5", "terrainrun/LizardTransition-v5"):
         assert bar_m_per_s(env_id, "solid") == bar_m_per_s(env_id, "granular") == 0.8
-    assert bar_m_per_s("terrainrun/LizardTransition-v4", "solid_to_granular") == 0.8
-    assert bar_m_per_s("terrainrun/LizardTransition-v4", "granular_to_solid") == 0.6
+    assert bar_m_per_s("terrainrun/LizardTransition-v5", "solid_to_granular") == 0.8
+    assert bar_m_per_s("terrainrun/LizardTransition-v5", "granular_to_solid") == 0.6
     for course in ("solid_to_granular", "granular_to_solid"):
-        assert bar_m_per_s("terrainrun/LizardMultiTerrain-v4", course) == 0.6
+        assert bar_m_per_s("terrainrun/LizardMultiTerrain-v5", course) == 0.6

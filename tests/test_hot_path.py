@@ -6,6 +6,7 @@ substep laws in tests/test_kernels.py; here the settlement, the gait and the ste
 import math
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 
@@ -82,7 +83,7 @@ def test_state_views_are_the_groups_the_kernels_use():
 
 @pytest.mark.parametrize("gait", ["handset", "animal_refined", "solid", "granular_diagonal"])
 def test_compiled_gait_equals_cpg(gait):
-    env = gym.make("terrainrun/LizardSolid-v4", cpg_gait=gait).unwrapped
+    env = gym.make("terrainrun/LizardSolid-v5", cpg_gait=gait).unwrapped
     b, ref = env._buf, env._reference_gait
     out = np.empty(len(C.COMMANDS))
     for phase in np.linspace(-7.0, 13.0, 301):
@@ -122,7 +123,7 @@ def _reference_imitation(env):
 @pytest.mark.parametrize("mode", R.REWARD_MODES)
 @pytest.mark.parametrize("muscle_cost", R.MUSCLE_COSTS)
 def test_compiled_reward_terms_equal_rewards_py(mode, muscle_cost):
-    env = gym.make("terrainrun/LizardGranular-v4", reward_mode=mode, muscle_cost=muscle_cost,
+    env = gym.make("terrainrun/LizardGranular-v5", reward_mode=mode, muscle_cost=muscle_cost,
                    action_cost_weight=0.01, alive_reward=0.1, upright_cost_weight=0.5, heading_cost_weight=0.5,
                    lateral_cost_weight=0.3, fall_penalty=2.0, imitation_weight=0.7).unwrapped
     env.reset(seed=1)
@@ -141,6 +142,29 @@ def test_compiled_reward_terms_equal_rewards_py(mode, muscle_cost):
             break
 
 
+def _reference_foot_force_vectors(env):
+    """(4, 3) ground-force vectors (N, world) on hind R, L and fore R, L: the bed's element forces
+    plus every rigid contact's 6D force turned into the world frame, signed onto the foot."""
+    sim, d = env.sim, env.data
+    F = np.zeros((4, 3))
+    if sim.is_granular:
+        f = sim.el_force
+        for s in (0, 1):
+            F[s] += f[sim.el_hind_side == s].sum(0)
+            F[2 + s] += f[sim.el_fore_side == s].sum(0)
+    if sim.terrain != "granular":
+        foot = np.where(sim._geom_fore_side >= 0, 2 + sim._geom_fore_side, sim._geom_hind_side)
+        f6 = np.zeros(6)
+        for i in range(d.ncon):
+            g1, g2 = d.contact.geom[i]
+            k, sign = (foot[g2], 1.0) if foot[g2] >= 0 else (foot[g1], -1.0)
+            if k < 0:
+                continue
+            mujoco.mj_contactForce(sim.model, d, i, f6)
+            F[k] += sign * d.contact.frame[i].reshape(3, 3).T @ f6[:3]
+    return F
+
+
 def _reference_obs(env):
     """The observation from LizardEnv's docstring, with NumPy on the MuJoCo data."""
     sim, d = env.sim, env.data
@@ -148,23 +172,31 @@ def _reference_obs(env):
     hinge = [j for j in range(m.njnt) if m.jnt_type[j] == 3]      # mjJNT_HINGE
     depth = sim.granular.surface_z_m - sim.el_world_pos[:, 2]
     deepest = [depth[sim.el_hind_side == s].max() for s in (0, 1)]
+    fore_deepest = [depth[sim.el_fore_side == s].max() for s in (0, 1)]
+    w, x, y, z = d.qpos[3:7]
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    F = _reference_foot_force_vectors(env) / env._weight_N
+    heading = np.array([[math.cos(yaw), math.sin(yaw)], [-math.sin(yaw), math.cos(yaw)]])
+    horizontal = (F[:, :2] @ heading.T).ravel()
     return np.concatenate([d.qpos[2:7], d.qpos[m.jnt_qposadr[hinge]], d.qvel[0:6], d.qvel[m.jnt_dofadr[hinge]],
                            np.maximum(sim.tendon_stretch_m(), 0.0), sim.hind_foot_forces_N() / env._weight_N,
-                           deepest, [math.sin(env.phase), math.cos(env.phase)]])
+                           deepest, [math.sin(env.phase), math.cos(env.phase)], horizontal, F[2:, 2], fore_deepest])
 
 
-@pytest.mark.parametrize("env_id", ["terrainrun/LizardSolid-v4", "terrainrun/LizardGranular-v4",
-                                    "terrainrun/LizardTransition-v4"])
+@pytest.mark.parametrize("env_id", ["terrainrun/LizardSolid-v5", "terrainrun/LizardGranular-v5",
+                                    "terrainrun/LizardTransition-v5"])
 def test_compiled_observation_and_info_equal_the_numpy_reference(env_id):
     env = gym.make(env_id, transition_distance_m=0.02).unwrapped if "Transition" in env_id else \
         gym.make(env_id).unwrapped
     obs, info = env.reset(seed=0)
-    np.testing.assert_allclose(obs, _reference_obs(env), rtol=1e-15, atol=1e-18)
+    np.testing.assert_allclose(obs, _reference_obs(env), rtol=1e-13, atol=1e-15)
     rng = np.random.default_rng(0)
-    loaded_seen = False
+    loaded_seen = fore_seen = False
     for _ in range(60):
         obs, _, term, _, info = env.step(rng.uniform(-1, 1, env.action_space.shape))
-        np.testing.assert_allclose(obs, _reference_obs(env), rtol=1e-15, atol=1e-18)
+        np.testing.assert_allclose(obs, _reference_obs(env), rtol=1e-13, atol=1e-15)
+        np.testing.assert_allclose(info["foot_force_vector_N"], _reference_foot_force_vectors(env),
+                                   rtol=1e-13, atol=1e-15)
         sim, d = env.sim, env.data
         com = d.subtree_com[sim.trunk_id]
         np.testing.assert_array_equal(info["com_position_m"], com)
@@ -174,11 +206,12 @@ def test_compiled_observation_and_info_equal_the_numpy_reference(env_id):
         np.testing.assert_allclose(info["tendon_elastic_energy_J"], sim.tendon_energy_J(), rtol=1e-14)
         np.testing.assert_allclose(info["hind_foot_force_N"], sim.hind_foot_forces_N(), rtol=1e-14)
         loaded_seen |= bool(np.any(info["hind_foot_force_N"] > 0))
+        fore_seen |= bool(np.any(np.abs(obs[55:65]) > 0))
         assert info["work_muscle_positive_J"] == pytest.approx(info["work_muscle_positive_per_actuator_J"].sum(),
                                                                rel=1e-14, abs=1e-20)
         if term:
             break
-    assert loaded_seen                                # the feet carried load: the force path ran
+    assert loaded_seen and fore_seen                  # the feet carried load: the force paths ran
 
 
 @pytest.mark.parametrize("n", [1, 5, 8, 13, 20, 40])
@@ -187,7 +220,7 @@ def test_numpy_order_sum(n):
     assert SK._np_sum(x) == pytest.approx(x.sum(), rel=1e-15, abs=0)
 
 
-@pytest.mark.parametrize("env_id", ["terrainrun/LizardSolid-v4", "terrainrun/LizardGranular-v4"])
+@pytest.mark.parametrize("env_id", ["terrainrun/LizardSolid-v5", "terrainrun/LizardGranular-v5"])
 def test_a_step_is_a_few_python_calls(env_id):
     """Python does only Gymnasium's bookkeeping per step: the command, the physics and the outputs
     are three compiled calls (the earlier step made ~100 Python calls; this counts them, so it

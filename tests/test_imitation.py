@@ -14,7 +14,7 @@ from terrainrun.envs import step_kernels as SK
 from terrainrun.envs.registration import TASK_REWARD_AND_PRIOR, task_kwargs
 
 
-@pytest.mark.parametrize("env_id", ["terrainrun/LizardSolid-v4", "terrainrun/LizardMultiTerrain-v4"])
+@pytest.mark.parametrize("env_id", ["terrainrun/LizardSolid-v5", "terrainrun/LizardMultiTerrain-v5"])
 def test_off_by_default_and_on_no_registered_id(env_id):
     assert "imitation_weight" not in TASK_REWARD_AND_PRIOR
     assert task_kwargs(env_id, {}).get("imitation_weight", 0.0) == 0.0
@@ -34,7 +34,7 @@ def _kernel_error(env) -> float:
 def test_the_reference_pose_anywhere_and_turned_any_way_has_zero_error(k):
     """The table's pose, moved and rotated as a whole, matches its own table row exactly: the
     error is measured in the trunk frame."""
-    env = gym.make("terrainrun/LizardGranular-v4", imitation_weight=1.0, randomize_morphology=True).unwrapped
+    env = gym.make("terrainrun/LizardGranular-v5", imitation_weight=1.0, randomize_morphology=True).unwrapped
     env.reset(seed=k)
     b, m, d = env._buf, env.model, env.data
     phase = 2 * math.pi * k / IM.N_PHASE
@@ -52,7 +52,7 @@ def test_the_reference_pose_anywhere_and_turned_any_way_has_zero_error(k):
 
 
 def _mean_imitation(residual_amplitude: float, seed: int) -> float:
-    env = gym.make("terrainrun/LizardSolid-v4", imitation_weight=1.0)
+    env = gym.make("terrainrun/LizardSolid-v5", imitation_weight=1.0)
     env.reset(seed=seed)
     rng = np.random.default_rng(seed)
     terms = []
@@ -79,4 +79,4 @@ def test_following_the_prior_scores_higher_than_departing_from_it():
                                         ("imitation_weight", -1.0), ("imitation_weight", float("nan"))])
 def test_bad_imitation_keywords_name_the_key(key, value):
     with pytest.raises(ConfigError, match=key):
-        gym.make("terrainrun/LizardSolid-v4", **{key: value})
+        gym.make("terrainrun/LizardSolid-v5", **{key: value})

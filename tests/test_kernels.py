@@ -104,7 +104,7 @@ def test_fused_control_step_equals_substeps(terrain):
     np.testing.assert_array_equal(a.el_force, b.el_force)
 
 
-@pytest.mark.parametrize("env_id", ["terrainrun/LizardSolid-v4", "terrainrun/LizardGranular-v4"])
+@pytest.mark.parametrize("env_id", ["terrainrun/LizardSolid-v5", "terrainrun/LizardGranular-v5"])
 def test_env_fused_path_equals_python_path(env_id):
     """The env's one-call step (with in-kernel refresh and settle) gives the same observations,
     rewards and info as the per-substep Python path (taken when a substep hook is installed)."""

@@ -1,4 +1,4 @@
-"""terrain="multi" (LizardMultiTerrain-v4): each episode draws its course; the policy sees no label."""
+"""terrain="multi" (LizardMultiTerrain-v5): each episode draws its course; the policy sees no label."""
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -7,7 +7,7 @@ import terrainrun  # noqa: F401  (registers the ids)
 from terrainrun.config import ConfigError
 from terrainrun.envs.lizard import COURSES, LizardEnv
 
-ENV_ID = "terrainrun/LizardMultiTerrain-v4"
+ENV_ID = "terrainrun/LizardMultiTerrain-v5"
 
 
 def test_every_course_is_drawn_and_a_boundary_lies_in_its_range():
@@ -41,7 +41,7 @@ def test_same_seed_same_course_and_observation():
 
 def test_observation_space_is_the_single_terrain_ids():
     multi = gym.make(ENV_ID)
-    for other in ("terrainrun/LizardSolid-v4", "terrainrun/LizardGranular-v4"):
+    for other in ("terrainrun/LizardSolid-v5", "terrainrun/LizardGranular-v5"):
         single = gym.make(other)
         assert multi.observation_space == single.observation_space
         assert multi.action_space == single.action_space

@@ -35,25 +35,25 @@ IDS = list(ENV_IDS)
 ])
 def test_env_kwargs_are_validated(kwargs, fragment):
     with pytest.raises(ConfigError) as err:
-        gym.make("terrainrun/LizardSolid-v4", **kwargs)
+        gym.make("terrainrun/LizardSolid-v5", **kwargs)
     assert fragment in str(err.value)
 
 
 def test_training_yaml_rejects_unknown_and_nonphysical_keys(tmp_path):
     good = {"n_timesteps": 1000, "env_kwargs": {"alpha": 2e5}}
     path = tmp_path / "c.yaml"
-    path.write_text(yaml.safe_dump({"terrainrun/LizardGranular-v4": good}))
-    assert load_config(path, "terrainrun/LizardGranular-v4")["env_kwargs"]["alpha"] == 2e5
+    path.write_text(yaml.safe_dump({"terrainrun/LizardGranular-v5": good}))
+    assert load_config(path, "terrainrun/LizardGranular-v5")["env_kwargs"]["alpha"] == 2e5
     for block, fragment in [({**good, "n_timestep": 5}, "unknown key 'n_timestep'"),
                             ({**good, "ppo": {"gama": 0.9}}, "unknown key 'gama'"),
                             ({**good, "ppo": {"gamma": 1.5}}, "'gamma' has value 1.5"),
                             ({**good, "env_kwargs": {"alpha": 0}}, "'alpha' has value 0"),
                             ({"n_envs": 2}, "'n_timesteps' is required")]:
         with pytest.raises(ConfigError, match=fragment.replace("(", r"\(")):
-            validate_block("terrainrun/LizardGranular-v4", block, "test")
+            validate_block("terrainrun/LizardGranular-v5", block, "test")
     path.write_text(yaml.safe_dump({"terrainrun/LizardSnow-v0": good}))
     with pytest.raises(ConfigError, match="unknown env id 'terrainrun/LizardSnow-v0'"):
-        load_config(path, "terrainrun/LizardGranular-v4")
+        load_config(path, "terrainrun/LizardGranular-v5")
 
 
 _values = st.one_of(st.none(), st.booleans(), st.integers(-10, 10), st.floats(allow_nan=True),
@@ -65,7 +65,7 @@ _values = st.one_of(st.none(), st.booleans(), st.integers(-10, 10), st.floats(al
 def test_config_fuzz_either_valid_or_clear_error(kwargs):
     kwargs.pop("render_mode", None)
     try:
-        env = gym.make("terrainrun/LizardSolid-v4", **kwargs)
+        env = gym.make("terrainrun/LizardSolid-v5", **kwargs)
     except ConfigError as err:
         msg = str(err)
         assert any(repr(k) in msg for k in kwargs)          # names the key
@@ -93,7 +93,7 @@ def test_unstable_episode_inside_subproc_vec_env_does_not_raise():
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    venv = make_vec_env("terrainrun/LizardSolid-v4", n_envs=2, vec_env_cls=SubprocVecEnv,
+    venv = make_vec_env("terrainrun/LizardSolid-v5", n_envs=2, vec_env_cls=SubprocVecEnv,
                         env_kwargs={"max_joint_speed_rad_per_s": 1e-3})   # every step "diverges"
     venv.reset()
     for _ in range(3):
@@ -103,7 +103,7 @@ def test_unstable_episode_inside_subproc_vec_env_does_not_raise():
 
 
 def test_nan_action_error_names_the_source():
-    env = gym.make("terrainrun/LizardGranular-v4")
+    env = gym.make("terrainrun/LizardGranular-v5")
     env.reset(seed=0)
     with pytest.raises(ValueError, match="NaN or infinite.*policy"):
         env.step(np.full(env.action_space.shape, np.inf))
@@ -119,11 +119,11 @@ TINY = {"n_timesteps": 6000, "n_envs": 2, "normalize": {"gamma": 0.98},
 @pytest.mark.integration
 def test_sigterm_saves_checkpoint_and_resume_completes(tmp_path):
     cfg = tmp_path / "tiny.yaml"
-    cfg.write_text(yaml.safe_dump({"terrainrun/LizardSolid-v4": TINY}))
+    cfg.write_text(yaml.safe_dump({"terrainrun/LizardSolid-v5": TINY}))
     out = tmp_path / "runs"
     cmd = [sys.executable, "-m", "terrainrun.cli.main", "train", "--config", str(cfg), "--out", str(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    run = out / "ppo" / "LizardSolid-v4_1"
+    run = out / "ppo" / "LizardSolid-v5_1"
     deadline = time.time() + 180
     while time.time() < deadline and not (run / "checkpoints" / "latest_checkpoint.json").exists():
         time.sleep(0.5)
@@ -155,7 +155,7 @@ def test_truncated_checkpoint_gives_clear_error(tmp_path):
 
     from terrainrun.training.checkpoints import save_checkpoint
 
-    model = PPO("MlpPolicy", gym.make("terrainrun/LizardSolid-v4"), n_steps=64, batch_size=32)
+    model = PPO("MlpPolicy", gym.make("terrainrun/LizardSolid-v5"), n_steps=64, batch_size=32)
     path = save_checkpoint(model, None, tmp_path, "ckpt")
     check_model_file(path)
     data = path.read_bytes()

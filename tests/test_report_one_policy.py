@@ -30,10 +30,10 @@ def _args(*argv):
 # ------------------------------------------------------------------ source selection
 def test_the_multi_terrain_agent_is_the_default_source_where_it_exists(tmp_path):
     agents = tmp_path / "agents"
-    (agents / "LizardSolid-v4").mkdir(parents=True)
+    (agents / "LizardSolid-v5").mkdir(parents=True)
     assert R.report_source(_args("--agents", str(agents))) == ("specialists", None)      # no generalist yet
     (agents / R.MULTI_DIR).mkdir()
-    assert R.MULTI_DIR == "LizardMultiTerrain-v4"
+    assert R.MULTI_DIR == "LizardMultiTerrain-v5"
     assert R.report_source(_args("--agents", str(agents))) == ("agent", agents / R.MULTI_DIR)
     assert R.report_source(_args("--agents", str(agents), "--specialists")) == ("specialists", None)
     other = tmp_path / "elsewhere"
@@ -66,13 +66,13 @@ def test_on_course_and_same_policy():
 
 def test_specialists_that_are_missing_unloadable_or_the_source_itself_are_named(tmp_path):
     agents = tmp_path / "agents"
-    (agents / "LizardSolid-v4").mkdir(parents=True)                      # no files: cannot be loaded
+    (agents / "LizardSolid-v5").mkdir(parents=True)                      # no files: cannot be loaded
     source = Agent(MULTI_ID, task_kwargs(MULTI_ID), None, None, 10.0, 1e-8, agents / R.MULTI_DIR)
     res, why = R.run_specialists(_args("--agents", str(agents)), source, tmp_path / "out")
     assert res is None and why.startswith("no specialist agent: ")
     assert "solid: " in why and "could not be loaded" in why and "has no config.yaml" in why
-    assert f"granular: no agent directory {str(agents / 'LizardGranular-v4')!r}" in why
-    itself = dataclasses.replace(source, path=agents / "LizardSolid-v4")
+    assert f"granular: no agent directory {str(agents / 'LizardGranular-v5')!r}" in why
+    itself = dataclasses.replace(source, path=agents / "LizardSolid-v5")
     assert "is the report's agent itself" in R.run_specialists(_args("--agents", str(agents)), itself, tmp_path)[1]
     assert R.run_specialists(_args("--specialist-individuals", "0"), source, tmp_path) == \
         (None, "skipped (--specialist-individuals 0)")
@@ -90,8 +90,8 @@ def test_specialists_beside_the_generalist_known_numbers():
     gen = {"solid": [_ind(f"solid_ind{k}", "solid", [v], [c]) for k, (v, c) in enumerate(((0.8, 2.0), (0.9, 4.0),
                                                                                         (2.0, 9.0)))],
            "granular": [_ind("granular_ind0", "granular", [0.5], [6.0])]}
-    res = compare_specialists(gen, spec, {"granular": "no agent directory 'agents/LizardGranular-v4'"},
-                              {"solid": "agents/LizardSolid-v4"})
+    res = compare_specialists(gen, spec, {"granular": "no agent directory 'agents/LizardGranular-v5'"},
+                              {"solid": "agents/LizardSolid-v5"})
     solid = res["terrains"]["solid"]
     assert solid["individuals"] == ["solid_ind0", "solid_ind1"] and solid["generalist_individuals"] == 3
     rows = {r["variable"]: r for r in solid["rows"]}
@@ -105,10 +105,10 @@ def test_specialists_beside_the_generalist_known_numbers():
     assert rows["cost_of_transport"]["specialist"]["sim"] == [pytest.approx(4.0), pytest.approx(2 ** 0.5)]
     assert rows["cost_of_transport"]["paper"] is None                     # not in the paper
     assert res["terrains"]["granular"]["rows"] == []
-    assert "LizardGranular-v4" in res["terrains"]["granular"]["reason"]
+    assert "LizardGranular-v5" in res["terrains"]["granular"]["reason"]
     blocks = specialist_blocks(res)
     assert blocks[0] == ("h2", "Specialists beside the one policy")
-    assert ("p", "Not measured: no agent directory 'agents/LizardGranular-v4'") in blocks
+    assert ("p", "Not measured: no agent directory 'agents/LizardGranular-v5'") in blocks
     assert specialist_blocks(None) == [] and specialist_blocks(None, "skipped")[-1] == ("p", "Not run: skipped")
 
 

@@ -8,12 +8,12 @@ from terrainrun.experiments import sweep as S
 # The agents in agents/ were trained on the v0 foot; these run an agent, so they wait for the
 # v1 agents (trained on the strut-spring foot) rather than run a v0 policy on v1 physics.
 NEEDS_V1_AGENT = pytest.mark.skipif(
-    not (Path(__file__).resolve().parents[1] / "agents" / "LizardGranular-v4").is_dir(),
-    reason="no agents/LizardGranular-v4 in this checkout")
+    not (Path(__file__).resolve().parents[1] / "agents" / "LizardGranular-v5").is_dir(),
+    reason="no agents/LizardGranular-v5 in this checkout")
 
 
 def test_grid_is_the_product_of_its_axes():
-    cfg = S.validate_sweep({"agent": "agents/LizardGranular-v4", "terrains": ["solid", "granular"],
+    cfg = S.validate_sweep({"agent": "agents/LizardGranular-v5", "terrains": ["solid", "granular"],
                             "individuals": [0, 1, 2], "seeds": [0, 1],
                             "morphology": {"hind_foot_area_m2": [0.5, 1.0], "tendon_stiffness_N_per_m": [1.0, 2.0]}})
     jobs = S.expand_jobs(cfg)

@@ -89,7 +89,7 @@ def test_relaxed_muscle_only_in_the_rig_and_resilience_calibration_unchanged():
     k_iso = K_TENDON / (1 + eta)
     assert iso.model.tendon_stiffness[iso.sim.tendon_ids] == pytest.approx([k_iso, k_iso])
     # the running model keeps the isometric (activated) strut
-    env = gym.make("terrainrun/LizardSolid-v4").unwrapped
+    env = gym.make("terrainrun/LizardSolid-v5").unwrapped
     env.reset(seed=0)
     assert env.sim.model.tendon_stiffness[env.sim.tendon_ids] == pytest.approx([k_iso, k_iso])
     assert env.sim.k_tendon == pytest.approx(k_iso)

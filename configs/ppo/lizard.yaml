@@ -7,7 +7,7 @@
 # alternatives gave: docs/training.md.
 # n_envs 1 per run: on the 2-core machine two runs (one per terrain) train side by side, one core
 # each, which gives the same total throughput as one run with 2 subprocess envs.
-terrainrun/LizardSolid-v4:
+terrainrun/LizardSolid-v5:
   n_timesteps: 1000000
   n_envs: 1
   normalize: {gamma: 0.995}
@@ -21,7 +21,7 @@ terrainrun/LizardSolid-v4:
   eval_episode_steps: 400
   checkpoint_freq: 50000
 
-terrainrun/LizardGranular-v4:
+terrainrun/LizardGranular-v5:
   n_timesteps: 1000000
   n_envs: 1
   normalize: {gamma: 0.995}
@@ -36,9 +36,9 @@ terrainrun/LizardGranular-v4:
   checkpoint_freq: 50000
 
 # Solid -> granular at 0.5 m (the lizard starts at x = 0 and crosses after ~0.6 s). The shipped agent
-# is the two specialists distilled on this track (terrainrun distill --env terrainrun/LizardTransition-v4,
+# is the two specialists distilled on this track (terrainrun distill --env terrainrun/LizardTransition-v5,
 # its README); this block is its student policy and what `train --init-from` continues it with.
-terrainrun/LizardTransition-v4:
+terrainrun/LizardTransition-v5:
   n_timesteps: 300000
   n_envs: 1
   normalize: {gamma: 0.995}
@@ -56,7 +56,7 @@ terrainrun/LizardTransition-v4:
 # the two specialists distilled (terrainrun distill), then PPO on the sand-to-board course
 # (configs/ppo/multiterrain_crossing.yaml, its README); PPO fine-tunes from a specialist
 # (train --init-from) stayed below the bar (docs/training.md).
-terrainrun/LizardMultiTerrain-v4:
+terrainrun/LizardMultiTerrain-v5:
   n_timesteps: 1000000
   n_envs: 1
   normalize: {gamma: 0.995}

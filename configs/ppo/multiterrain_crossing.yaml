@@ -1,11 +1,11 @@
-# The second stage of the shipped LizardMultiTerrain-v4 agent: PPO on the sand-to-board course
+# The second stage of the shipped LizardMultiTerrain-v5 agent: PPO on the sand-to-board course
 # only, from the distilled student (`terrainrun distill --iterations 6 --episodes 32 --seed 2`):
-#   terrainrun train --env terrainrun/LizardMultiTerrain-v4 --config configs/ppo/multiterrain_crossing.yaml \
+#   terrainrun train --env terrainrun/LizardMultiTerrain-v5 --config configs/ppo/multiterrain_crossing.yaml \
 #     --init-from <the distilled student> --n-envs 2 --seed 59
 # The critic trains alone for the first 100k steps (critic_warmup_timesteps): the student's critic
 # was fitted to teacher-led episodes, and without it a fine-tune of a distilled student lost half
 # its speed within 75k steps. What each stage gave, on 100 held-out individuals: docs/training.md.
-terrainrun/LizardMultiTerrain-v4:
+terrainrun/LizardMultiTerrain-v5:
   n_timesteps: 500000
   n_envs: 1
   normalize:

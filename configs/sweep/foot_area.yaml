@@ -1,7 +1,7 @@
 # Foot area x individual on sand with the shipped granular agent (terrainrun sweep --config ...):
 # 3 individuals x 3 foot areas = 9 evaluation jobs of 2 s.
 kind: evaluate
-agent: agents/LizardGranular-v4
+agent: agents/LizardGranular-v5
 terrains: [granular]
 individuals: [0, 1, 2]
 individual_seed: 0

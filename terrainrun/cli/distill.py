@@ -1,7 +1,7 @@
 """``terrainrun distill``: one policy from the terrain specialists (DAgger), to fine-tune with PPO.
 
     terrainrun distill --out runs
-    terrainrun train --env terrainrun/LizardMultiTerrain-v4 --init-from runs/distill/LizardMultiTerrain-v4_1
+    terrainrun train --env terrainrun/LizardMultiTerrain-v5 --init-from runs/distill/LizardMultiTerrain-v5_1
 
 Method and why: ``terrainrun.training.distill``.
 """
@@ -11,7 +11,7 @@ from pathlib import Path
 
 from terrainrun.envs.registration import TERRAIN_ENV_ID
 
-DEFAULT_TEACHERS = {"solid": "agents/LizardSolid-v4", "granular": "agents/LizardGranular-v4"}
+DEFAULT_TEACHERS = {"solid": "agents/LizardSolid-v5", "granular": "agents/LizardGranular-v5"}
 
 
 def add_parser(sub) -> None:

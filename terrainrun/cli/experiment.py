@@ -4,8 +4,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-DEFAULT_AGENT = {"foot-area": ("agents/LizardGranular-v4", "granular"),
-                 "tendon-stiffness": ("agents/LizardSolid-v4", "solid")}
+DEFAULT_AGENT = {"foot-area": ("agents/LizardGranular-v5", "granular"),
+                 "tendon-stiffness": ("agents/LizardSolid-v5", "solid")}
 
 
 def add_parser(sub) -> None:

@@ -3,18 +3,18 @@ measured the animals and write metrics.json, strides.csv, report.md and report.h
 
 The source (:func:`report_source`):
 
-* one policy (``--agent DIR``, or by default ``<agents>/LizardMultiTerrain-v4`` where it exists):
+* one policy (``--agent DIR``, or by default ``<agents>/LizardMultiTerrain-v5`` where it exists):
   the one agent runs on solid, on granular and on the transition track, once per individual of
   ``sample_individuals(n, seed)`` (the same individuals and episode seeds on every course), so
   Table 2/3, the statistics and the findings compare one lizard across substrates, as the paper
-  did. Every v4 task shares one prior and reward, so any agent runs on any course with its own
+  did. Every v5 task shares one prior and reward, so any agent runs on any course with its own
   keywords and the course's (``terrain``, and the track's ``transition_order`` and
   ``transition_distance_m``). Its strides on the pure new terrain are the transition's steady
-  values, and the specialists found in ``<agents>`` (``LizardSolid-v4``, ``LizardGranular-v4``)
+  values, and the specialists found in ``<agents>`` (``LizardSolid-v5``, ``LizardGranular-v5``)
   run on their own terrain for ``--specialist-individuals`` of the individuals, side by side
   with it;
 * else (or with ``--specialists``) the specialists: ``<agents>/<name>/`` for each pure-terrain
-  task (``PURE_TERRAIN_ENV_ID``; the directory is the id's name, e.g. ``LizardSolid-v4``), each
+  task (``PURE_TERRAIN_ENV_ID``; the directory is the id's name, e.g. ``LizardSolid-v5``), each
   on its own terrain; the transition track is run by the transition task's agent, or the solid
   agent where there is none;
 * or saved rollouts (``--rollout``).
@@ -84,7 +84,7 @@ def record_seconds(strides: int, warmup_s: float) -> float:
 
 def report_source(args) -> tuple[str, Path | None]:
     """("rollouts", None), ("agent", directory of the one policy) or ("specialists", None): saved
-    rollouts with ``--rollout``; the one agent of ``--agent``; else ``<agents>/LizardMultiTerrain-v4``
+    rollouts with ``--rollout``; the one agent of ``--agent``; else ``<agents>/LizardMultiTerrain-v5``
     where that directory exists (unless ``--specialists``); else the specialists."""
     from terrainrun.config import ConfigError
 
@@ -104,7 +104,7 @@ def report_source(args) -> tuple[str, Path | None]:
 
 
 def load_source_agent(directory: Path):
-    """The one policy of a one-agent report (any v4 id: every task shares prior and reward)."""
+    """The one policy of a one-agent report (any v5 id: every task shares prior and reward)."""
     from terrainrun.training.agents import load_agent
 
     return load_agent(directory)                    # CheckpointError names the missing / bad file

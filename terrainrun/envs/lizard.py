@@ -155,7 +155,7 @@ class LizardEnv(gym.Env, EzPickle):
     load at the previous step (swing); servo targets stay 0.1 rad inside each joint's range.
 
     ## Observation space
-    ``Box(-inf, inf, (55,), float64)``:
+    ``Box(-inf, inf, (67,), float64)``:
 
     | index | observation | unit |
     |-------|-------------|------|
@@ -170,6 +170,17 @@ class LizardEnv(gym.Env, EzPickle):
     | 49-50 | vertical ground force on the hind foot R, L / body weight | - |
     | 51-52 | depth of the lowest hind-foot element R, L below the surface (negative above) | m |
     | 53-54 | sin, cos of the oscillator phase | - |
+    | 55-62 | horizontal ground force on the hind R, hind L, fore R, fore L foot: forward and | - |
+    |       | leftward components along the trunk's heading (its yaw), each / body weight | |
+    | 63-64 | vertical ground force on the fore foot R, L / body weight | - |
+    | 65-66 | depth of the lowest fore-foot element R, L below the surface (negative above) | m |
+
+    The ground force on a foot is the bed's force on its elements plus the rigid contacts' normal
+    and friction forces on its geoms (``info["foot_force_vector_N"]``, (4, 3), world frame); 49-50
+    keep the hind feet's earlier measure, the bed's vertical force plus the vertical part of the
+    contacts' normal forces, which differs from the whole vertical force only by friction on
+    tilted contacts. The animal feels its ground through its feet (the only terrain signal in the
+    observation): a foot inside the sand that meets the board's edge is pushed backward.
 
     ## Rewards
     ``reward = reward_forward + reward_work + reward_lateral + reward_action + reward_alive + reward_fall
@@ -227,7 +238,7 @@ class LizardEnv(gym.Env, EzPickle):
     energy and total mechanical energy (J), hind-foot vertical force (N), the reward terms.
 
     ## Arguments
-    ``gym.make("terrainrun/LizardGranular-v4", alpha=3.5e5, ...)``; every keyword of ``__init__``
+    ``gym.make("terrainrun/LizardGranular-v5", alpha=3.5e5, ...)``; every keyword of ``__init__``
     is listed in ``ENV_SCHEMA`` with its allowed values: numbers are finite and in a physical
     range (e.g. ``cpg_frequency_Hz`` in (0, 30] Hz, ``init_forward_speed_m_per_s`` in [0, 5] m/s).
     ``morphology`` must be a zebra-tailed lizard (``Morphology``'s animal ranges, e.g. mass
@@ -242,6 +253,11 @@ class LizardEnv(gym.Env, EzPickle):
     copy that silently lost the state.
 
     ## Version history
+    * v5: the observation gains the ground-force vectors of all four feet (horizontal components
+      of each foot and the fore feet's vertical force, indices 55-64) and the fore feet's depth
+      (65-66); indices 0-54 are v4's. v4's policy sensed only the hind feet's vertical force, so
+      a foot inside the sand that met the board's vertical face at the sand-to-board edge (a
+      backward push) went unfelt. Dynamics, action space and reward unchanged.
     * v4: ``randomize_morphology`` draws individuals whose Table 1 dimensions share one size
       factor (``morphology_size_correlation``, default 0.8; ``model.morphology.SIZE_CORRELATION``);
       v3 drew each dimension independently (``morphology_size_correlation=0`` reproduces its
@@ -385,9 +401,9 @@ class LizardEnv(gym.Env, EzPickle):
         self.metadata = dict(self.metadata, render_fps=int(round(1.0 / self.dt)))
         n_action = len(C.COMMANDS) + (1 if action_mode == "cpg_residual" else 0)
         self.action_space = spaces.Box(-1.0, 1.0, (n_action,), np.float32)
-        self.observation_space = spaces.Box(-np.inf, np.inf, (55,), np.float64)
+        self.observation_space = spaces.Box(-np.inf, np.inf, (SK.OBS_N,), np.float64)
         self.phase = 0.0
-        self._last_obs = np.zeros(55)
+        self._last_obs = np.zeros(SK.OBS_N)
 
     # ------------------------------------------------------------------ model
     def _course_terrain(self) -> str:
@@ -499,7 +515,7 @@ class LizardEnv(gym.Env, EzPickle):
         self.sim.finish_step()
         b, sim = self._buf, self.sim
         SK.observe_reset(sim.mj, b.ctl, b.idx, b.out, b.lay, sim.elements, sim.element_index, sim.tendons,
-                         sim.tendon_index, sim.params, b.geom_side, *b.contacts(sim.data), b.board)
+                         sim.tendon_index, sim.params, b.geom_foot, *b.contacts(sim.data), b.board)
         obs = self._get_obs()
         self._last_obs = obs
         self._needs_reset = False
@@ -543,7 +559,7 @@ class LizardEnv(gym.Env, EzPickle):
         self._simulate()
         status, _, flipped = SK.finish(sim.mj, a, b.ctl, b.idx, b.out, b.lay, sim.elements, sim.element_index,
                                        sim.tendons, sim.tendon_index, sim.ledger.flat, sim.params, b.warn,
-                                       b.geom_side, *b.contacts(sim.data), b.board, b.imitation)
+                                       b.geom_foot, *b.contacts(sim.data), b.board, b.imitation)
         self.time_s += self.dt
         if status != SK.OK:
             return self._unstable_step(self._unstable_cause(status))

@@ -6,7 +6,7 @@ override (e.g. ``randomize_morphology``), and a loaded agent runs on them plus i
 ``PPO.load`` + ``VecNormalize.load`` on a plain ``gym.make(id)`` is the task the agent solves.
 
 Registration happens on ``import terrainrun`` (and on ``import gymnasium`` through the installed
-``terrainrun-gymnasium.pth``); ``gym.make("terrainrun:terrainrun/LizardSolid-v4")`` (Gymnasium's
+``terrainrun-gymnasium.pth``); ``gym.make("terrainrun:terrainrun/LizardSolid-v5")`` (Gymnasium's
 module-prefix form) imports terrainrun first and so works without either.
 """
 from __future__ import annotations
@@ -29,15 +29,15 @@ TASK_REWARD_AND_PRIOR = {"cpg_gait": "animal_lifted_refined", "residual_scale": 
                          "reward_mode": "efficiency", "muscle_cost": "metabolic", "work_baseline_cot": 4.5,
                          "upright_cost_weight": 1.0, "fall_penalty": 10.0}
 TASK_KWARGS: dict[str, dict] = {
-    "terrainrun/LizardSolid-v4": {"terrain": "solid", **TASK_REWARD_AND_PRIOR},
-    "terrainrun/LizardGranular-v4": {"terrain": "granular", **TASK_REWARD_AND_PRIOR},
+    "terrainrun/LizardSolid-v5": {"terrain": "solid", **TASK_REWARD_AND_PRIOR},
+    "terrainrun/LizardGranular-v5": {"terrain": "granular", **TASK_REWARD_AND_PRIOR},
     # board, then bed from x = 0.5 m
-    "terrainrun/LizardTransition-v4": {"terrain": "transition", **TASK_REWARD_AND_PRIOR,
+    "terrainrun/LizardTransition-v5": {"terrain": "transition", **TASK_REWARD_AND_PRIOR,
                                        "transition_order": "solid_to_granular", "transition_distance_m": 0.5},
     # every episode draws its course: solid, granular, or a transition either way with its boundary
     # 0.3-1.0 m ahead (the lizard crosses it after 0.3-1 s); the policy senses the ground only
     # through its feet and body, never a terrain label (the observation is the other ids')
-    "terrainrun/LizardMultiTerrain-v4": {"terrain": "multi", **TASK_REWARD_AND_PRIOR,
+    "terrainrun/LizardMultiTerrain-v5": {"terrain": "multi", **TASK_REWARD_AND_PRIOR,
                                          "course_weights": {"solid": 1.0, "granular": 1.0,
                                                             "solid_to_granular": 1.0, "granular_to_solid": 1.0},
                                          "transition_distance_range_m": (0.3, 1.0)},

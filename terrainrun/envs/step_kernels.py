@@ -49,7 +49,8 @@ I_MARKER = I_HINGE_DOF + N_HINGE
 I_N = I_MARKER + N_MARKER
 
 # ---- out: observation, reward terms, info values, the step's starting snapshot ---------------
-OBS_N = 55
+OBS_N = 67
+N_FEET = 4           # ground-force vectors: hind R, hind L, fore R, fore L (``geom_foot`` codes 0-3)
 REWARD_N = 9
 INFO_BASE_N = 15     # x, y, com(3), KE, PE, E_mech, stretch(2), tendon energy(2), hind force(2), phase
 INFO_STEP = INFO_BASE_N   # v(3), com velocity(3), W+, W-, metabolic, substrate(1+2), contact,
@@ -64,13 +65,14 @@ L_OBS, L_REWARD, L_INFO, L_COM0, L_LEDGER0, L_FOOT, L_N = range(7)
 
 def out_layout(n_muscles: int, n_ledger: int) -> np.ndarray:
     """Offsets of the ``out`` array's blocks: observation, reward terms, info values, the step's
-    starting CoM (3) and ledger (``n_ledger``), the hind-foot forces (2, N), and the total size."""
+    starting CoM (3) and ledger (``n_ledger``), the foot forces (``foot_forces``: 2 + 12, N), and
+    the total size."""
     lay = np.zeros(7, dtype=np.int64)
     lay[L_OBS], lay[L_REWARD], lay[L_INFO] = 0, OBS_N, OBS_N + REWARD_N
     lay[L_COM0] = lay[L_INFO] + INFO_STEP + INFO_STEP_N + 2 * n_muscles
     lay[L_LEDGER0] = lay[L_COM0] + 3
     lay[L_FOOT] = lay[L_LEDGER0] + n_ledger
-    lay[L_N] = lay[L_FOOT] + 2
+    lay[L_N] = lay[L_FOOT] + 2 + 3 * N_FEET
     return lay
 
 
@@ -224,27 +226,43 @@ def check_state(mj, ctl, idx, warn):
 
 
 @njit(cache=True)
-def foot_forces(mj, el, eli, prm, geom_side, cgeom, cframe_z, board, out):
-    """Vertical ground force (N) on each hind foot (R, L) into ``out``: the bed's on its elements
-    (granular terrains), plus the vertical part of the rigid contacts' normal forces on its geoms
-    (``board``: solid and transition terrains; the contacts' geoms ``cgeom`` (ncon, 2) and the z
-    component of their normals ``cframe_z`` (ncon,))."""
-    for s in range(2):
-        out[s] = 0.0
-        if prm[S.P_GRANULAR] != 0.0:
+def foot_forces(mj, el, eli, prm, geom_foot, cgeom, cframe, board, out):
+    """Ground forces (N) on the feet into ``out``: ``out[0:2]``, the vertical force on each hind
+    foot (R, L): the bed's on its elements (granular terrains) plus the vertical part of the rigid
+    contacts' normal forces on its geoms; ``out[2:14]``, the whole ground-force vector (world
+    frame) on each foot (hind R, hind L, fore R, fore L): the bed's on its elements plus the rigid
+    contacts' normal and friction forces on its geoms. ``board``: solid and transition terrains;
+    ``geom_foot``: each geom's foot (0-3, -1 none); the contacts' geoms ``cgeom`` (ncon, 2) and
+    frames ``cframe`` (ncon, 9; normal first, pointing from geom 1 to geom 2)."""
+    for k in range(2 + 3 * N_FEET):
+        out[k] = 0.0
+    if prm[S.P_GRANULAR] != 0.0:
+        for s in range(2):
             f = 0.0
             for i in range(el.shape[0]):
                 if eli[i, S.ELI_HIND_SIDE] == s:
                     f += el[i, S.EL_FORCE + 2]
             out[s] = 0.0 + f
+        for i in range(el.shape[0]):
+            foot = eli[i, S.ELI_HIND_SIDE] if eli[i, S.ELI_HIND_SIDE] >= 0 else (
+                2 + eli[i, S.ELI_FORE_SIDE] if eli[i, S.ELI_FORE_SIDE] >= 0 else -1)
+            if foot >= 0:
+                for c in range(3):
+                    out[2 + 3 * foot + c] += el[i, S.EL_FORCE + c]
     if not board:
         return
     f6 = np.zeros(6)
     for i in range(cgeom.shape[0]):
-        side = max(geom_side[cgeom[i, 0]], geom_side[cgeom[i, 1]])
-        if side >= 0:
-            mj_contact_force(mj[S.MJ_MODEL_PTR], mj[S.MJ_DATA_PTR], i, f6.ctypes)
-            out[side] += abs(f6[0] * cframe_z[i])      # normal force, vertical part
+        foot, sign = geom_foot[cgeom[i, 1]], 1.0          # the force on geom 2 is along +normal
+        if foot < 0:
+            foot, sign = geom_foot[cgeom[i, 0]], -1.0
+        if foot < 0:
+            continue
+        mj_contact_force(mj[S.MJ_MODEL_PTR], mj[S.MJ_DATA_PTR], i, f6.ctypes)
+        if foot < 2:
+            out[foot] += abs(f6[0] * cframe[i, 2])        # normal force, vertical part
+        for c in range(3):
+            out[2 + 3 * foot + c] += sign * (f6[0] * cframe[i, c] + f6[1] * cframe[i, 3 + c] + f6[2] * cframe[i, 6 + c])
 
 
 @njit(cache=True)
@@ -254,26 +272,45 @@ def _positive(x):
 
 
 @njit(cache=True)
+def _deepest(el, eli, prm, col, s):
+    """Depth (m) of the lowest element of foot side ``s`` (element-index column ``col``) below the
+    surface (negative above; NaN if any is NaN)."""
+    deepest, nan = -np.inf, False
+    for i in range(el.shape[0]):
+        if eli[i, col] == s:
+            depth = prm[S.P_SURFACE_Z] - el[i, S.EL_WORLD_POS + 2]
+            nan = nan or math.isnan(depth)
+            deepest = max(deepest, depth)
+    return np.nan if nan else deepest
+
+
+@njit(cache=True)
 def observe(mj, ctl, idx, el, eli, tendons, tni, prm, foot, obs):
-    """The observation (``LizardEnv`` docstring, 55 values) into ``obs``."""
+    """The observation (``LizardEnv`` docstring, 67 values) into ``obs``; ``foot`` is the
+    ``foot_forces`` block."""
     v = K.mj_views(mj)
     obs[0:5] = v.qpos[2:7]
     for j in range(N_HINGE):
         obs[5 + j] = v.qpos[idx[I_HINGE_QPOS + j]]
         obs[29 + j] = v.qvel[idx[I_HINGE_DOF + j]]
     obs[23:29] = v.qvel[0:6]
+    weight = ctl[C_WEIGHT_N]
     for s in range(2):
         obs[47 + s] = _positive(v.ten_length[tni[s, S.TNI_ID]] - tendons[s, S.TN_SLACK])
-        obs[49 + s] = foot[s] / ctl[C_WEIGHT_N]
-        deepest, nan = -np.inf, False      # depth of the lowest hind-foot element below the surface
-        for i in range(el.shape[0]):
-            if eli[i, S.ELI_HIND_SIDE] == s:
-                depth = prm[S.P_SURFACE_Z] - el[i, S.EL_WORLD_POS + 2]
-                nan = nan or math.isnan(depth)
-                deepest = max(deepest, depth)
-        obs[51 + s] = np.nan if nan else deepest
+        obs[49 + s] = foot[s] / weight
+        obs[51 + s] = _deepest(el, eli, prm, S.ELI_HIND_SIDE, s)
     obs[53] = math.sin(ctl[C_PHASE])
     obs[54] = math.cos(ctl[C_PHASE])
+    q = v.qpos[3:7]               # the trunk's heading: yaw of its quaternion (w, x, y, z)
+    yaw = math.atan2(2.0 * (q[0] * q[3] + q[1] * q[2]), 1.0 - 2.0 * (q[2] * q[2] + q[3] * q[3]))
+    c, s_ = math.cos(yaw), math.sin(yaw)
+    for f in range(N_FEET):
+        fx, fy = foot[2 + 3 * f], foot[3 + 3 * f]
+        obs[55 + 2 * f] = (c * fx + s_ * fy) / weight
+        obs[56 + 2 * f] = (c * fy - s_ * fx) / weight
+    for s in range(2):
+        obs[63 + s] = foot[2 + 3 * (2 + s) + 2] / weight
+        obs[65 + s] = _deepest(el, eli, prm, S.ELI_FORE_SIDE, s)
 
 
 @njit(cache=True)
@@ -389,7 +426,7 @@ def step_info(mj, ctl, idx, out, lay, led, info):
 
 
 @njit(cache=True)
-def finish(mj, a, ctl, idx, out, lay, el, eli, tendons, tni, led, prm, warn, geom_side, cgeom, cframe_z, board,
+def finish(mj, a, ctl, idx, out, lay, el, eli, tendons, tni, led, prm, warn, geom_foot, cgeom, cframe, board,
            imitation):
     """After the physics: the checks (``check_state``), then the step info, reward terms, foot
     forces and observation into ``out``, and the observation's and reward's finiteness.
@@ -400,8 +437,8 @@ def finish(mj, a, ctl, idx, out, lay, el, eli, tendons, tni, led, prm, warn, geo
     info = out[lay[L_INFO]:lay[L_COM0]]
     step_info(mj, ctl, idx, out, lay, led, info)
     reward, flipped = reward_terms(mj, a, ctl, idx, info, out[lay[L_REWARD]:lay[L_REWARD] + REWARD_N], imitation)
-    foot = out[lay[L_FOOT]:lay[L_FOOT] + 2]
-    foot_forces(mj, el, eli, prm, geom_side, cgeom, cframe_z, board, foot)
+    foot = out[lay[L_FOOT]:lay[L_N]]
+    foot_forces(mj, el, eli, prm, geom_foot, cgeom, cframe, board, foot)
     obs = out[lay[L_OBS]:lay[L_OBS] + OBS_N]
     observe(mj, ctl, idx, el, eli, tendons, tni, prm, foot, obs)
     if not math.isfinite(reward):
@@ -414,9 +451,9 @@ def finish(mj, a, ctl, idx, out, lay, el, eli, tendons, tni, led, prm, warn, geo
 
 
 @njit(cache=True)
-def observe_reset(mj, ctl, idx, out, lay, el, eli, tendons, tni, prm, geom_side, cgeom, cframe_z, board):
+def observe_reset(mj, ctl, idx, out, lay, el, eli, tendons, tni, prm, geom_foot, cgeom, cframe, board):
     """At reset: foot forces, observation and the base info values into ``out``."""
-    foot = out[lay[L_FOOT]:lay[L_FOOT] + 2]
-    foot_forces(mj, el, eli, prm, geom_side, cgeom, cframe_z, board, foot)
+    foot = out[lay[L_FOOT]:lay[L_N]]
+    foot_forces(mj, el, eli, prm, geom_foot, cgeom, cframe, board, foot)
     observe(mj, ctl, idx, el, eli, tendons, tni, prm, foot, out[lay[L_OBS]:lay[L_OBS] + OBS_N])
     base_info(mj, ctl, idx, tendons, tni, prm, foot, out[lay[L_INFO]:lay[L_COM0]])

@@ -41,9 +41,11 @@ class StepBuffers:
         self.lay = SK.out_layout(len(sim.ledger.actuator_positive_J), len(sim.ledger.flat))
         self.out = np.zeros(self.lay[SK.L_N])
         self.info = self.out[self.lay[SK.L_INFO]:self.lay[SK.L_COM0]]
-        self.geom_side = sim._geom_hind_side.astype(np.int64)
+        # each geom's foot for the contact forces: hind R, L = 0, 1; fore R, L = 2, 3; -1 none
+        fore = sim._geom_fore_side
+        self.geom_foot = np.where(fore >= 0, 2 + fore, sim._geom_hind_side).astype(np.int64)
         self.board = sim.terrain != "granular"          # rigid contacts carry the feet somewhere
-        self.no_contacts = (np.zeros((0, 2), dtype=np.int32), np.zeros(0))
+        self.no_contacts = (np.zeros((0, 2), dtype=np.int32), np.zeros((0, 9)))
         self.warn = sim.data.warning.number               # a view of MjData's warning counts
 
     def _set_command_scalars(self, env, sim, swing_load_threshold_bw: float) -> None:
@@ -108,11 +110,11 @@ class StepBuffers:
 
     # ------------------------------------------------------------------ reading the outputs
     def contacts(self, data):
-        """The rigid contacts' geoms and normal z components (copies), or none off the board."""
+        """The rigid contacts' geoms and frames (copies), or none off the board."""
         if not self.board or data.ncon == 0:
             return self.no_contacts
         c = data.contact
-        return c.geom.copy(), c.frame[:, 2].copy()
+        return c.geom.copy(), c.frame.copy()
 
     def obs(self) -> np.ndarray:
         return self.out[self.lay[SK.L_OBS]:self.lay[SK.L_OBS] + SK.OBS_N].copy()
@@ -123,13 +125,19 @@ class StepBuffers:
     def foot_forces(self) -> np.ndarray:
         return self.out[self.lay[SK.L_FOOT]:self.lay[SK.L_FOOT] + 2].copy()
 
+    def foot_force_vectors(self) -> np.ndarray:
+        """(4, 3) ground-force vectors (N, world frame) on the hind R, hind L, fore R, fore L feet."""
+        at = self.lay[SK.L_FOOT] + 2
+        return self.out[at:at + 3 * SK.N_FEET].reshape(SK.N_FEET, 3).copy()
+
     def base_info(self, env, info: np.ndarray) -> dict:
         """The info of every step and reset, from ``info`` (a copy of the info block)."""
         v = info[:SK.INFO_BASE_N].tolist()
         return {"time_s": env.time_s, "x_position": v[0], "y_position": v[1], "com_position_m": info[2:5],
                 "com_kinetic_energy_J": v[5], "com_potential_energy_J": v[6], "mechanical_energy_J": v[7],
                 "tendon_stretch_m": info[8:10], "tendon_elastic_energy_J": info[10:12],
-                "hind_foot_force_N": info[12:14], "cpg_phase_rad": v[14],
+                "hind_foot_force_N": info[12:14], "foot_force_vector_N": self.foot_force_vectors(),
+                "cpg_phase_rad": v[14],
                 "mass_kg": self.ctl[SK.C_MASS_KG].item(), "control_dt_s": self.ctl[SK.C_DT].item(),
                 "course": env.course,
                 "transition_distance_m": None if env.course in ("solid", "granular") else env.transition_distance_m}

@@ -4,7 +4,7 @@ Ray: locally by default, or on an existing cluster (``address``). Results come b
 A sweep config (YAML, ``configs/sweep/<name>.yaml``)::
 
     kind: evaluate                 # evaluate | train
-    agent: agents/LizardGranular-v4   # evaluate: the agent; train: the config block's env id comes from terrain
+    agent: agents/LizardGranular-v5   # evaluate: the agent; train: the config block's env id comes from terrain
     terrains: [solid, granular]
     individuals: [0, 1, 2]         # indices into sample_individuals(n, individual_seed)
     individual_seed: 0

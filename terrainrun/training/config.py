@@ -2,7 +2,7 @@
 
 Example (``configs/ppo/lizard.yaml``)::
 
-    terrainrun/LizardSolid-v4:
+    terrainrun/LizardSolid-v5:
       n_timesteps: 1.0e6
       n_envs: 2
       normalize: {gamma: 0.98}

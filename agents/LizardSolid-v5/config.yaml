@@ -1,4 +1,4 @@
-terrainrun/LizardGranular-v4:
+terrainrun/LizardSolid-v5:
   n_envs: 2
   normalize:
     gamma: 0.995
@@ -22,7 +22,7 @@ terrainrun/LizardGranular-v4:
     clip_range: 0.2
   env_kwargs:
     randomize_morphology: true
-    morphology_size_correlation: 0.0
+    morphology_size_correlation: 0.8
   eval_freq: 25000
   n_eval_episodes: 3
   eval_episode_steps: 400

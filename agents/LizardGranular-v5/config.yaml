@@ -1,4 +1,4 @@
-terrainrun/LizardMultiTerrain-v4:
+terrainrun/LizardGranular-v5:
   n_envs: 2
   normalize:
     gamma: 0.995
@@ -17,19 +17,17 @@ terrainrun/LizardMultiTerrain-v4:
     batch_size: 256
     gamma: 0.995
     gae_lambda: 0.95
-    learning_rate: 0.0001
+    learning_rate: 0.0003
     n_epochs: 10
     clip_range: 0.2
   env_kwargs:
     randomize_morphology: true
-    course_weights:
-      granular_to_solid: 1.0
+    morphology_size_correlation: 0.0
   eval_freq: 25000
-  n_eval_episodes: 8
-  eval_episode_steps: 800
+  n_eval_episodes: 3
+  eval_episode_steps: 400
   checkpoint_freq: 50000
   vec_env: subproc
   torch_threads: 1
-  critic_warmup_timesteps: 100000
-  n_timesteps: 500000
-seed: 59
+  n_timesteps: 1000000
+seed: 11

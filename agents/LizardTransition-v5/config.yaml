@@ -1,4 +1,4 @@
-terrainrun/LizardTransition-v4:
+terrainrun/LizardTransition-v5:
   n_envs: 1
   normalize:
     gamma: 0.995
