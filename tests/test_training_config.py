@@ -1,5 +1,6 @@
 """Training YAML is validated semantically before anything is written: each error names the
 key, the value and what is allowed."""
+import numpy as np
 import pytest
 import yaml
 
@@ -45,6 +46,9 @@ def _with(section, **values):
     (_with(None, critic_warmup_timesteps=-1), "'critic_warmup_timesteps' has value -1; allowed: an integer >= 0"),
     (_with(None, critic_warmup_timesteps=True), "'critic_warmup_timesteps' has value True"),
     (_with(None, critic_warmup_timesteps=2.5), "'critic_warmup_timesteps' has value 2.5"),
+    (_with(None, episode_steps=0), "'episode_steps' has value 0; allowed: null"),
+    (_with(None, episode_steps=True), "'episode_steps' has value True"),
+    (_with(None, episode_steps=1.5), "'episode_steps' has value 1.5"),
     (_with("env_kwargs", morphology={"mass_kg": -1.0}), "env_kwargs key 'morphology': morphology key 'mass_kg'"),
     (_with("env_kwargs", morphology={"foot": 1.0}), "env_kwargs key 'morphology': unknown morphology key"),
     (_with("env_kwargs", cpg_gait={"frequency_Hz": 5}), "env_kwargs key 'cpg_gait'"),
@@ -115,3 +119,24 @@ def test_critic_warmup_trains_only_the_critic_until_its_timesteps():
     model.learn(256, callback=CriticWarmup(256), reset_num_timesteps=False)   # past the warm-up
     assert all(_changed(b, m) for b, m in zip(a0, actor))
     assert all(p.requires_grad for p in pol.parameters())
+
+
+def test_episode_steps_truncates_the_training_episodes():
+    """``episode_steps`` is the training envs' time limit: their episodes end truncated there (so
+    PPO bootstraps), and the evaluation env keeps ``eval_episode_steps``."""
+    from terrainrun.training.config import validate_block
+    from terrainrun.training.train import make_envs
+
+    env_id = "terrainrun/LizardGranular-v5"
+    cfg = validate_block(env_id, {"n_timesteps": 100, "episode_steps": 7, "n_envs": 1, "eval_episode_steps": 9, "normalize": False,
+                                  "env_kwargs": {"flip_cos_threshold": -1.0}}, "test")
+    venv, eval_env = make_envs(env_id, cfg, seed=0)
+    try:
+        venv.reset()
+        for k in range(7):
+            _, _, done, info = venv.step(np.zeros((1, 15)))
+        assert done[0] and info[0]["TimeLimit.truncated"] and k == 6
+        assert eval_env.envs[0].spec.max_episode_steps == 9
+    finally:
+        venv.close()
+        eval_env.close()

@@ -73,6 +73,8 @@ BLOCK_SCHEMA = {
     "torch_threads": positive_int(),
     "critic_warmup_timesteps": Setting(int, "an integer >= 0 (steps that train only the critic; 0: none)",
                                        lambda v: not isinstance(v, bool) and v >= 0),
+    "episode_steps": Setting((int, type(None)), "null (the id's registered limit) or an integer >= 1 (control"
+                             " steps per training episode)", lambda v: v is None or (not isinstance(v, bool) and v >= 1)),
 }
 PPO_SCHEMA = {
     "learning_rate": Setting((int, float), "a finite number in (0, 1]", lambda v: is_finite_number(v) and 0 < v <= 1),
@@ -110,7 +112,8 @@ NORMALIZE_SCHEMA = {
 SB3_DEFAULTS = {"n_steps": 2048, "batch_size": 64}
 DEFAULTS = {"n_envs": 2, "normalize": True, "policy": "MlpPolicy", "policy_kwargs": {}, "ppo": {},
             "env_kwargs": {}, "eval_freq": 20000, "n_eval_episodes": 3, "eval_episode_steps": 400,
-            "checkpoint_freq": 50000, "vec_env": "subproc", "torch_threads": 1, "critic_warmup_timesteps": 0}
+            "checkpoint_freq": 50000, "vec_env": "subproc", "torch_threads": 1, "critic_warmup_timesteps": 0,
+            "episode_steps": None}
 
 
 # ---------------------------------------------------------------- YAML

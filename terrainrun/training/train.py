@@ -80,8 +80,10 @@ def new_run_dir(out: Path, env_id: str, kind: str = "ppo") -> Path:
 
 def make_envs(env_id: str, cfg: dict, seed: int):
     vec_cls = SubprocVecEnv if cfg["vec_env"] == "subproc" and cfg["n_envs"] > 1 else DummyVecEnv
+    # episode_steps: gym.make's time limit of the training episodes (truncation: PPO bootstraps)
+    limit = {} if cfg["episode_steps"] is None else {"max_episode_steps": cfg["episode_steps"]}
     venv = make_vec_env(env_id, n_envs=cfg["n_envs"], seed=seed, vec_env_cls=vec_cls,
-                        env_kwargs=cfg["env_kwargs"])
+                        env_kwargs={**cfg["env_kwargs"], **limit})
     eval_env = DummyVecEnv([lambda: Monitor(gym.make(env_id, max_episode_steps=cfg["eval_episode_steps"],
                                                      **cfg["env_kwargs"]))])
     eval_env.seed(seed + 10_000)
