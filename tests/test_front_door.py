@@ -150,6 +150,13 @@ def test_agent_readme_shows_the_snippet(agent_dir, tmp_path):
     assert "## Loading with plain stable-baselines3" in text
     assert loading_snippet(copy, ENV_ID).rstrip() in text
     assert "mujoco " in text and "stable-baselines3 " in text
+    meta = json.loads((agent_dir / "training_meta.json").read_text())
+    chain, r = [], meta.get("relabeled")
+    while r:
+        chain.insert(0, f"relabeled from `{r['from_env_id']}` to `{r['to_env_id']}`")
+        r = r.get("earlier")
+    positions = [text.index(line) for line in chain]   # every relabeling, oldest first
+    assert positions == sorted(positions)
 
 
 # ---------------------------------------------------------------- small CLI things

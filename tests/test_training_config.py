@@ -63,6 +63,8 @@ def test_shipped_config_blocks_are_valid():
     for env_id in ENV_IDS:
         load_config("configs/ppo/lizard.yaml", env_id)
     load_config("configs/ppo/multiterrain_crossing.yaml", "terrainrun/LizardMultiTerrain-v5")
+    load_config("configs/ppo/multiterrain_edge.yaml", "terrainrun/LizardMultiTerrain-v5")
+    load_config("configs/ppo/multiterrain_all.yaml", "terrainrun/LizardMultiTerrain-v5")
 
 
 def test_duplicate_yaml_keys_are_rejected(tmp_path):

@@ -22,14 +22,13 @@ terrainrun/LizardMultiTerrain-v5:
     clip_range: 0.2
   env_kwargs:
     randomize_morphology: true
-    course_weights:
-      granular_to_solid: 1.0
-  eval_freq: 25000
+  eval_freq: 50000
   n_eval_episodes: 8
   eval_episode_steps: 800
-  checkpoint_freq: 50000
+  checkpoint_freq: 100000
   vec_env: subproc
   torch_threads: 1
-  critic_warmup_timesteps: 100000
-  n_timesteps: 500000
-seed: 59
+  critic_warmup_timesteps: 50000
+  episode_steps: null
+  n_timesteps: 300000
+seed: 73

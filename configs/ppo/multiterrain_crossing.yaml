@@ -1,7 +1,9 @@
-# The second stage of the shipped LizardMultiTerrain-v5 agent: PPO on the sand-to-board course
-# only, from the distilled student (`terrainrun distill --iterations 6 --episodes 32 --seed 2`):
+# The second stage of the LizardMultiTerrain agent: PPO on the sand-to-board course only, from the
+# distilled student (`terrainrun distill --iterations 6 --episodes 32 --seed 2`). It ran on v4 (this
+# block under terrainrun/LizardMultiTerrain-v4, the v4 student), and `terrainrun migrate` carried the
+# result to v5; on v5 the same block is
 #   terrainrun train --env terrainrun/LizardMultiTerrain-v5 --config configs/ppo/multiterrain_crossing.yaml \
-#     --init-from <the distilled student> --n-envs 2 --seed 59
+#     --init-from <a distilled student> --n-envs 2 --seed 59
 # The critic trains alone for the first 100k steps (critic_warmup_timesteps): the student's critic
 # was fitted to teacher-led episodes, and without it a fine-tune of a distilled student lost half
 # its speed within 75k steps. What each stage gave, on 100 held-out individuals: docs/training.md.

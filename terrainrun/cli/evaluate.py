@@ -65,8 +65,11 @@ def write_agent_readme(agent_dir: Path, res: dict) -> Path:
              "## Training", "",
              f"* command: `{' '.join(command)}`",
              f"* git commit of the code that trained it: `{meta.get('git_commit')}`; seed {meta.get('seed')}"]
-    if meta.get("relabeled"):
-        r = meta["relabeled"]
+    chain, r = [], meta.get("relabeled")
+    while r:                          # the latest relabeling holds the earlier ones
+        chain.insert(0, r)
+        r = r.get("earlier")
+    for r in chain:
         lines.append(f"* relabeled from `{r['from_env_id']}` to `{r['to_env_id']}`: {r['why']}")
     if meta.get("provenance"):        # what the command's paths held when it ran
         lines.append(f"* provenance: {meta['provenance']}")
