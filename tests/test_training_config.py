@@ -130,14 +130,16 @@ def test_episode_steps_truncates_the_training_episodes():
     from terrainrun.training.train import make_envs
 
     env_id = "terrainrun/LizardGranular-v5"
-    cfg = validate_block(env_id, {"n_timesteps": 100, "episode_steps": 7, "n_envs": 1, "eval_episode_steps": 9, "normalize": False,
-                                  "env_kwargs": {"flip_cos_threshold": -1.0}}, "test")
+    cfg = validate_block(env_id, {"n_timesteps": 100, "episode_steps": 7, "n_envs": 1, "eval_episode_steps": 9,
+                                  "normalize": False, "env_kwargs": {"flip_cos_threshold": -1.0}}, "test")
     venv, eval_env = make_envs(env_id, cfg, seed=0)
     try:
         venv.reset()
-        for k in range(7):
-            _, _, done, info = venv.step(np.zeros((1, 15)))
-        assert done[0] and info[0]["TimeLimit.truncated"] and k == 6
+        for _ in range(6):
+            _, _, done, _ = venv.step(np.zeros((1, 15)))
+            assert not done[0]
+        _, _, done, info = venv.step(np.zeros((1, 15)))
+        assert done[0] and info[0]["TimeLimit.truncated"]
         assert eval_env.envs[0].spec.max_episode_steps == 9
     finally:
         venv.close()

@@ -237,18 +237,14 @@ def foot_forces(mj, el, eli, prm, geom_foot, cgeom, cframe, board, out):
     for k in range(2 + 3 * N_FEET):
         out[k] = 0.0
     if prm[S.P_GRANULAR] != 0.0:
-        for s in range(2):
-            f = 0.0
-            for i in range(el.shape[0]):
-                if eli[i, S.ELI_HIND_SIDE] == s:
-                    f += el[i, S.EL_FORCE + 2]
-            out[s] = 0.0 + f
         for i in range(el.shape[0]):
             foot = eli[i, S.ELI_HIND_SIDE] if eli[i, S.ELI_HIND_SIDE] >= 0 else (
                 2 + eli[i, S.ELI_FORE_SIDE] if eli[i, S.ELI_FORE_SIDE] >= 0 else -1)
             if foot >= 0:
                 for c in range(3):
                     out[2 + 3 * foot + c] += el[i, S.EL_FORCE + c]
+        for s in range(2):                 # the bed's vertical force on each hind foot
+            out[s] = out[2 + 3 * s + 2]
     if not board:
         return
     f6 = np.zeros(6)

@@ -74,7 +74,8 @@ BLOCK_SCHEMA = {
     "critic_warmup_timesteps": Setting(int, "an integer >= 0 (steps that train only the critic; 0: none)",
                                        lambda v: not isinstance(v, bool) and v >= 0),
     "episode_steps": Setting((int, type(None)), "null (the id's registered limit) or an integer >= 1 (control"
-                             " steps per training episode)", lambda v: v is None or (not isinstance(v, bool) and v >= 1)),
+                             " steps per training episode)",
+                             lambda v: v is None or (not isinstance(v, bool) and v >= 1)),
 }
 PPO_SCHEMA = {
     "learning_rate": Setting((int, float), "a finite number in (0, 1]", lambda v: is_finite_number(v) and 0 < v <= 1),
