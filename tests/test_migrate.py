@@ -84,3 +84,13 @@ def test_the_command_refuses_a_non_empty_out(tmp_path, capsys):
     assert "--out" in err and "not empty" in err
     assert main(["migrate", str(tmp_path / "old"), "--out", str(tmp_path / "o"), "--steps", "0"]) == 2
     assert "--steps" in capsys.readouterr().err
+
+
+def test_a_tampered_agent_is_refused_before_loading(tmp_path):
+    from terrainrun.training.manifest import write_manifest
+
+    _v4_agent(tmp_path / "agents" / "old")
+    write_manifest(tmp_path / "agents")
+    (tmp_path / "agents" / "old" / "model.zip").write_bytes(b"not the listed model")
+    with pytest.raises(CheckpointError, match="model.zip.*has sha256"):
+        migrate_agent(tmp_path / "agents" / "old", tmp_path / "out")

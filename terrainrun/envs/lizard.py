@@ -235,7 +235,9 @@ class LizardEnv(gym.Env, EzPickle):
     Per control step: CoM position and velocity, muscle work (positive, negative, per actuator, J),
     tendon stretch (m), elastic energy (J) and work (elastic and hysteretic loss, J), work of the
     granular bed (total and per hind foot) and of rigid contacts (J), CoM kinetic and potential
-    energy and total mechanical energy (J), hind-foot vertical force (N), the reward terms.
+    energy and total mechanical energy (J), hind-foot vertical force (N), the ground-force vector
+    on each foot (``foot_force_vector_N``: hind R, hind L, fore R, fore L; N, world frame), the
+    reward terms.
 
     ## Arguments
     ``gym.make("terrainrun/LizardGranular-v5", alpha=3.5e5, ...)``; every keyword of ``__init__``

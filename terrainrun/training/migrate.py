@@ -112,10 +112,13 @@ def migrate_agent(agent_dir: str | Path, out: str | Path, steps: int = 4000, see
 
     from terrainrun.envs.registration import task_kwargs
     from terrainrun.training.agents import Agent
+    from terrainrun.training.manifest import pickle_notice, verify_agent
 
     src, out = Path(agent_dir), Path(out)
     old_id, block, raw = _old_block(src)
     env_id, n_old = new_env_id(old_id)
+    if not verify_agent(src):            # the pickles are checked against SHA256SUMS before loading
+        pickle_notice(src)
     model = PPO.load(src / "model.zip", device="cpu")
     if model.observation_space.shape != (n_old,):
         raise CheckpointError(f"{src / 'model.zip'}: observations of shape {model.observation_space.shape},"
