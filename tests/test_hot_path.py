@@ -165,6 +165,12 @@ def _reference_foot_force_vectors(env):
     return F
 
 
+def _assert_obs(obs, ref):
+    """v4's entries to the last bits; the force vectors' sums run in another order than NumPy's."""
+    np.testing.assert_allclose(obs[:55], ref[:55], rtol=1e-15, atol=1e-18)
+    np.testing.assert_allclose(obs[55:], ref[55:], rtol=1e-13, atol=1e-15)
+
+
 def _reference_obs(env):
     """The observation from LizardEnv's docstring, with NumPy on the MuJoCo data."""
     sim, d = env.sim, env.data
@@ -189,12 +195,12 @@ def test_compiled_observation_and_info_equal_the_numpy_reference(env_id):
     env = gym.make(env_id, transition_distance_m=0.02).unwrapped if "Transition" in env_id else \
         gym.make(env_id).unwrapped
     obs, info = env.reset(seed=0)
-    np.testing.assert_allclose(obs, _reference_obs(env), rtol=1e-13, atol=1e-15)
+    _assert_obs(obs, _reference_obs(env))
     rng = np.random.default_rng(0)
     loaded_seen = fore_seen = False
     for _ in range(60):
         obs, _, term, _, info = env.step(rng.uniform(-1, 1, env.action_space.shape))
-        np.testing.assert_allclose(obs, _reference_obs(env), rtol=1e-13, atol=1e-15)
+        _assert_obs(obs, _reference_obs(env))
         np.testing.assert_allclose(info["foot_force_vector_N"], _reference_foot_force_vectors(env),
                                    rtol=1e-13, atol=1e-15)
         sim, d = env.sim, env.data
@@ -206,7 +212,7 @@ def test_compiled_observation_and_info_equal_the_numpy_reference(env_id):
         np.testing.assert_allclose(info["tendon_elastic_energy_J"], sim.tendon_energy_J(), rtol=1e-14)
         np.testing.assert_allclose(info["hind_foot_force_N"], sim.hind_foot_forces_N(), rtol=1e-14)
         loaded_seen |= bool(np.any(info["hind_foot_force_N"] > 0))
-        fore_seen |= bool(np.any(np.abs(obs[55:65]) > 0))
+        fore_seen |= bool(np.any(np.abs(obs[59:65]) > 0))          # fore horizontal and vertical
         assert info["work_muscle_positive_J"] == pytest.approx(info["work_muscle_positive_per_actuator_J"].sum(),
                                                                rel=1e-14, abs=1e-20)
         if term:

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import json
-import pickle
 
 import gymnasium as gym
 import numpy as np
@@ -34,7 +33,8 @@ def _v4_agent(d, name="LizardSolid-v4"):
     vn = VecNormalize(DummyVecEnv([_V4Spaces]), gamma=0.995)
     rng = np.random.default_rng(0)
     vn.obs_rms.update(rng.normal(0.0, 0.3, (500, 55)))
-    model = PPO("MlpPolicy", vn, seed=0, n_steps=64, batch_size=64, policy_kwargs={"net_arch": [32, 32]})
+    model = PPO("MlpPolicy", vn, seed=0, n_steps=64, batch_size=64, n_epochs=1, policy_kwargs={"net_arch": [32, 32]})
+    model.learn(64)                             # Adam has moments to carry over
     d.mkdir(parents=True)
     model.save(d / "model.zip")
     vn.save(str(d / "vecnormalize.pkl"))
@@ -65,8 +65,15 @@ def test_a_migrated_agent_acts_as_before_and_loads_on_v5(tmp_path):
     assert meta["env_id"] == "terrainrun/LizardSolid-v5"
     assert meta["relabeled"]["from_env_id"] == "terrainrun/LizardSolid-v4"
     assert meta["relabeled"]["new_inputs"] == [55, 67]
-    opt = pickle.loads(pickle.dumps(agent.model.policy.optimizer.state_dict()))
-    assert opt["param_groups"]                 # the optimizer's state came along (a fine-tune resumes it)
+    # the optimizer's moments came along, padded like the weights (a fine-tune resumes them)
+    names = [n for n, _ in agent.model.policy.named_parameters()]
+    new_state = agent.model.policy.optimizer.state_dict()["state"]
+    old_state = old.policy.optimizer.state_dict()["state"]
+    i = names.index("mlp_extractor.policy_net.0.weight")
+    for key in ("exp_avg", "exp_avg_sq"):
+        got, was = new_state[i][key].numpy(), old_state[i][key].numpy()
+        assert got.shape == (32, SK.OBS_N) and np.all(got[:, 55:] == 0) and np.any(was != 0)
+        np.testing.assert_array_equal(got[:, :55], was)
 
 
 def test_only_an_observation_only_version_change_migrates(tmp_path):

@@ -27,6 +27,11 @@ from terrainrun.training.checkpoints import CheckpointError, load_vecnormalize_s
 # old version -> (new version, the old observation's size: the new one's first entries)
 OBSERVATION_EXTENSIONS = {"v4": ("v5", 55)}
 _ID = re.compile(r"^(terrainrun/Lizard\w+)-(v\d+)$")
+# The new inputs' variance floor: a channel that never fires in the statistics rollout (var 0)
+# would otherwise normalize its first non-zero value to the clip, and VecNormalize, counting the
+# old run's millions of samples, would hardly correct it. 1e-6 is an sd of 1 mm of depth or 0.001
+# body weights, below every shipped agent's measured variance (2e-5 and up).
+VAR_FLOOR = 1e-6
 # the agent-directory files carried over as they are (the model, statistics and config are rewritten)
 _CARRIED = ("shipped.json", "training_evaluations.csv", "training_status.json", "training_distill.json")
 
@@ -64,9 +69,13 @@ def _pad_columns(t: torch.Tensor, n_new: int) -> torch.Tensor:
 
 def _padded_policy(model, new_space):
     """A policy of the model's class on ``new_space``: the old parameters, the first layers'
-    new input columns zero, and the optimizer's moments padded the same way."""
+    new input columns zero, and the optimizer's moments padded the same way (zeros: Adam then
+    takes steps of a few learning rates on those columns for the first few hundred updates of a
+    fine-tune, before their second moment has grown; accepted: a transient on the new inputs'
+    weights only)."""
     old = model.policy
-    new = model.policy_class(new_space, model.action_space, model.lr_schedule, **model.policy_kwargs)
+    new = model.policy_class(new_space, model.action_space, model.lr_schedule, use_sde=model.use_sde,
+                             **model.policy_kwargs)
     names = [n for n, _ in old.named_parameters()]
     state = old.state_dict()
     n_old, n_new = old.observation_space.shape[0], new_space.shape[0]
@@ -101,7 +110,7 @@ def _new_input_statistics(agent, env_id: str, env_kwargs: dict, n_old: int, step
     finally:
         env.close()
     x = np.asarray(rows)
-    return x.mean(0), x.var(0), episode
+    return x.mean(0), np.maximum(x.var(0), VAR_FLOOR), episode
 
 
 def migrate_agent(agent_dir: str | Path, out: str | Path, steps: int = 4000, seed: int = 0) -> Path:
@@ -136,6 +145,7 @@ def migrate_agent(agent_dir: str | Path, out: str | Path, steps: int = 4000, see
     vn.obs_rms.var = np.concatenate([vn.obs_rms.var, var])
     vn.observation_space = new_space
     model.policy, model.observation_space = policy, new_space
+    model._last_obs = None                # the old run's last observation has the old size
     out.mkdir(parents=True, exist_ok=True)
     model.save(out / "model.zip")
     vn.class_attributes, vn.returns = {}, None      # what VecNormalize's pickling drops (no venv here)
