@@ -11,6 +11,7 @@ inputs; ``VecNormalize`` would barely move them otherwise (its count is the old 
 """
 from __future__ import annotations
 
+import copy
 import json
 import pickle
 import re
@@ -93,22 +94,18 @@ def _padded_policy(model, new_space):
     return new, padded
 
 
-def _new_input_statistics(agent, env_id: str, env_kwargs: dict, n_old: int, steps: int, seed: int):
+def _new_input_statistics(agent, env, n_old: int, steps: int, seed: int):
     """Mean and variance of the new observation entries over ``steps`` control steps of the
-    agent (deterministic, on its old inputs) on ``env_id`` with its keywords."""
-    env = gym.make(env_id, max_episode_steps=None, **env_kwargs)
+    agent (deterministic, on its old inputs) on ``env``, episodes seeded ``seed``, ``seed + 1``, ..."""
     rows, episode = [], 0
-    try:
-        while len(rows) < steps:
-            obs, _ = env.reset(seed=seed + episode)
-            episode += 1
-            for _ in range(min(400, steps - len(rows))):
-                obs, _, term, _, _ = env.step(agent.act(obs[:n_old]))
-                rows.append(obs[n_old:])
-                if term:
-                    break
-    finally:
-        env.close()
+    while len(rows) < steps:
+        obs, _ = env.reset(seed=seed + episode)
+        episode += 1
+        for _ in range(min(400, steps - len(rows))):
+            obs, _, term, _, _ = env.step(agent.act(obs[:n_old]))
+            rows.append(obs[n_old:])
+            if term:
+                break
     x = np.asarray(rows)
     return x.mean(0), np.maximum(x.var(0), VAR_FLOOR), episode
 
@@ -133,17 +130,20 @@ def migrate_agent(agent_dir: str | Path, out: str | Path, steps: int = 4000, see
         raise CheckpointError(f"{src / 'model.zip'}: observations of shape {model.observation_space.shape},"
                               f" {old_id} has ({n_old},)")
     env_kwargs = task_kwargs(env_id, block.get("env_kwargs", {}))
-    probe = gym.make(env_id, **env_kwargs)
-    new_space = probe.observation_space
-    probe.close()
     vn = load_vecnormalize_stats(src / "vecnormalize.pkl")
     old_agent = Agent(old_id, env_kwargs, model, vn.obs_rms, vn.clip_obs, vn.epsilon, src)
-    mean, var, episodes = _new_input_statistics(old_agent, env_id, env_kwargs, n_old, steps, seed)
-    policy, padded = _padded_policy(model, new_space)
-    _check_same_actions(old_agent, policy, vn, mean, var, env_id, env_kwargs, n_old, seed)
-    vn.obs_rms.mean = np.concatenate([vn.obs_rms.mean, mean])
-    vn.obs_rms.var = np.concatenate([vn.obs_rms.var, var])
-    vn.observation_space = new_space
+    env = gym.make(env_id, max_episode_steps=None, **env_kwargs)
+    try:
+        new_space = env.observation_space
+        mean, var, episodes = _new_input_statistics(old_agent, env, n_old, steps, seed)
+        policy, padded = _padded_policy(model, new_space)
+        rms = copy.deepcopy(vn.obs_rms)
+        rms.mean, rms.var = np.concatenate([rms.mean, mean]), np.concatenate([rms.var, var])
+        _check_same_actions(old_agent, Agent(env_id, env_kwargs, policy, rms, vn.clip_obs, vn.epsilon, out),
+                            env, n_old, seed + 10_000)
+    finally:
+        env.close()
+    vn.obs_rms, vn.observation_space = rms, new_space
     model.policy, model.observation_space = policy, new_space
     model._last_obs = None                # the old run's last observation has the old size
     out.mkdir(parents=True, exist_ok=True)
@@ -161,22 +161,17 @@ def migrate_agent(agent_dir: str | Path, out: str | Path, steps: int = 4000, see
     return out
 
 
-def _check_same_actions(old_agent, policy, vn, mean, var, env_id, env_kwargs, n_old, seed) -> None:
-    """The padded policy on normalized new observations acts as the old agent on the old ones."""
-    env = gym.make(env_id, max_episode_steps=None, **env_kwargs)
-    obs, _ = env.reset(seed=seed + 10_000)
-    scale = np.sqrt(np.concatenate([vn.obs_rms.var, var]) + vn.epsilon)
-    centre = np.concatenate([vn.obs_rms.mean, mean])
+def _check_same_actions(old_agent, new_agent, env, n_old: int, seed: int) -> None:
+    """The padded agent on new observations acts as the old agent on the old ones (50 steps)."""
+    obs, _ = env.reset(seed=seed)
     for _ in range(50):
-        a_old = old_agent.act(obs[:n_old])
-        a_new, _ = policy.predict(np.clip((obs - centre) / scale, -vn.clip_obs, vn.clip_obs), deterministic=True)
+        a_old, a_new = old_agent.act(obs[:n_old]), new_agent.act(obs)
         if not np.allclose(a_old, a_new, rtol=0, atol=1e-5):
-            raise CheckpointError(f"migration to {env_id}: the padded policy acts differently"
+            raise CheckpointError(f"migration to {new_agent.env_id}: the padded policy acts differently"
                                   f" (max |difference| {np.abs(a_old - a_new).max():.3g})")
         obs, _, term, _, _ = env.step(a_old)
         if term:
             break
-    env.close()
 
 
 def _write_meta(src: Path, out: Path, old_id: str, env_id: str, record: dict) -> None:
