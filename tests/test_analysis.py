@@ -221,6 +221,41 @@ def test_oscillator_cycles_per_stride(cycles_per_stride):
         assert r["oscillator_cycles_per_stride"] == pytest.approx(cycles_per_stride, rel=1e-9)
 
 
+@pytest.mark.parametrize("phase_at_touchdown, duty_factor, expected", [
+    (0.2, 0.45, 0.0), (np.pi, 0.45, 1.0), (np.pi, 0.6, 0.0), (1.85 * np.pi, 0.9, 1.0), (1.9 * np.pi, 0.45, 0.0)])
+def test_touchdown_in_prior_early_swing(phase_at_touchdown, duty_factor, expected):
+    """The touchdown's oscillator phase mapped through the prior's duty factor: early swing when
+    the stance-warped phase psi is in [pi, 3 pi/2) (phase / 2 pi within the first half of the
+    swing share 1 - duty factor); a landing late in the swing (1.9 pi at duty 0.45) is not."""
+    arrays, meta, info = synthetic_rollout("solid")
+    t0 = info["t_td0"]
+    arrays["cpg_phase_rad"] = (phase_at_touchdown + 2 * np.pi * (arrays["t_s"] - t0) / T_STRIDE) % (2 * np.pi)
+    meta["cpg_duty_factor"] = duty_factor
+    rows = gait.analyse_gait(arrays, meta, warmup_s=0.1).rows
+    assert len(rows) >= 5
+    assert [r["touchdown_in_prior_early_swing_share"] for r in rows] == [expected] * len(rows)
+    del meta["cpg_duty_factor"]                       # older recordings: no duty factor, no answer
+    assert all(np.isnan(r["touchdown_in_prior_early_swing_share"]) for r in gait.analyse_gait(arrays, meta, 0.1).rows)
+
+
+def test_peak_vertical_force_in_stance():
+    """A spike inside each stance sets the peak; one in the swing does not."""
+    arrays, meta, info = synthetic_rollout("solid")
+    f = arrays["foot_force_N"][:, 0].copy()
+    bw = gait.body_weight_N(meta)
+    base = gait.analyse_gait(arrays, meta, warmup_s=0.1)
+    for s in base.strides:
+        i_st = int(np.searchsorted(arrays["t_s"], s.t0 + 0.5 * (s.takeoff - s.t0)))
+        i_sw = int(np.searchsorted(arrays["t_s"], s.takeoff + 0.5 * (s.t1 - s.takeoff)))
+        f[i_st] = 2.5 * bw
+        f[i_sw] = 0.04 * bw                            # below the 5% touchdown threshold, in swing
+    arrays["foot_force_N"] = np.column_stack([f, arrays["foot_force_N"][:, 1:]])
+    rows = gait.analyse_gait(arrays, meta, warmup_s=0.1).rows
+    assert [r["peak_vertical_force_stance_body_weights"] for r in rows] == pytest.approx([2.5] * len(rows), rel=1e-12)
+    peak_base = [r["peak_vertical_force_stance_body_weights"] for r in base.rows]
+    assert peak_base == pytest.approx([MASS * G / bw] * len(base.rows), rel=1e-12)   # the square force
+
+
 def test_com_oscillations(granular_run):
     _, _, _, g, _ = granular_run
     for r in g.rows:

@@ -41,6 +41,7 @@ import numpy as np
 from scipy.signal import butter, filtfilt
 
 from terrainrun.common import GRAVITY_M_PER_S2
+from terrainrun.envs.cpg import stance_phase
 
 G_M_PER_S2 = GRAVITY_M_PER_S2   # the project's one g (terrainrun.common)
 BUTTER_ORDER = 4
@@ -98,6 +99,8 @@ EXTRAS = {
     "heel_load_share_midstance": ("heel_load_share_midstance", 1.0),
     "toe_load_share_midstance": ("toe_load_share_midstance", 1.0),
     "oscillator_cycles_per_stride": ("oscillator_cycles_per_stride", 1.0),
+    "touchdown_in_prior_early_swing_share": ("touchdown_in_prior_early_swing", 1.0),
+    "peak_vertical_force_stance_body_weights": ("peak_vertical_force_stance_body_weights", 1.0),
 }
 SEGMENTS = ("metatarsus", "phalanx", "toe")   # columns of hind_foot_segment_force_N
 
@@ -414,15 +417,31 @@ def foot_load_shares(t: np.ndarray, segment_force_N: np.ndarray | None, s: Strid
             "toe_load_share_midstance": float(f[SEGMENTS.index("toe")]) / total}
 
 
-def oscillator_cycles(t: np.ndarray, phase_rad: np.ndarray | None, s: Stride) -> dict:
+def oscillator_cycles(t: np.ndarray, phase_rad: np.ndarray | None, s: Stride,
+                      duty_factor: float | None = None) -> dict:
     """Cycles of the oscillator prior over the stride (RH touchdown to the next): 1 when the
     foot lands once per cycle of the prior, 0.5 when it lands twice. The phase advances by less
-    than pi per sample (2 pi f / 500 Hz, f <= 30 Hz), so unwrapping it is exact. NaN without it."""
+    than pi per sample (2 pi f / 500 Hz, f <= 30 Hz), so unwrapping it is exact. And whether the
+    touchdown falls in the first half of the prior's swing (its stance-warped phase psi in
+    [pi, 3 pi/2), ``duty_factor`` the prior's), right after the prior's takeoff: a second landing
+    in the cycle, not an early one (1.0 or 0.0; NaN without the duty factor). NaN without the phase."""
     if phase_rad is None:
-        return {"oscillator_cycles_per_stride": float("nan")}
+        return {"oscillator_cycles_per_stride": float("nan"), "touchdown_in_prior_early_swing": float("nan")}
     ph = np.unwrap(np.asarray(phase_rad, dtype=float))
     p0, p1 = np.interp([s.t0, s.t1], t, ph)
-    return {"oscillator_cycles_per_stride": float((p1 - p0) / (2 * np.pi))}
+    in_swing = float("nan")
+    if duty_factor is not None:
+        in_swing = float(np.pi <= stance_phase(float(p0), float(duty_factor)) < 1.5 * np.pi)
+    return {"oscillator_cycles_per_stride": float((p1 - p0) / (2 * np.pi)),
+            "touchdown_in_prior_early_swing": in_swing}
+
+
+def peak_stance_force(t: np.ndarray, force_N: np.ndarray, s: Stride, body_weight: float) -> dict:
+    """Largest RH vertical ground force from touchdown to takeoff, in body weights (the paper's
+    mid-stance force, Appendix: F_max = 0.3 N, 2.8 body weights of an 11 g animal)."""
+    w = _window(t, s.t0, s.takeoff)
+    peak = float(np.max(force_N[w])) / body_weight if w.size else float("nan")
+    return {"peak_vertical_force_stance_body_weights": peak}
 
 
 def table2_row(si: dict) -> dict:
@@ -463,7 +482,8 @@ def analyse_gait(arrays: dict, meta: dict, warmup_s: float = 0.0, max_strides: i
     for k, s in enumerate(strides):
         si, cv = stride_kinematics_si(t, mk, knee, s, terrain, depth_R)
         si.update(foot_load_shares(t, arrays.get("hind_foot_segment_force_N"), s))
-        si.update(oscillator_cycles(t, arrays.get("cpg_phase_rad"), s))
+        si.update(oscillator_cycles(t, arrays.get("cpg_phase_rad"), s, meta.get("cpg_duty_factor")))
+        si.update(peak_stance_force(t, np.asarray(arrays["foot_force_N"])[:, 0], s, body_weight_N(meta)))
         for j, name in enumerate(("contact_hind_R", "contact_hind_L", "contact_fore_R", "contact_fore_L")):
             cv[name] = resample(t, contact[:, j].astype(float), s.t0, s.t1)
         cv["tendon_stretch_R_m"] = (resample(t, arrays["tendon_stretch_m"][:, 0], s.t0, s.t1)
