@@ -61,3 +61,38 @@ def test_cli_writes_json_and_plot_with_an_agent(tmp_path):
     res = json.loads((tmp_path / "foot-area.json").read_text())
     assert [r["factor"] for r in res["agent"]["rows"]] == [0.5, 2.0]
     assert (tmp_path / "foot-area.png").stat().st_size > 0
+
+
+# ---------------------------------------------------------------- foot use on the board
+@pytest.mark.parametrize("phase, duty, group", [
+    (0.1, 0.45, "prior stance"), (0.44 * 2 * 3.141592653589793, 0.45, "prior stance"),
+    (0.6 * 2 * 3.141592653589793, 0.45, "prior early swing"), (0.8 * 2 * 3.141592653589793, 0.45, "prior late swing"),
+    (0.6 * 2 * 3.141592653589793, 0.65, "prior stance")])
+def test_foot_use_touchdown_group(phase, duty, group):
+    """The prior's stance is the first duty-factor share of its cycle; its swing's first half
+    (stance-warped psi in [pi, 3 pi/2)) is 'early'."""
+    from terrainrun.experiments.foot_use import touchdown_group
+    assert touchdown_group(phase, duty) == group
+
+
+@NEEDS_V1_AGENT
+def test_foot_use_on_the_shipped_solid_agent():
+    """Every stride lands in one group, and the reward is the registered task's with imitation off."""
+    from terrainrun.experiments.foot_use import GROUPS, STRIDE_KEYS, foot_use, render
+    agent = Path(__file__).resolve().parents[1] / "agents" / "LizardSolid-v5"
+    res = foot_use(str(agent), individuals=1, seed=3, seconds=1.5)
+    counts = [len(res["groups"][g][STRIDE_KEYS[0]]) for g in GROUPS]
+    assert sum(counts) >= 3                       # 1 s after the warm-up at > 5 Hz
+    assert all(len(res["groups"][g][k]) == c for g, c in zip(GROUPS, counts) for k in STRIDE_KEYS)
+    assert 0.0 < res["speed_m_per_s"] < 3.0 and res["work_term_per_speed"] < 0.0
+    assert "prior early swing" in render(res)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["x", "--individuals", "0"], "--individuals has value 0; allowed: an integer >= 1"),
+    (["x", "--seconds", "0.2"], "--seconds has value 0.2; allowed: more than the 0.5 s warm-up")])
+def test_foot_use_rejects_bad_input(argv, message, capsys):
+    from terrainrun.experiments.foot_use import main as foot_use_main
+    with pytest.raises(SystemExit):
+        foot_use_main(argv)
+    assert message in capsys.readouterr().err

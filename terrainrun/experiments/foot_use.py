@@ -1,0 +1,129 @@
+"""How agents use the hind foot on the board, stance by stance, and what the task's reward pays them.
+
+``python -m terrainrun.experiments.foot_use AGENT_DIR [AGENT_DIR ...]`` runs each agent on the
+board (``--individuals`` individuals of the report's sampling, episode seed ``--seed + k``,
+``--seconds`` each) and prints one markdown table per agent:
+
+* its right-hind strides (touchdown to touchdown, the report's :mod:`analysis.metrics`) split by
+  where the touchdown falls in the oscillator prior's cycle: in the prior's stance, in the first
+  half of its swing (a second landing in the cycle, ``touchdown_in_prior_early_swing_share``), or
+  late in the swing (an early landing); per group the number of strides and the means of the
+  tendon's mid-stance storage, the heel's load share, the peak vertical force and E_mid_stance;
+* the registered board task's reward per control step with every imitation term off (``info``'s
+  ``reward_*`` terms), speed and the work term per unit speed, over the same individuals: what the
+  reward pays each foot use, whatever reward the agent was trained on.
+
+The strides come from the same recordings as the reward (one rollout per individual).
+"""
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+
+TERRAIN = "solid"
+GROUPS = ("prior stance", "prior early swing", "prior late swing")
+STRIDE_KEYS = ("E_storage", "heel_load_share_midstance", "peak_vertical_force_stance_body_weights", "E_mid_stance")
+WARMUP_S = 0.5
+
+
+def touchdown_group(phase_rad_at_touchdown: float, duty_factor: float) -> str:
+    """GROUPS entry of a stride from its touchdown's oscillator phase (rad)."""
+    from terrainrun.envs.cpg import stance_phase
+
+    psi = stance_phase(phase_rad_at_touchdown, duty_factor)
+    if psi < math.pi:
+        return GROUPS[0]
+    return GROUPS[1] if psi < 1.5 * math.pi else GROUPS[2]
+
+
+def run_individual(agent, individual, seed: int, seconds: float):
+    """One board rollout: (analysed individual, phase at each stride's touchdown, reward sums)."""
+    import gymnasium as gym
+
+    from terrainrun.analysis.metrics import analyse_individual
+    from terrainrun.analysis.recording import RolloutRecorder
+
+    kw = dict(agent.env_kwargs, terrain=TERRAIN, morphology=individual, randomize_morphology=False,
+              imitation_weight=0.0)
+    env = gym.make("terrainrun/LizardSolid-v5", max_episode_steps=None, **kw)
+    u = env.unwrapped
+    obs, _ = env.reset(seed=seed)
+    rec, sums, fell = RolloutRecorder(u), {"steps": 0}, False
+    rec.start()
+    try:
+        for _ in range(int(round(seconds / u.dt))):
+            obs, reward, term, _, info = env.step(agent.act(obs))
+            sums["reward"] = sums.get("reward", 0.0) + float(reward)
+            sums["x_velocity"] = sums.get("x_velocity", 0.0) + float(info["x_velocity"])
+            sums["reward_work"] = sums.get("reward_work", 0.0) + float(info["reward_work"])
+            sums["steps"] += 1
+            if term:
+                fell = bool(info.get("flipped"))
+                break
+    finally:
+        rec.stop()
+        env.close()
+    arrays, meta = rec.arrays(), rec.meta(fell=fell, seed=seed)
+    ind = analyse_individual(arrays, meta, f"{TERRAIN}_seed{seed}", WARMUP_S, None)
+    phase = np.unwrap(arrays["cpg_phase_rad"])
+    td_phase = [float(np.interp(r["t_touchdown_s"], arrays["t_s"], phase) % (2 * math.pi)) for r in ind["all_rows"]]
+    return ind, td_phase, meta["cpg_duty_factor"], sums, fell
+
+
+def foot_use(agent_dir: str, individuals: int, seed: int, seconds: float) -> dict:
+    """Stride groups and reward of one agent on the board (module docstring)."""
+    from terrainrun.model.morphology import sample_individuals
+    from terrainrun.training.agents import load_agent
+
+    agent = load_agent(agent_dir)
+    groups = {g: {k: [] for k in STRIDE_KEYS} for g in GROUPS}
+    totals, falls = {}, 0
+    for k, individual in enumerate(sample_individuals(individuals, seed=seed)):
+        ind, td_phase, duty, sums, fell = run_individual(agent, individual, seed + k, seconds)
+        falls += fell
+        for key, value in sums.items():
+            totals[key] = totals.get(key, 0.0) + value
+        for row, ph in zip(ind["all_rows"], td_phase):
+            for key in STRIDE_KEYS:
+                groups[touchdown_group(ph, duty)][key].append(row.get(key, float("nan")))
+    n = max(totals["steps"], 1)
+    speed = totals["x_velocity"] / n
+    return {"agent": agent_dir, "individuals": individuals, "falls": falls, "groups": groups,
+            "reward_per_step": totals["reward"] / n, "speed_m_per_s": speed,
+            "work_term_per_speed": totals["reward_work"] / n / speed if speed else float("nan")}
+
+
+def render(result: dict) -> str:
+    """One agent's markdown table."""
+    lines = [f"### {result['agent']} on the board ({result['individuals']} individuals, {result['falls']} fell)", "",
+             f"Registered board task's reward (imitation off): {result['reward_per_step']:.4f} per step; speed "
+             f"{result['speed_m_per_s']:.3f} m/s; work term per m/s {result['work_term_per_speed']:.4f}.", "",
+             "| touchdown in the prior's cycle | strides | " + " | ".join(STRIDE_KEYS) + " |",
+             "|---" * (2 + len(STRIDE_KEYS)) + "|"]
+    for g in GROUPS:
+        vals = result["groups"][g]
+        n = len(vals[STRIDE_KEYS[0]])
+        cells = [f"{np.nanmean(vals[k]):.3g}" if n and not np.all(np.isnan(vals[k])) else "-" for k in STRIDE_KEYS]
+        lines.append(f"| {g} | {n} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("agents", nargs="+", metavar="AGENT_DIR")
+    p.add_argument("--individuals", type=int, default=5, help="individuals per agent (default 5)")
+    p.add_argument("--seed", type=int, default=100, help="seed of the individuals and episodes (default 100)")
+    p.add_argument("--seconds", type=float, default=4.0, help="seconds per episode (default 4)")
+    args = p.parse_args(argv)
+    if args.individuals < 1:
+        p.error(f"--individuals has value {args.individuals}; allowed: an integer >= 1")
+    if not args.seconds > WARMUP_S:
+        p.error(f"--seconds has value {args.seconds}; allowed: more than the {WARMUP_S} s warm-up")
+    for d in args.agents:
+        print(render(foot_use(d, args.individuals, args.seed, args.seconds)) + "\n", flush=True)
+
+
+if __name__ == "__main__":
+    main()
