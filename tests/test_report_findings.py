@@ -59,6 +59,23 @@ def test_a_toe_walker_passes_the_digitigrade_check_and_a_heel_walker_fails_it():
     assert heel["status"] == "not reproduced"
 
 
+def test_context_reports_measured_values_and_never_changes_the_verdict(monkeypatch):
+    """The solid foot's context: the stance's peak force beside the Appendix's 0.3 N in body weights
+    of the paper's 11 g animal, computed from the measured rows; removing the context leaves the
+    verdict as it was."""
+    metrics = _walker(0.6, {"A": 0.0012, "MP": 0.0006, "PP": 0.0005, "T": 0.0005})
+    ev = F.Evidence(metrics)
+    found = {f["id"]: f for f in F.headline_findings(ev)}
+    peak = found["solid_foot"]["context"][0]
+    assert peak["value"] == pytest.approx(P.sim_mean(metrics, "solid", "peak_vertical_force_stance_body_weights"))
+    assert peak["value"] == pytest.approx(1.0, rel=1e-3)       # the synthetic stance carries one body weight
+    assert "(the Appendix's mid-stance force: 2.78)" in peak["text"]
+    assert found["granular_foot"]["context"][1]["text"].endswith("(the Appendix's model: 1 cm)")
+    monkeypatch.setattr(F, "CONTEXT", {})
+    bare = {f["id"]: f for f in F.headline_findings(ev)}
+    assert all(bare[k]["status"] == found[k]["status"] and bare[k]["context"] == [] for k in found)
+
+
 @pytest.mark.parametrize("terrain", ["solid", "granular"])
 def test_recorded_segment_forces_sum_to_the_right_hind_foot_force(terrain):
     import gymnasium as gym

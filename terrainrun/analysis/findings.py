@@ -20,6 +20,7 @@ from typing import Callable
 import numpy as np
 
 from terrainrun.analysis.metrics import RATIO_KEY, TERRAINS, sim_mean
+from terrainrun.common import GRAVITY_M_PER_S2
 from terrainrun.reference import load_li2012
 
 FINDING_PHRASES = {
@@ -266,6 +267,66 @@ CRITERIA: dict[str, list[Criterion]] = {
 }
 
 
+@dataclass(frozen=True)
+class Context:
+    """A measured quantity printed beside a finding's criteria that bears on why it fails; never
+    part of the verdict. ``text`` formats ``{v}`` (the value) and ``{r}`` (a paper value)."""
+    text: str
+    value: Callable[[Evidence], float | None]
+    ref: Callable[[Evidence], float | None] = lambda ev: None
+
+
+def _appendix_body_weights(ev: Evidence) -> float:
+    """The Appendix's mid-stance ground reaction force on solid (0.3 N) in body weights of the
+    paper's mean animal (Table 1 mass)."""
+    ref = load_li2012()
+    mass_kg = ref["morphology_table1"]["mass_g"][0] * 1e-3
+    return ref["tendon_model"]["midstance_ground_reaction_force_N"] / (mass_kg * GRAVITY_M_PER_S2)
+
+
+def _granular_model_body_weights(ev: Evidence) -> float:
+    """The Appendix's granular foot model: F_z,max = 5 pi m g / 9 per hind foot, in body weights."""
+    return 5.0 * math.pi / 9.0
+
+
+def _return_share_of_actuator_work(ev: Evidence) -> float | None:
+    return _quotient(_m("solid", "E_return"), _m("solid", "W_actuator_positive"))(ev)
+
+
+_EARLY_SWING = ("{t}: share of strides that begin with a second landing in the prior's cycle (touchdown in the "
+                "first half of its swing) = {{v}}; a second landing splits a cycle of the prior into two strides")
+CONTEXT: dict[str, list[Context]] = {
+    "stride_length": [
+        Context(_EARLY_SWING.format(t="solid"), _m("solid", "touchdown_in_prior_early_swing_share")),
+        Context(_EARLY_SWING.format(t="granular"), _m("granular", "touchdown_in_prior_early_swing_share"))],
+    "solid_foot": [
+        Context("solid: peak RH vertical force in stance = {v} body weights (the Appendix's mid-stance force: {r})",
+                _m("solid", "peak_vertical_force_stance_body_weights"), _appendix_body_weights),
+        Context(_EARLY_SWING.format(t="solid"), _m("solid", "touchdown_in_prior_early_swing_share"))],
+    "spring_mass_com": [
+        Context("solid: peak RH vertical force in stance = {v} body weights (the Appendix's mid-stance force: {r})",
+                _m("solid", "peak_vertical_force_stance_body_weights"), _appendix_body_weights)],
+    "granular_foot": [
+        Context("granular: peak RH vertical force in stance = {v} body weights (the Appendix's foot model: {r})",
+                _m("granular", "peak_vertical_force_stance_body_weights"), _granular_model_body_weights),
+        Context("granular: max RH foot depth in stance = {v} cm (the Appendix's model: {r} cm)",
+                _m("granular", "max_hind_foot_depth_stance_cm"),
+                lambda ev: load_li2012()["granular_foot_rotation_model"]["max_foot_depth_cm"])],
+    "muscle_work": [
+        Context("solid: E_return / the actuators' positive work per step = {v} (the share of the muscle work the "
+                "tendon can save)", _return_share_of_actuator_work)],
+}
+
+
+def context(fid: str, ev: Evidence) -> list[dict]:
+    """The measured context of finding ``fid`` (``CONTEXT``; empty for the others)."""
+    out = []
+    for c in CONTEXT.get(fid, []):
+        v, r = c.value(ev), c.ref(ev)
+        out.append({"text": c.text.format(v=_fmt(v), r=_fmt(r)), "value": v})
+    return out
+
+
 def verdict(met: list[bool | None]) -> str:
     if any(m is False for m in met):
         return "not reproduced"             # one failed criterion suffices
@@ -290,7 +351,8 @@ def headline_findings(ev: Evidence) -> list[dict]:
     out = []
     for fid, text in finding_texts().items():
         checks = [judge(c, ev) for c in CRITERIA[fid]]
-        f = {"id": fid, "finding": text, "checks": checks, "status": verdict([c["met"] for c in checks])}
+        f = {"id": fid, "finding": text, "checks": checks, "status": verdict([c["met"] for c in checks]),
+             "context": context(fid, ev)}
         if ev.notes.get(fid):
             f["note"] = ev.notes[fid]
         if f["status"] == "not assessed":

@@ -172,6 +172,9 @@ def _findings(doc: dict) -> list:
         if f["checks"]:
             B.append(("ul", [f"{'met' if c['met'] else ('not met' if c['met'] is False else 'n/a')}: {c['criterion']}"
                              for c in f["checks"]]))
+        if f["status"] != "reproduced" and f.get("context"):
+            B.append(("p", "Measured beside it (context, not criteria):"))
+            B.append(("ul", [c["text"] for c in f["context"]]))
     return B
 
 
