@@ -5,7 +5,13 @@ import pytest
 
 from terrainrun.model import constants as C
 from terrainrun.model.builder import build_lizard, compile_lizard
-from terrainrun.model.morphology import Morphology, MorphologyError, sample_individuals, table1_mean_sd
+from terrainrun.model.morphology import (
+    Morphology,
+    MorphologyError,
+    sample_individuals,
+    sample_morphology,
+    table1_mean_sd,
+)
 from terrainrun.physics import tendon as T
 from terrainrun.sim import LizardSim
 
@@ -141,6 +147,22 @@ def test_independent_draws_are_the_earlier_sampler_bit_for_bit():
         got = sample_individuals(1, seed=seed, size_correlation=0.0)[0]
         assert {n: getattr(got, n) for n in ref} == ref
         assert got.tail_length_m == Morphology().tail_length_m * ref["svl_m"] / Morphology().svl_m
+
+
+def test_sd_scale_draws_the_extremes_within_the_clip_more_often():
+    """sd_scale 1 is Table 1's sampler bit for bit; 1.5 puts P(|N(0, 1)| > 2 / 1.5) = 18% of the
+    draws at the 2-sd clip (Table 1's spread: P(|N| > 2) = 4.6%), each field still inside it."""
+    def draw(n, **kw):
+        rng = np.random.default_rng(11)
+        return [sample_morphology(rng, **kw) for _ in range(n)]
+    assert draw(50) == draw(50, sd_scale=1.0)
+    mean, sd = table1_mean_sd()["mass_kg"]
+    for scale, share in ((1.0, 0.0455), (1.5, 0.1824)):
+        z = np.array([(m.mass_kg - mean) / sd for m in draw(3000, sd_scale=scale)])
+        assert np.all(np.abs(z) <= 2.0 + 1e-12)
+        assert np.mean(np.abs(z) >= 2.0 - 1e-9) == pytest.approx(share, abs=0.02)
+    with pytest.raises(MorphologyError, match=r"sd_scale has value 0; allowed: a finite number in \(0, 3\]"):
+        sample_morphology(np.random.default_rng(0), sd_scale=0)
 
 
 @pytest.mark.parametrize("bad", [-0.1, 1.0, float("nan"), True, "0.8"])

@@ -15,7 +15,14 @@ from terrainrun.envs import rewards as R
 from terrainrun.envs import step_kernels as SK
 from terrainrun.envs.step_state import DIVERGENCE_WARNINGS, REWARD_TERMS, StepBuffers, StepScalar
 from terrainrun.model import constants as C
-from terrainrun.model.morphology import MAX_CLIP_SD, SIZE_CORRELATION, Morphology, MorphologyError, sample_morphology
+from terrainrun.model.morphology import (
+    MAX_CLIP_SD,
+    MAX_SD_SCALE,
+    SIZE_CORRELATION,
+    Morphology,
+    MorphologyError,
+    sample_morphology,
+)
 from terrainrun.sim import GranularParams, LizardSim, standing_qpos
 
 # Every numeric keyword is a finite number in a physical range (no inf, NaN or booleans).
@@ -56,6 +63,7 @@ ENV_SCHEMA: dict[str, Setting] = {
     "randomize_morphology": boolean(),
     "morphology_clip_sd": number_in(0, MAX_CLIP_SD, "sd of Table 1", lo_open=True),
     "morphology_size_correlation": number_in(0, 1, "(correlation of any two Table 1 dimensions)", hi_open=True),
+    "morphology_sd_scale": number_in(0, MAX_SD_SCALE, "times Table 1's sd (spread before the clip)", lo_open=True),
     "timestep_s": number_in(1e-6, 0.002, "s"),
     "frame_skip": int_in(1, 1000, "physics substeps per control step"),
     "action_mode": one_of("cpg_residual", "direct"),
@@ -226,7 +234,9 @@ class LizardEnv(gym.Env, EzPickle):
     ``randomize_morphology`` a new individual is drawn from Table 1 (mean +- sd, clipped at
     ``morphology_clip_sd`` <= 3 sd, any two dimensions correlated by
     ``morphology_size_correlation``, default 0.8: one shared size factor; a draw with the trunk not
-    shorter than the SVL is drawn again, so reset never raises) each reset.
+    shorter than the SVL is drawn again, so reset never raises) each reset;
+    ``morphology_sd_scale`` > 1 (default 1: Table 1) widens the spread before the clip, a training
+    curriculum that draws the extreme individuals within the clip more often.
     ``reset(options=...)``: LizardEnv takes no options (``RESET_OPTIONS`` is empty); any key
     raises ``ValueError``. ``step()`` before the first ``reset()`` (or after ``close()``) raises
     ``gymnasium.error.ResetNeeded``.
@@ -312,6 +322,7 @@ class LizardEnv(gym.Env, EzPickle):
                  transition_distance_range_m: tuple[float, float] = (0.3, 1.0),
                  morphology: Morphology | dict | None = None, randomize_morphology: bool = False,
                  morphology_clip_sd: float = 2.0, morphology_size_correlation: float = SIZE_CORRELATION,
+                 morphology_sd_scale: float = 1.0,
                  timestep_s: float = 5e-4, frame_skip: int = 10,
                  action_mode: str = "cpg_residual", cpg_gait: str | dict = "handset",
                  cpg_frequency_Hz: float | None = None,
@@ -352,6 +363,7 @@ class LizardEnv(gym.Env, EzPickle):
         self.randomize_morphology = randomize_morphology
         self.morphology_clip_sd = morphology_clip_sd
         self.morphology_size_correlation = morphology_size_correlation
+        self.morphology_sd_scale = morphology_sd_scale
         self.timestep_s = float(timestep_s)
         self.frame_skip = int(frame_skip)
         self.action_mode = action_mode
@@ -499,7 +511,8 @@ class LizardEnv(gym.Env, EzPickle):
         if self.terrain == "multi":
             self._draw_course()
         if self.randomize_morphology:
-            self._build(sample_morphology(self.np_random, self.morphology_clip_sd, self.morphology_size_correlation))
+            self._build(sample_morphology(self.np_random, self.morphology_clip_sd, self.morphology_size_correlation,
+                                          self.morphology_sd_scale))
         elif self.terrain == "multi":
             self._build(self.base_morphology)
         m = self.sim.model

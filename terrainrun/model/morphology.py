@@ -60,6 +60,7 @@ ANIMAL_SD = 6.0                 # Table 1 fields: within this many sd of the mea
 ANIMAL_MIN_FRACTION = 0.25      # ... and at least this fraction of the mean (mass: 6 sd < 0)
 ANATOMY_FACTOR = 4.0            # single-valued anatomy fields: within this factor of the paper's
 MAX_CLIP_SD = 3.0               # sampled individuals: at most this many sd from the mean
+MAX_SD_SCALE = 3.0              # sampled individuals: spread at most this many times Table 1's
 # Correlation between any two Table 1 dimensions of a sampled individual (one shared size
 # factor). Table 1 gives means and sds only. Its coefficients of variation point to size: mass
 # varies by 25%, three times the lengths' 6-12% (SVL 8%), as isometric scaling (mass ~ length^3)
@@ -222,7 +223,7 @@ def _check_sampling(clip_sd, size_correlation) -> None:
 
 
 def sample_morphology(rng: np.random.Generator, clip_sd: float = 2.0,
-                      size_correlation: float = SIZE_CORRELATION) -> Morphology:
+                      size_correlation: float = SIZE_CORRELATION, sd_scale: float = 1.0) -> Morphology:
     """Draw one individual from Table 1: each field normal(mean, sd), clipped to +-clip_sd.
 
     The fields share one size factor: z_i = sqrt(r) s + sqrt(1 - r) e_i with s, e_i standard
@@ -232,9 +233,15 @@ def sample_morphology(rng: np.random.Generator, clip_sd: float = 2.0,
     The tail length follows the sampled SVL (same ratio as the mean animal). ``clip_sd`` is in
     (0, MAX_CLIP_SD]: beyond 3 sd a draw is no longer one of the paper's animals. A draw whose
     trunk is not shorter than its SVL (possible only for clip_sd > 2.8) is drawn again, so a valid
-    ``clip_sd`` never makes this raise.
+    ``clip_sd`` never makes this raise. ``sd_scale`` (in (0, MAX_SD_SCALE]) widens the spread
+    before the clip: z is drawn with sd ``sd_scale`` (in Table 1 sds), so a value above 1 draws the
+    extremes within +-clip_sd more often (a training curriculum; 1 is Table 1, the same draws
+    bit for bit).
     """
     _check_sampling(clip_sd, size_correlation)
+    if isinstance(sd_scale, bool) or not isinstance(sd_scale, (int, float)) \
+            or not (math.isfinite(sd_scale) and 0 < sd_scale <= MAX_SD_SCALE):
+        raise MorphologyError(f"sd_scale has value {sd_scale!r}; allowed: a finite number in (0, {MAX_SD_SCALE:g}]")
     base = Morphology()
     shared, own = math.sqrt(size_correlation), math.sqrt(1.0 - size_correlation)
     for _ in range(1000):
@@ -242,7 +249,7 @@ def sample_morphology(rng: np.random.Generator, clip_sd: float = 2.0,
         size = rng.standard_normal() if size_correlation > 0 else 0.0
         values = {}
         for name, (mean, sd) in table1_mean_sd().items():
-            z = float(np.clip(shared * size + own * rng.standard_normal(), -clip_sd, clip_sd))
+            z = float(np.clip(sd_scale * (shared * size + own * rng.standard_normal()), -clip_sd, clip_sd))
             values[name] = mean + z * sd
         if values["trunk_length_m"] < values["svl_m"]:
             break
@@ -261,4 +268,4 @@ def sample_individuals(n: int, seed: int, clip_sd: float = 2.0,
 
 
 __all__ = ["Morphology", "MorphologyError", "sample_individuals", "sample_morphology", "SIZE_CORRELATION",
-           "table1_mean_sd", "animal_ranges", "MORPHOLOGY_FIELDS", "MAX_CLIP_SD"]
+           "table1_mean_sd", "animal_ranges", "MORPHOLOGY_FIELDS", "MAX_CLIP_SD", "MAX_SD_SCALE"]
