@@ -375,3 +375,23 @@ def test_evaluation_bars_by_agent_and_course():
     assert bar_m_per_s("terrainrun/LizardTransition-v5", "granular_to_solid") == 0.6
     for course in ("solid_to_granular", "granular_to_solid"):
         assert bar_m_per_s("terrainrun/LizardMultiTerrain-v5", course) == 0.6
+
+
+def test_ship_a_checkpoint_and_refuse_a_bad_which(tmp_path):
+    """--which checkpoint_<timesteps> ships that checkpoint's model and statistics; a malformed
+    or missing one is refused before anything is copied, naming what the run has."""
+    from terrainrun.cli.evaluate import ship
+    from terrainrun.training.train import train
+
+    run = train(ENV_ID, dict(TINY), 0, tmp_path / "runs", command=["terrainrun", "train"])
+    dest = ship(run, tmp_path / "agents", "checkpoint_256")
+    assert (dest / "model.zip").read_bytes() == (run / "checkpoints" / "checkpoint_256.zip").read_bytes()
+    assert (dest / "vecnormalize.pkl").read_bytes() == (
+        run / "checkpoints" / "checkpoint_256_vecnormalize.pkl").read_bytes()
+    assert json.loads((dest / "shipped.json").read_text())["which"] == "checkpoint_256"
+    with pytest.raises(ValueError, match=r"--which has value 'latest'; allowed: best, final or checkpoint_<timesteps>"):
+        ship(run, tmp_path / "other", "latest")
+    missing = r"--which has value 'checkpoint_9'.*the run's checkpoints: checkpoint_256"
+    with pytest.raises(FileNotFoundError, match=missing):
+        ship(run, tmp_path / "other", "checkpoint_9")
+    assert not (tmp_path / "other").exists()

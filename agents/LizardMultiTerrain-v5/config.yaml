@@ -13,16 +13,25 @@ terrainrun/LizardMultiTerrain-v5:
       - 256
       - 256
   ppo:
-    n_steps: 2048
-    batch_size: 256
+    n_steps: 4096
+    batch_size: 512
     gamma: 0.995
     gae_lambda: 0.95
-    learning_rate: 0.0001
+    learning_rate: 5.0e-05
     n_epochs: 10
     clip_range: 0.2
   env_kwargs:
     randomize_morphology: true
-  eval_freq: 50000
+    course_weights:
+      solid: 1.0
+      granular: 1.0
+      solid_to_granular: 1.0
+      granular_to_solid: 4.0
+    morphology_sd_scale: 1.5
+    transition_distance_range_m:
+    - 0.3
+    - 0.6
+  eval_freq: 100000
   n_eval_episodes: 8
   eval_episode_steps: 800
   checkpoint_freq: 100000
@@ -30,5 +39,5 @@ terrainrun/LizardMultiTerrain-v5:
   torch_threads: 1
   critic_warmup_timesteps: 50000
   episode_steps: null
-  n_timesteps: 300000
-seed: 73
+  n_timesteps: 400000
+seed: 97

@@ -9,6 +9,7 @@ statistics and config into the agents layout first.
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import sys
 from pathlib import Path
@@ -35,7 +36,8 @@ def add_parser(sub) -> None:
                    help="correlation of any two Table 1 dimensions of the individuals (default:"
                         " model.morphology.SIZE_CORRELATION; 0: independent draws)")
     p.add_argument("--ship", metavar="RUN_DIR", help="copy RUN_DIR's model into --out/<EnvName>/ first")
-    p.add_argument("--which", choices=["best", "final"], default="best", help="model of RUN_DIR to ship")
+    p.add_argument("--which", default="best", help="model of RUN_DIR to ship: best, final or checkpoint_<timesteps> "
+                                                   "(a file of RUN_DIR/checkpoints/; default best)")
     p.add_argument("--out", default="agents", help="where --ship puts the agent (<out>/<EnvName>/)")
     p.add_argument("--json", action="store_true", help="print the full result as JSON")
     p.add_argument("--write-readme", action="store_true",
@@ -134,15 +136,29 @@ def write_agent_readme(agent_dir: Path, res: dict) -> Path:
     return path
 
 
+def shipped_files(run_dir: Path, which: str) -> tuple[Path, Path]:
+    """(model, VecNormalize statistics) of ``which`` in ``run_dir``: its best model, its final one
+    or one of its checkpoints (``checkpoint_<timesteps>``, as the checkpoint callback names them)."""
+    if which == "best":
+        return run_dir / "best" / "best_model.zip", run_dir / "best" / "best_vecnormalize.pkl"
+    if which == "final":
+        return run_dir / "model.zip", run_dir / "vecnormalize.pkl"
+    if not re.fullmatch(r"checkpoint_[0-9]+", str(which)):
+        raise ValueError(f"--which has value {which!r}; allowed: best, final or checkpoint_<timesteps>")
+    model = run_dir / "checkpoints" / f"{which}.zip"
+    if not model.is_file():
+        have = sorted(p.stem for p in (run_dir / "checkpoints").glob("checkpoint_*.zip"))
+        raise FileNotFoundError(f"--which has value {which!r}: {str(model)!r} does not exist; the run's checkpoints: "
+                                + (", ".join(have) or "none"))
+    return model, run_dir / "checkpoints" / f"{which}_vecnormalize.pkl"
+
+
 def ship(run_dir: Path, out: Path, which: str) -> Path:
     run_dir = Path(run_dir)
     from terrainrun.training.train import read_run_config
 
     env_id, cfg, _ = read_run_config(run_dir)
-    if which == "best":
-        model, vn = run_dir / "best" / "best_model.zip", run_dir / "best" / "best_vecnormalize.pkl"
-    else:
-        model, vn = run_dir / "model.zip", run_dir / "vecnormalize.pkl"
+    model, vn = shipped_files(run_dir, which)
     for src in (model, vn) if cfg["normalize"] else (model,):
         if not src.is_file():
             raise FileNotFoundError(f"{str(src)!r} does not exist (is the run finished? try --which)")

@@ -1,0 +1,39 @@
+# The sixth stage of the shipped LizardMultiTerrain-v5 agent: the fifth stage's course mix on
+# individuals drawn with 1.5 times Table 1's spread before the 2-sd clip (morphology_sd_scale), so
+# the extreme individuals, on which the earlier stages fell most, come up more often:
+#   terrainrun train --env terrainrun/LizardMultiTerrain-v5 --config configs/ppo/multiterrain_wide.yaml \
+#     --init-from <stage5>/LizardMultiTerrain-v5 --n-envs 2 --seed 95
+#   terrainrun evaluate --ship <run> --which checkpoint_200000 --out <stage6>
+# What each stage gave, on held-out individuals: docs/training.md.
+terrainrun/LizardMultiTerrain-v5:
+  n_timesteps: 600000
+  n_envs: 1
+  normalize:
+    gamma: 0.995
+  policy: MlpPolicy
+  policy_kwargs:
+    log_std_init: -1.5
+    net_arch:
+      pi: [256, 256]
+      vf: [256, 256]
+  ppo:
+    n_steps: 4096
+    batch_size: 512
+    gamma: 0.995
+    gae_lambda: 0.95
+    learning_rate: 0.00005
+    n_epochs: 10
+    clip_range: 0.2
+  env_kwargs:
+    randomize_morphology: true
+    course_weights:
+      solid: 1.0
+      granular: 1.0
+      solid_to_granular: 1.0
+      granular_to_solid: 2.0
+    morphology_sd_scale: 1.5
+  eval_freq: 100000
+  n_eval_episodes: 8
+  eval_episode_steps: 800
+  checkpoint_freq: 100000
+  critic_warmup_timesteps: 50000

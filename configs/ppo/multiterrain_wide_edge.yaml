@@ -1,0 +1,40 @@
+# The seventh and last stage of the shipped LizardMultiTerrain-v5 agent: the wide individuals of
+# the sixth stage, sand to board four times as likely as each other course and every boundary
+# 0.3-0.6 m ahead (1000-step episodes: the rest of each episode on the second surface):
+#   terrainrun train --env terrainrun/LizardMultiTerrain-v5 --config configs/ppo/multiterrain_wide_edge.yaml \
+#     --init-from <stage6>/LizardMultiTerrain-v5 --n-envs 2 --seed 97
+#   terrainrun evaluate --ship <run> --which final --out agents --seconds 4 --write-readme
+# What each stage gave, on held-out individuals: docs/training.md.
+terrainrun/LizardMultiTerrain-v5:
+  n_timesteps: 400000
+  n_envs: 1
+  normalize:
+    gamma: 0.995
+  policy: MlpPolicy
+  policy_kwargs:
+    log_std_init: -1.5
+    net_arch:
+      pi: [256, 256]
+      vf: [256, 256]
+  ppo:
+    n_steps: 4096
+    batch_size: 512
+    gamma: 0.995
+    gae_lambda: 0.95
+    learning_rate: 0.00005
+    n_epochs: 10
+    clip_range: 0.2
+  env_kwargs:
+    randomize_morphology: true
+    course_weights:
+      solid: 1.0
+      granular: 1.0
+      solid_to_granular: 1.0
+      granular_to_solid: 4.0
+    morphology_sd_scale: 1.5
+    transition_distance_range_m: [0.3, 0.6]
+  eval_freq: 100000
+  n_eval_episodes: 8
+  eval_episode_steps: 800
+  checkpoint_freq: 100000
+  critic_warmup_timesteps: 50000
