@@ -239,21 +239,34 @@ def test_touchdown_in_prior_early_swing(phase_at_touchdown, duty_factor, expecte
 
 
 def test_peak_vertical_force_in_stance():
-    """A spike inside each stance sets the peak; one in the swing does not."""
+    """The peak is taken from touchdown to takeoff of the given force: a larger spike just after
+    takeoff or just before touchdown does not count, one inside the stance does."""
+    t = np.arange(0.0, 0.2, DT)
+    s = gait.Stride(t0=0.05, t1=0.15, takeoff_force=0.09, takeoff_kinematic=float("nan"), takeoff=0.09,
+                    takeoff_source="force", lh_touchdown=float("nan"))
+    f = np.where((t >= 0.05) & (t <= 0.09), 0.3, 0.0)
+    f[np.searchsorted(t, 0.096)] = 5.0                 # after takeoff
+    f[np.searchsorted(t, 0.044)] = 5.0                 # before touchdown
+    assert gait.peak_stance_force(t, f, s, 0.1)["peak_vertical_force_stance_body_weights"] == pytest.approx(3.0)
+    f[np.searchsorted(t, 0.07)] = 0.8
+    assert gait.peak_stance_force(t, f, s, 0.1)["peak_vertical_force_stance_body_weights"] == pytest.approx(8.0)
+
+
+def test_peak_vertical_force_is_low_passed_like_the_kinematics():
+    """A one-sample impact spike on the synthetic stance is smoothed by the 75 Hz filter the
+    markers get: the reported peak is the filtered force's, below the raw spike."""
     arrays, meta, info = synthetic_rollout("solid")
     f = arrays["foot_force_N"][:, 0].copy()
     bw = gait.body_weight_N(meta)
     base = gait.analyse_gait(arrays, meta, warmup_s=0.1)
-    for s in base.strides:
-        i_st = int(np.searchsorted(arrays["t_s"], s.t0 + 0.5 * (s.takeoff - s.t0)))
-        i_sw = int(np.searchsorted(arrays["t_s"], s.takeoff + 0.5 * (s.t1 - s.takeoff)))
-        f[i_st] = 2.5 * bw
-        f[i_sw] = 0.04 * bw                            # below the 5% touchdown threshold, in swing
+    for st in base.strides:
+        f[int(np.searchsorted(arrays["t_s"], st.t0 + 0.5 * (st.takeoff - st.t0)))] = 6.0 * bw
     arrays["foot_force_N"] = np.column_stack([f, arrays["foot_force_N"][:, 1:]])
     rows = gait.analyse_gait(arrays, meta, warmup_s=0.1).rows
-    assert [r["peak_vertical_force_stance_body_weights"] for r in rows] == pytest.approx([2.5] * len(rows), rel=1e-12)
-    peak_base = [r["peak_vertical_force_stance_body_weights"] for r in base.rows]
-    assert peak_base == pytest.approx([MASS * G / bw] * len(base.rows), rel=1e-12)   # the square force
+    expected = np.max(gait.lowpass(f, FS)[(arrays["t_s"] >= base.strides[0].t0)
+                                          & (arrays["t_s"] <= base.strides[0].takeoff)]) / bw
+    assert rows[0]["peak_vertical_force_stance_body_weights"] == pytest.approx(expected, rel=1e-12)
+    assert 1.0 < rows[0]["peak_vertical_force_stance_body_weights"] < 6.0
 
 
 def test_com_oscillations(granular_run):

@@ -79,8 +79,9 @@ def test_foot_use_touchdown_group(phase, duty, group):
 def test_foot_use_on_the_shipped_solid_agent():
     """Every stride lands in one group, and the reward is the registered task's with imitation off."""
     from terrainrun.experiments.foot_use import GROUPS, STRIDE_KEYS, foot_use, render
-    agent = Path(__file__).resolve().parents[1] / "agents" / "LizardSolid-v5"
-    res = foot_use(str(agent), individuals=1, seed=3, seconds=1.5)
+    from terrainrun.training.agents import load_agent
+    agent = load_agent(Path(__file__).resolve().parents[1] / "agents" / "LizardSolid-v5")
+    res = foot_use(agent, individuals=1, seed=3, seconds=1.5)
     counts = [len(res["groups"][g][STRIDE_KEYS[0]]) for g in GROUPS]
     assert sum(counts) >= 3                       # 1 s after the warm-up at > 5 Hz
     assert all(len(res["groups"][g][k]) == c for g, c in zip(GROUPS, counts) for k in STRIDE_KEYS)
@@ -89,10 +90,41 @@ def test_foot_use_on_the_shipped_solid_agent():
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["x", "--individuals", "0"], "--individuals has value 0; allowed: an integer >= 1"),
-    (["x", "--seconds", "0.2"], "--seconds has value 0.2; allowed: more than the 0.5 s warm-up")])
-def test_foot_use_rejects_bad_input(argv, message, capsys):
+    (["x", "--individuals", "0"], "--individuals has value 0; allowed: an integer in [1, 1000]"),
+    (["x", "--seconds", "0.2"], "--seconds has value 0.2; allowed: a finite number in (0.5, 3600] s"),
+    (["x", "--seconds", "inf"], "--seconds has value inf; allowed: a finite number in (0.5, 3600] s"),
+    (["x", "--seed", "-1"], "--seed has value -1; allowed: an integer in [0, 2147483647]")])
+def test_foot_use_rejects_bad_input_before_any_run(argv, message):
+    from terrainrun.config import ConfigError
     from terrainrun.experiments.foot_use import main as foot_use_main
-    with pytest.raises(SystemExit):
+    with pytest.raises(ConfigError) as err:
         foot_use_main(argv)
-    assert message in capsys.readouterr().err
+    assert str(err.value) == message
+
+
+def test_foot_use_checks_every_agent_directory_first(tmp_path):
+    from terrainrun.experiments.foot_use import main as foot_use_main
+    from terrainrun.training.agents import CheckpointError
+    solid = Path(__file__).resolve().parents[1] / "agents" / "LizardSolid-v5"
+    with pytest.raises(CheckpointError, match="does not exist"):
+        foot_use_main([str(solid), str(tmp_path / "missing")])
+
+
+def test_foot_use_pays_the_registered_reward_whatever_the_agent_trained_on(monkeypatch):
+    """An agent trained with other reward keywords runs with the registered task's reward."""
+    import gymnasium as gym
+
+    from terrainrun.envs.registration import TASK_REWARD_AND_PRIOR
+    from terrainrun.experiments import foot_use as FU
+    seen = {}
+
+    class Agent:
+        env_kwargs = {**TASK_REWARD_AND_PRIOR, "fall_penalty": 99.0, "imitation_weight": 0.5}
+
+    def make(env_id, **kw):
+        seen.update(kw)
+        raise RuntimeError("stop")
+    monkeypatch.setattr(gym, "make", make)
+    with pytest.raises(RuntimeError, match="stop"):
+        FU.run_individual(Agent(), None, 0, 1.0)
+    assert seen["fall_penalty"] == TASK_REWARD_AND_PRIOR["fall_penalty"] and seen["imitation_weight"] == 0.0

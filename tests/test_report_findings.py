@@ -68,9 +68,10 @@ def test_context_reports_measured_values_and_never_changes_the_verdict(monkeypat
     found = {f["id"]: f for f in F.headline_findings(ev)}
     peak = found["solid_foot"]["context"][0]
     assert peak["value"] == pytest.approx(P.sim_mean(metrics, "solid", "peak_vertical_force_stance_body_weights"))
-    assert peak["value"] == pytest.approx(1.0, rel=1e-3)       # the synthetic stance carries one body weight
+    assert 1.0 < peak["value"] < 1.15     # a one-body-weight square stance, low-passed (the filter overshoots)
     assert "(the Appendix's mid-stance force: 2.78)" in peak["text"]
-    assert found["granular_foot"]["context"][1]["text"].endswith("(the Appendix's model: 1 cm)")
+    assert found["granular_foot"]["context"] == []           # no granular individual: nothing measured, nothing said
+    assert [c["text"] for c in found["solid_foot"]["context"]] == [peak["text"]]   # no phase recorded: no share
     monkeypatch.setattr(F, "CONTEXT", {})
     bare = {f["id"]: f for f in F.headline_findings(ev)}
     assert all(bare[k]["status"] == found[k]["status"] and bare[k]["context"] == [] for k in found)

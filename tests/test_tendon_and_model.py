@@ -155,7 +155,17 @@ def test_sd_scale_draws_the_extremes_within_the_clip_more_often():
     def draw(n, **kw):
         rng = np.random.default_rng(11)
         return [sample_morphology(rng, **kw) for _ in range(n)]
-    assert draw(50) == draw(50, sd_scale=1.0)
+
+    def table1_draw(rng, r=0.8, clip=2.0):          # the sampler before sd_scale, written out
+        while True:
+            size = rng.standard_normal()
+            v = {n: mean + float(np.clip(np.sqrt(r) * size + np.sqrt(1 - r) * rng.standard_normal(), -clip, clip)) * sd
+                 for n, (mean, sd) in table1_mean_sd().items()}
+            if v["trunk_length_m"] < v["svl_m"]:
+                return v
+    rng = np.random.default_rng(11)
+    assert [{n: getattr(m, n) for n in table1_mean_sd()} for m in draw(50, sd_scale=1.0)] == [
+        table1_draw(rng) for _ in range(50)]
     mean, sd = table1_mean_sd()["mass_kg"]
     for scale, share in ((1.0, 0.0455), (1.5, 0.1824)):
         z = np.array([(m.mass_kg - mean) / sd for m in draw(3000, sd_scale=scale)])

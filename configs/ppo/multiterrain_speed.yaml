@@ -1,6 +1,6 @@
 # The fifth stage of the shipped LizardMultiTerrain-v5 agent: PPO on every course, sand to board
 # twice as likely as each other course, a lower learning rate and twice the rollout, from the
-# agent the fourth stage shipped (configs/ppo/multiterrain_all.yaml; git history before this stage):
+# agent of the fourth stage (configs/ppo/multiterrain_all.yaml):
 #   terrainrun train --env terrainrun/LizardMultiTerrain-v5 --config configs/ppo/multiterrain_speed.yaml \
 #     --init-from <the fourth stage's agent> --n-envs 2 --seed 91
 #   terrainrun evaluate --ship <run> --which checkpoint_500000 --out <stage5>

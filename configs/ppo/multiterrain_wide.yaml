@@ -1,6 +1,6 @@
 # The sixth stage of the shipped LizardMultiTerrain-v5 agent: the fifth stage's course mix on
 # individuals drawn with 1.5 times Table 1's spread before the 2-sd clip (morphology_sd_scale), so
-# the extreme individuals, on which the earlier stages fell most, come up more often:
+# the extreme individuals, on which the fifth stage's agent fell most, come up more often:
 #   terrainrun train --env terrainrun/LizardMultiTerrain-v5 --config configs/ppo/multiterrain_wide.yaml \
 #     --init-from <stage5>/LizardMultiTerrain-v5 --n-envs 2 --seed 95
 #   terrainrun evaluate --ship <run> --which checkpoint_200000 --out <stage6>

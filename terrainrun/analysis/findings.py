@@ -279,9 +279,9 @@ class Context:
 def _appendix_body_weights(ev: Evidence) -> float:
     """The Appendix's mid-stance ground reaction force on solid (0.3 N) in body weights of the
     paper's mean animal (Table 1 mass)."""
-    ref = load_li2012()
-    mass_kg = ref["morphology_table1"]["mass_g"][0] * 1e-3
-    return ref["tendon_model"]["midstance_ground_reaction_force_N"] / (mass_kg * GRAVITY_M_PER_S2)
+    from terrainrun.model.morphology import table1_mean_sd
+    mass_kg = table1_mean_sd()["mass_kg"][0]
+    return load_li2012()["tendon_model"]["midstance_ground_reaction_force_N"] / (mass_kg * GRAVITY_M_PER_S2)
 
 
 def _granular_model_body_weights(ev: Evidence) -> float:
@@ -293,6 +293,7 @@ def _return_share_of_actuator_work(ev: Evidence) -> float | None:
     return _quotient(_m("solid", "E_return"), _m("solid", "W_actuator_positive"))(ev)
 
 
+_SOLID_PEAK = ("solid: peak RH vertical force in stance = {v} body weights (the Appendix's mid-stance force: {r})")
 _EARLY_SWING = ("{t}: share of strides that begin with a second landing in the prior's cycle (touchdown in the "
                 "first half of its swing) = {{v}}; a second landing splits a cycle of the prior into two strides")
 CONTEXT: dict[str, list[Context]] = {
@@ -300,12 +301,10 @@ CONTEXT: dict[str, list[Context]] = {
         Context(_EARLY_SWING.format(t="solid"), _m("solid", "touchdown_in_prior_early_swing_share")),
         Context(_EARLY_SWING.format(t="granular"), _m("granular", "touchdown_in_prior_early_swing_share"))],
     "solid_foot": [
-        Context("solid: peak RH vertical force in stance = {v} body weights (the Appendix's mid-stance force: {r})",
-                _m("solid", "peak_vertical_force_stance_body_weights"), _appendix_body_weights),
+        Context(_SOLID_PEAK, _m("solid", "peak_vertical_force_stance_body_weights"), _appendix_body_weights),
         Context(_EARLY_SWING.format(t="solid"), _m("solid", "touchdown_in_prior_early_swing_share"))],
     "spring_mass_com": [
-        Context("solid: peak RH vertical force in stance = {v} body weights (the Appendix's mid-stance force: {r})",
-                _m("solid", "peak_vertical_force_stance_body_weights"), _appendix_body_weights)],
+        Context(_SOLID_PEAK, _m("solid", "peak_vertical_force_stance_body_weights"), _appendix_body_weights)],
     "granular_foot": [
         Context("granular: peak RH vertical force in stance = {v} body weights (the Appendix's foot model: {r})",
                 _m("granular", "peak_vertical_force_stance_body_weights"), _granular_model_body_weights),
@@ -319,11 +318,13 @@ CONTEXT: dict[str, list[Context]] = {
 
 
 def context(fid: str, ev: Evidence) -> list[dict]:
-    """The measured context of finding ``fid`` (``CONTEXT``; empty for the others)."""
+    """The measured context of finding ``fid`` (``CONTEXT``; empty for the others), the entries
+    that could be measured."""
     out = []
     for c in CONTEXT.get(fid, []):
         v, r = c.value(ev), c.ref(ev)
-        out.append({"text": c.text.format(v=_fmt(v), r=_fmt(r)), "value": v})
+        if v is not None:
+            out.append({"text": c.text.format(v=_fmt(v), r=_fmt(r)), "value": v})
     return out
 
 

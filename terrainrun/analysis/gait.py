@@ -41,7 +41,6 @@ import numpy as np
 from scipy.signal import butter, filtfilt
 
 from terrainrun.common import GRAVITY_M_PER_S2
-from terrainrun.envs.cpg import stance_phase
 
 G_M_PER_S2 = GRAVITY_M_PER_S2   # the project's one g (terrainrun.common)
 BUTTER_ORDER = 4
@@ -431,16 +430,18 @@ def oscillator_cycles(t: np.ndarray, phase_rad: np.ndarray | None, s: Stride,
     p0, p1 = np.interp([s.t0, s.t1], t, ph)
     in_swing = float("nan")
     if duty_factor is not None:
+        from terrainrun.envs.cpg import stance_phase  # lazily: importing envs registers the ids
         in_swing = float(np.pi <= stance_phase(float(p0), float(duty_factor)) < 1.5 * np.pi)
     return {"oscillator_cycles_per_stride": float((p1 - p0) / (2 * np.pi)),
             "touchdown_in_prior_early_swing": in_swing}
 
 
-def peak_stance_force(t: np.ndarray, force_N: np.ndarray, s: Stride, body_weight: float) -> dict:
-    """Largest RH vertical ground force from touchdown to takeoff, in body weights (the paper's
-    mid-stance force, Appendix: F_max = 0.3 N, 2.8 body weights of an 11 g animal)."""
+def peak_stance_force(t: np.ndarray, force_lowpass_N: np.ndarray, s: Stride, body_weight: float) -> dict:
+    """Largest RH vertical ground force from touchdown to takeoff, in body weights, of the force
+    low-passed as the kinematics are (``lowpass``, 75 Hz: the paper's forces come from filtered
+    CoM kinematics; its Appendix's mid-stance F_max = 0.3 N is 2.8 body weights of an 11 g animal)."""
     w = _window(t, s.t0, s.takeoff)
-    peak = float(np.max(force_N[w])) / body_weight if w.size else float("nan")
+    peak = float(np.max(force_lowpass_N[w])) / body_weight if w.size else float("nan")
     return {"peak_vertical_force_stance_body_weights": peak}
 
 
@@ -479,11 +480,12 @@ def analyse_gait(arrays: dict, meta: dict, warmup_s: float = 0.0, max_strides: i
         notes.append(f"no full stride after the {warmup_s:g} s warm-up ({reason}; recorded "
                      f"{t[-1] - t[0]:.2f} s)")
     rows, curves = [], []
+    force_lp = lowpass(np.asarray(arrays["foot_force_N"], dtype=float)[:, 0], fs) if strides else None
     for k, s in enumerate(strides):
         si, cv = stride_kinematics_si(t, mk, knee, s, terrain, depth_R)
         si.update(foot_load_shares(t, arrays.get("hind_foot_segment_force_N"), s))
         si.update(oscillator_cycles(t, arrays.get("cpg_phase_rad"), s, meta.get("cpg_duty_factor")))
-        si.update(peak_stance_force(t, np.asarray(arrays["foot_force_N"])[:, 0], s, body_weight_N(meta)))
+        si.update(peak_stance_force(t, force_lp, s, body_weight_N(meta)))
         for j, name in enumerate(("contact_hind_R", "contact_hind_L", "contact_fore_R", "contact_fore_L")):
             cv[name] = resample(t, contact[:, j].astype(float), s.t0, s.t1)
         cv["tendon_stretch_R_m"] = (resample(t, arrays["tendon_stretch_m"][:, 0], s.t0, s.t1)

@@ -80,9 +80,9 @@ DEFINITIONS = {
     "touchdown_in_prior_early_swing_share": "extra: share of the strides whose RH touchdown falls in the first half "
                                             "of the oscillator prior's swing (stance-warped phase psi in [pi, 3 pi/2), "
                                             "just after the prior's takeoff): a second landing in the prior's cycle",
-    "peak_vertical_force_stance_body_weights": "extra: largest RH vertical ground force from touchdown to takeoff / "
-                                               "body weight (the paper's Appendix: 0.3 N at mid-stance on solid, "
-                                               "2.8 body weights)",
+    "peak_vertical_force_stance_body_weights": "extra: largest RH vertical ground force (low-passed at 75 Hz like "
+                                               "the kinematics) from touchdown to takeoff / body weight (the "
+                                               "paper's Appendix: 0.3 N at mid-stance on solid, 2.8 body weights)",
     "heel_load_share_midstance": "extra: share of the RH foot's vertical load on its heel (metatarsus, ankle->MP) "
                                  "over the middle third of RH stance",
     "toe_load_share_midstance": "extra: share of the RH foot's vertical load on its toe segment (PP->T) over the "

@@ -144,7 +144,8 @@ class RolloutRecorder:
         return {"terrain": env.terrain, "mass_kg": float(env.sim.model.body_mass.sum()),
                 "morphology": env.morphology.to_dict(), "sample_rate_Hz": self.sample_rate_Hz,
                 "alpha_N_per_m3": env.alpha, "hind_limb_resilience": env.morphology.hind_limb_resilience,
-                "timestep_s": env.timestep_s, "control_dt_s": env.dt, "cpg_duty_factor": env.cpg_duty_factor,
+                "timestep_s": env.timestep_s, "control_dt_s": env.dt,
+                "cpg_duty_factor": env.cpg_duty_factor if env.action_mode == "cpg_residual" else None,
                 "joint_names": self.joint_names, "actuator_names": self.actuator_names, **extra}
 
 

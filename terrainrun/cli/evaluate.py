@@ -19,6 +19,7 @@ import yaml
 
 from terrainrun.analysis.gait_check import gait_check, step_log
 from terrainrun.envs.registration import PURE_TERRAIN_ENV_ID
+from terrainrun.training.checkpoints import TAG
 
 
 def _n_envs(cfg: dict):
@@ -136,6 +137,12 @@ def write_agent_readme(agent_dir: Path, res: dict) -> Path:
     return path
 
 
+def check_which(which: str) -> None:
+    """``--which``: best, final or checkpoint_<timesteps>."""
+    if which not in ("best", "final") and not re.fullmatch(r"checkpoint_[0-9]+", str(which)):
+        raise ValueError(f"--which has value {which!r}; allowed: best, final or checkpoint_<timesteps>")
+
+
 def shipped_files(run_dir: Path, which: str) -> tuple[Path, Path]:
     """(model, VecNormalize statistics) of ``which`` in ``run_dir``: its best model, its final one
     or one of its checkpoints (``checkpoint_<timesteps>``, as the checkpoint callback names them)."""
@@ -143,11 +150,12 @@ def shipped_files(run_dir: Path, which: str) -> tuple[Path, Path]:
         return run_dir / "best" / "best_model.zip", run_dir / "best" / "best_vecnormalize.pkl"
     if which == "final":
         return run_dir / "model.zip", run_dir / "vecnormalize.pkl"
-    if not re.fullmatch(r"checkpoint_[0-9]+", str(which)):
-        raise ValueError(f"--which has value {which!r}; allowed: best, final or checkpoint_<timesteps>")
+    check_which(which)
     model = run_dir / "checkpoints" / f"{which}.zip"
     if not model.is_file():
-        have = sorted(p.stem for p in (run_dir / "checkpoints").glob("checkpoint_*.zip"))
+        steps = sorted(int(m.group(1)) for p in (run_dir / "checkpoints").glob("checkpoint_*.zip")
+                       if (m := TAG.match(p.name)))
+        have = [f"checkpoint_{n}" for n in steps]
         raise FileNotFoundError(f"--which has value {which!r}: {str(model)!r} does not exist; the run's checkpoints: "
                                 + (", ".join(have) or "none"))
     return model, run_dir / "checkpoints" / f"{which}_vecnormalize.pkl"
@@ -293,6 +301,7 @@ def run(args) -> int:
     checks.numbers(args, {"episodes": ("integer", 1, 1000),
                           "seconds": ("number", 0, 3600, {"lo_open": True, "unit": "s"}), "seed": ("seed",),
                           "size_correlation": ("number", 0, 1, {"hi_open": True})})
+    check_which(args.which)
     agent_dir = args.agent
     if args.ship:
         check_output_dir(args.out, "--out")

@@ -9,9 +9,10 @@ board (``--individuals`` individuals of the report's sampling, episode seed ``--
   half of its swing (a second landing in the cycle, ``touchdown_in_prior_early_swing_share``), or
   late in the swing (an early landing); per group the number of strides and the means of the
   tendon's mid-stance storage, the heel's load share, the peak vertical force and E_mid_stance;
-* the registered board task's reward per control step with every imitation term off (``info``'s
-  ``reward_*`` terms), speed and the work term per unit speed, over the same individuals: what the
-  reward pays each foot use, whatever reward the agent was trained on.
+* the registered board task's reward per control step (its reward keywords,
+  ``registration.TASK_REWARD_AND_PRIOR``, over the agent's own, so imitation is off), speed and the
+  work term per unit speed, over the same individuals: what the task's reward pays each foot use,
+  whatever reward the agent was trained on.
 
 The strides come from the same recordings as the reward (one rollout per individual).
 """
@@ -24,6 +25,7 @@ import numpy as np
 
 TERRAIN = "solid"
 GROUPS = ("prior stance", "prior early swing", "prior late swing")
+PRIOR_KEYS = ("cpg_gait", "residual_scale", "cpg_frequency_range")   # the agent's own; the rest is the reward
 STRIDE_KEYS = ("E_storage", "heel_load_share_midstance", "peak_vertical_force_stance_body_weights", "E_mid_stance")
 WARMUP_S = 0.5
 
@@ -44,10 +46,12 @@ def run_individual(agent, individual, seed: int, seconds: float):
 
     from terrainrun.analysis.metrics import analyse_individual
     from terrainrun.analysis.recording import RolloutRecorder
+    from terrainrun.envs.registration import PURE_TERRAIN_ENV_ID, TASK_REWARD_AND_PRIOR
 
-    kw = dict(agent.env_kwargs, terrain=TERRAIN, morphology=individual, randomize_morphology=False,
-              imitation_weight=0.0)
-    env = gym.make("terrainrun/LizardSolid-v5", max_episode_steps=None, **kw)
+    reward = {k: v for k, v in TASK_REWARD_AND_PRIOR.items() if k not in PRIOR_KEYS}
+    kw = dict(agent.env_kwargs, imitation_weight=0.0, **reward)
+    kw.update(terrain=TERRAIN, morphology=individual, randomize_morphology=False)
+    env = gym.make(PURE_TERRAIN_ENV_ID[TERRAIN], max_episode_steps=None, **kw)
     u = env.unwrapped
     obs, _ = env.reset(seed=seed)
     rec, sums, fell = RolloutRecorder(u), {"steps": 0}, False
@@ -72,12 +76,11 @@ def run_individual(agent, individual, seed: int, seconds: float):
     return ind, td_phase, meta["cpg_duty_factor"], sums, fell
 
 
-def foot_use(agent_dir: str, individuals: int, seed: int, seconds: float) -> dict:
-    """Stride groups and reward of one agent on the board (module docstring)."""
+def foot_use(agent, individuals: int, seed: int, seconds: float) -> dict:
+    """Stride groups and reward of one agent (``training.agents.Agent``) on the board (module
+    docstring)."""
     from terrainrun.model.morphology import sample_individuals
-    from terrainrun.training.agents import load_agent
 
-    agent = load_agent(agent_dir)
     groups = {g: {k: [] for k in STRIDE_KEYS} for g in GROUPS}
     totals, falls = {}, 0
     for k, individual in enumerate(sample_individuals(individuals, seed=seed)):
@@ -90,7 +93,7 @@ def foot_use(agent_dir: str, individuals: int, seed: int, seconds: float) -> dic
                 groups[touchdown_group(ph, duty)][key].append(row.get(key, float("nan")))
     n = max(totals["steps"], 1)
     speed = totals["x_velocity"] / n
-    return {"agent": agent_dir, "individuals": individuals, "falls": falls, "groups": groups,
+    return {"agent": str(agent.path), "individuals": individuals, "falls": falls, "groups": groups,
             "reward_per_step": totals["reward"] / n, "speed_m_per_s": speed,
             "work_term_per_speed": totals["reward_work"] / n / speed if speed else float("nan")}
 
@@ -117,12 +120,14 @@ def main(argv=None) -> None:
     p.add_argument("--seed", type=int, default=100, help="seed of the individuals and episodes (default 100)")
     p.add_argument("--seconds", type=float, default=4.0, help="seconds per episode (default 4)")
     args = p.parse_args(argv)
-    if args.individuals < 1:
-        p.error(f"--individuals has value {args.individuals}; allowed: an integer >= 1")
-    if not args.seconds > WARMUP_S:
-        p.error(f"--seconds has value {args.seconds}; allowed: more than the {WARMUP_S} s warm-up")
-    for d in args.agents:
-        print(render(foot_use(d, args.individuals, args.seed, args.seconds)) + "\n", flush=True)
+    from terrainrun.cli import checks
+    from terrainrun.training.agents import load_agent
+
+    checks.numbers(args, {"individuals": ("integer", 1, 1000), "seed": ("seed",),
+                          "seconds": ("number", WARMUP_S, 3600, {"lo_open": True, "unit": "s"})})
+    agents = [load_agent(d) for d in args.agents]          # every directory checked before any run
+    for agent in agents:
+        print(render(foot_use(agent, args.individuals, args.seed, args.seconds)) + "\n", flush=True)
 
 
 if __name__ == "__main__":

@@ -227,7 +227,7 @@ def sample_morphology(rng: np.random.Generator, clip_sd: float = 2.0,
     """Draw one individual from Table 1: each field normal(mean, sd), clipped to +-clip_sd.
 
     The fields share one size factor: z_i = sqrt(r) s + sqrt(1 - r) e_i with s, e_i standard
-    normal, so every field keeps Table 1's mean and sd and any two fields correlate by r =
+    normal, so every field keeps Table 1's mean and sd (at ``sd_scale`` 1) and any two fields correlate by r =
     ``size_correlation`` (0: independent draws). Table 1 gives no covariances; the shared factor
     is the assumption that its sds are mostly differences in size (``SIZE_CORRELATION``).
     The tail length follows the sampled SVL (same ratio as the mean animal). ``clip_sd`` is in
