@@ -175,16 +175,20 @@ def load_rollout(path: str | Path) -> tuple[dict, dict]:
     return arrays, meta
 
 
-def record_policy(env, policy, seconds: float, seed: int, sample_rate_Hz: float = SAMPLE_RATE_HZ):
+def record_policy(env, policy, seconds: float, seed: int, sample_rate_Hz: float = SAMPLE_RATE_HZ,
+                  on_step=None):
     """Run ``policy(obs) -> action`` on ``env`` (a LizardEnv, unwrapped) for ``seconds``;
-    return (arrays, meta). Stops early if the lizard falls (meta["fell"] = True)."""
+    return (arrays, meta). Stops early if the lizard falls (meta["fell"] = True).
+    ``on_step(reward, info)``, if given, is called after every control step."""
     obs, _ = env.reset(seed=seed)
     rec = RolloutRecorder(env, sample_rate_Hz)
     rec.start()
     fell = unstable = False
     try:
         for _ in range(int(round(seconds / env.dt))):
-            obs, _, term, _, info = env.step(policy(obs))
+            obs, reward, term, _, info = env.step(policy(obs))
+            if on_step is not None:
+                on_step(reward, info)
             if term:
                 fell, unstable = bool(info.get("flipped")), bool(info.get("sim_unstable"))
                 break

@@ -41,39 +41,33 @@ def touchdown_group(phase_rad_at_touchdown: float, duty_factor: float) -> str:
 
 
 def run_individual(agent, individual, seed: int, seconds: float):
-    """One board rollout: (analysed individual, phase at each stride's touchdown, reward sums)."""
+    """One board rollout: (analysed individual, phase at each stride's touchdown, the prior's duty
+    factor, reward sums, fell)."""
     import gymnasium as gym
 
     from terrainrun.analysis.metrics import analyse_individual
-    from terrainrun.analysis.recording import RolloutRecorder
+    from terrainrun.analysis.recording import record_policy
     from terrainrun.envs.registration import PURE_TERRAIN_ENV_ID, TASK_REWARD_AND_PRIOR
 
     reward = {k: v for k, v in TASK_REWARD_AND_PRIOR.items() if k not in PRIOR_KEYS}
     kw = dict(agent.env_kwargs, imitation_weight=0.0, **reward)
     kw.update(terrain=TERRAIN, morphology=individual, randomize_morphology=False)
     env = gym.make(PURE_TERRAIN_ENV_ID[TERRAIN], max_episode_steps=None, **kw)
-    u = env.unwrapped
-    obs, _ = env.reset(seed=seed)
-    rec, sums, fell = RolloutRecorder(u), {"steps": 0}, False
-    rec.start()
+    sums = {"steps": 0, "reward": 0.0, "x_velocity": 0.0, "reward_work": 0.0}
+
+    def add(r, info):
+        sums["steps"] += 1
+        sums["reward"] += float(r)
+        sums["x_velocity"] += float(info["x_velocity"])
+        sums["reward_work"] += float(info["reward_work"])
     try:
-        for _ in range(int(round(seconds / u.dt))):
-            obs, reward, term, _, info = env.step(agent.act(obs))
-            sums["reward"] = sums.get("reward", 0.0) + float(reward)
-            sums["x_velocity"] = sums.get("x_velocity", 0.0) + float(info["x_velocity"])
-            sums["reward_work"] = sums.get("reward_work", 0.0) + float(info["reward_work"])
-            sums["steps"] += 1
-            if term:
-                fell = bool(info.get("flipped"))
-                break
+        arrays, meta = record_policy(env.unwrapped, agent.act, seconds, seed, on_step=add)
     finally:
-        rec.stop()
         env.close()
-    arrays, meta = rec.arrays(), rec.meta(fell=fell, seed=seed)
     ind = analyse_individual(arrays, meta, f"{TERRAIN}_seed{seed}", WARMUP_S, None)
     phase = np.unwrap(arrays["cpg_phase_rad"])
     td_phase = [float(np.interp(r["t_touchdown_s"], arrays["t_s"], phase) % (2 * math.pi)) for r in ind["all_rows"]]
-    return ind, td_phase, meta["cpg_duty_factor"], sums, fell
+    return ind, td_phase, meta["cpg_duty_factor"], sums, bool(meta["fell"])
 
 
 def foot_use(agent, individuals: int, seed: int, seconds: float) -> dict:
