@@ -71,8 +71,8 @@ def test_cli_writes_json_and_plot_with_an_agent(tmp_path):
 def test_foot_use_touchdown_group(phase, duty, group):
     """The prior's stance is the first duty-factor share of its cycle; its swing's first half
     (stance-warped psi in [pi, 3 pi/2)) is 'early'."""
-    from terrainrun.experiments.foot_use import touchdown_group
-    assert touchdown_group(phase, duty) == group
+    from terrainrun.analysis.gait import prior_cycle_part
+    assert prior_cycle_part(phase, duty) == group
 
 
 @NEEDS_V1_AGENT

@@ -416,6 +416,18 @@ def foot_load_shares(t: np.ndarray, segment_force_N: np.ndarray | None, s: Strid
             "toe_load_share_midstance": float(f[SEGMENTS.index("toe")]) / total}
 
 
+PRIOR_CYCLE_PARTS = ("prior stance", "prior early swing", "prior late swing")
+
+
+def prior_cycle_part(phase_rad: float, duty_factor: float) -> str:
+    """Where an oscillator phase (rad) falls in the prior's cycle: its stance (stance-warped psi
+    in [0, pi)), the first half of its swing ([pi, 3 pi/2)) or the second."""
+    from terrainrun.envs.cpg import stance_phase  # lazily: importing envs registers the ids
+
+    psi = stance_phase(phase_rad, duty_factor)
+    return PRIOR_CYCLE_PARTS[0 if psi < np.pi else (1 if psi < 1.5 * np.pi else 2)]
+
+
 def oscillator_cycles(t: np.ndarray, phase_rad: np.ndarray | None, s: Stride,
                       duty_factor: float | None = None) -> dict:
     """Cycles of the oscillator prior over the stride (RH touchdown to the next): 1 when the
@@ -430,8 +442,7 @@ def oscillator_cycles(t: np.ndarray, phase_rad: np.ndarray | None, s: Stride,
     p0, p1 = np.interp([s.t0, s.t1], t, ph)
     in_swing = float("nan")
     if duty_factor is not None:
-        from terrainrun.envs.cpg import stance_phase  # lazily: importing envs registers the ids
-        in_swing = float(np.pi <= stance_phase(float(p0), float(duty_factor)) < 1.5 * np.pi)
+        in_swing = float(prior_cycle_part(float(p0), float(duty_factor)) == PRIOR_CYCLE_PARTS[1])
     return {"oscillator_cycles_per_stride": float((p1 - p0) / (2 * np.pi)),
             "touchdown_in_prior_early_swing": in_swing}
 

@@ -23,21 +23,13 @@ import math
 
 import numpy as np
 
+from terrainrun.analysis.gait import PRIOR_CYCLE_PARTS as GROUPS
+from terrainrun.analysis.gait import prior_cycle_part
+
 TERRAIN = "solid"
-GROUPS = ("prior stance", "prior early swing", "prior late swing")
 PRIOR_KEYS = ("cpg_gait", "residual_scale", "cpg_frequency_range")   # the agent's own; the rest is the reward
 STRIDE_KEYS = ("E_storage", "heel_load_share_midstance", "peak_vertical_force_stance_body_weights", "E_mid_stance")
 WARMUP_S = 0.5
-
-
-def touchdown_group(phase_rad_at_touchdown: float, duty_factor: float) -> str:
-    """GROUPS entry of a stride from its touchdown's oscillator phase (rad)."""
-    from terrainrun.envs.cpg import stance_phase
-
-    psi = stance_phase(phase_rad_at_touchdown, duty_factor)
-    if psi < math.pi:
-        return GROUPS[0]
-    return GROUPS[1] if psi < 1.5 * math.pi else GROUPS[2]
 
 
 def run_individual(agent, individual, seed: int, seconds: float):
@@ -84,7 +76,7 @@ def foot_use(agent, individuals: int, seed: int, seconds: float) -> dict:
             totals[key] = totals.get(key, 0.0) + value
         for row, ph in zip(ind["all_rows"], td_phase):
             for key in STRIDE_KEYS:
-                groups[touchdown_group(ph, duty)][key].append(row.get(key, float("nan")))
+                groups[prior_cycle_part(ph, duty)][key].append(row.get(key, float("nan")))
     n = max(totals["steps"], 1)
     speed = totals["x_velocity"] / n
     return {"agent": str(agent.path), "individuals": individuals, "falls": falls, "groups": groups,
