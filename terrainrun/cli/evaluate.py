@@ -19,7 +19,7 @@ import yaml
 
 from terrainrun.analysis.gait_check import gait_check, step_log
 from terrainrun.envs.registration import PURE_TERRAIN_ENV_ID
-from terrainrun.training.checkpoints import TAG
+from terrainrun.training.checkpoints import checkpoint_candidates
 
 
 def _n_envs(cfg: dict):
@@ -143,22 +143,22 @@ def check_which(which: str) -> None:
         raise ValueError(f"--which has value {which!r}; allowed: best, final or checkpoint_<timesteps>")
 
 
-def shipped_files(run_dir: Path, which: str) -> tuple[Path, Path]:
-    """(model, VecNormalize statistics) of ``which`` in ``run_dir``: its best model, its final one
-    or one of its checkpoints (``checkpoint_<timesteps>``, as the checkpoint callback names them)."""
+def shipped_files(run_dir: Path, which: str) -> tuple[Path, Path | None]:
+    """(model, VecNormalize statistics or None) of ``which`` in ``run_dir``: its best model, its
+    final one or one of its checkpoints (``checkpoint_<timesteps>``, as
+    ``training.checkpoints.checkpoint_candidates`` finds them)."""
     if which == "best":
         return run_dir / "best" / "best_model.zip", run_dir / "best" / "best_vecnormalize.pkl"
     if which == "final":
         return run_dir / "model.zip", run_dir / "vecnormalize.pkl"
     check_which(which)
-    model = run_dir / "checkpoints" / f"{which}.zip"
-    if not model.is_file():
-        steps = sorted(int(m.group(1)) for p in (run_dir / "checkpoints").glob("checkpoint_*.zip")
-                       if (m := TAG.match(p.name)))
-        have = [f"checkpoint_{n}" for n in steps]
-        raise FileNotFoundError(f"--which has value {which!r}: {str(model)!r} does not exist; the run's checkpoints: "
-                                + (", ".join(have) or "none"))
-    return model, run_dir / "checkpoints" / f"{which}_vecnormalize.pkl"
+    candidates, _ = checkpoint_candidates(run_dir / "checkpoints")
+    found = [c for c in candidates if Path(c["model"]).name == f"{which}.zip"]
+    if not found:
+        have = [Path(c["model"]).stem for c in sorted(candidates, key=lambda c: c["num_timesteps"])]
+        raise FileNotFoundError(f"--which has value {which!r}: {str(run_dir / 'checkpoints' / which)!r}.zip does "
+                                "not exist; the run's checkpoints: " + (", ".join(have) or "none"))
+    return Path(found[0]["model"]), (Path(found[0]["vecnormalize"]) if found[0]["vecnormalize"] else None)
 
 
 def ship(run_dir: Path, out: Path, which: str) -> Path:
@@ -167,6 +167,8 @@ def ship(run_dir: Path, out: Path, which: str) -> Path:
 
     env_id, cfg, _ = read_run_config(run_dir)
     model, vn = shipped_files(run_dir, which)
+    if cfg["normalize"] and vn is None:
+        raise FileNotFoundError(f"{str(model)!r} has no VecNormalize statistics beside it, but the run normalizes")
     for src in (model, vn) if cfg["normalize"] else (model,):
         if not src.is_file():
             raise FileNotFoundError(f"{str(src)!r} does not exist (is the run finished? try --which)")
