@@ -1,6 +1,7 @@
 """Morphology experiments (issue 8): the paper's scaling predictions on the prescribed models,
 and the agent sweep's plumbing (scaled body part reaches the simulator)."""
 import json
+import math
 from pathlib import Path
 
 import pytest
@@ -87,6 +88,9 @@ def test_foot_use_on_the_shipped_solid_agent():
     assert all(len(res["groups"][g][k]) == c for g, c in zip(GROUPS, counts) for k in STRIDE_KEYS)
     assert 0.0 < res["speed_m_per_s"] < 3.0 and res["work_term_per_speed"] < 0.0
     assert "prior early swing" in render(res)
+    costs = res["muscle_costs_per_m"]
+    assert all(0.0 < costs[k] < math.inf for k in costs)      # every muscle works while it runs
+    assert "impulse_s" in render(res)
 
 
 @pytest.mark.parametrize("argv, message", [

@@ -12,7 +12,9 @@ board (``--individuals`` individuals of the report's sampling, episode seed ``--
 * the registered board task's reward per control step (its reward keywords,
   ``registration.TASK_REWARD_AND_PRIOR``, over the agent's own, so imitation is off), speed and the
   work term per unit speed, over the same individuals: what the task's reward pays each foot use,
-  whatever reward the agent was trained on.
+  whatever reward the agent was trained on;
+* the candidate muscle costs of :mod:`analysis.muscle_costs` per metre of CoM travel over the
+  same steps (summed over the individuals): which cost would pay which foot use.
 
 The strides come from the same recordings as the reward (one rollout per individual).
 """
@@ -25,6 +27,7 @@ import numpy as np
 
 from terrainrun.analysis.gait import PRIOR_CYCLE_PARTS as GROUPS
 from terrainrun.analysis.gait import prior_cycle_part
+from terrainrun.analysis.muscle_costs import COSTS, MuscleCostMeter, tendon_tension_N
 
 TERRAIN = "solid"
 PRIOR_KEYS = ("cpg_gait", "residual_scale", "cpg_frequency_range")   # the agent's own; the rest is the reward
@@ -45,17 +48,23 @@ def run_individual(agent, individual, seed: int, seconds: float):
     kw = dict(agent.env_kwargs, imitation_weight=0.0, **reward)
     kw.update(terrain=TERRAIN, morphology=individual, randomize_morphology=False)
     env = gym.make(PURE_TERRAIN_ENV_ID[TERRAIN], max_episode_steps=None, **kw)
-    sums = {"steps": 0, "reward": 0.0, "x_velocity": 0.0, "reward_work": 0.0}
+    sim = env.unwrapped
+    meter = MuscleCostMeter(np.concatenate([sim.model.actuator_forcerange[:, 1], [sim.sim.strut_max_force_N] * 2]))
+    sums = {"steps": 0, "reward": 0.0, "x_velocity": 0.0, "reward_work": 0.0, "distance_m": 0.0}
 
     def add(r, info):
         sums["steps"] += 1
         sums["reward"] += float(r)
         sums["x_velocity"] += float(info["x_velocity"])
         sums["reward_work"] += float(info["reward_work"])
+        sums["distance_m"] += float(info["x_velocity"]) * info["control_dt_s"]
+        tension = tendon_tension_N(info["tendon_stretch_m"], info["tendon_elastic_energy_J"])
+        meter.add(np.concatenate([sim.data.actuator_force, tension]), info["control_dt_s"], info["metabolic_energy_J"])
     try:
-        arrays, meta = record_policy(env.unwrapped, agent.act, seconds, seed, on_step=add)
+        arrays, meta = record_policy(sim, agent.act, seconds, seed, on_step=add)
     finally:
         env.close()
+    sums.update(meter.totals)
     ind = analyse_individual(arrays, meta, f"{TERRAIN}_seed{seed}", WARMUP_S, None)
     phase = np.unwrap(arrays["cpg_phase_rad"])
     td_phase = [float(np.interp(r["t_touchdown_s"], arrays["t_s"], phase) % (2 * math.pi)) for r in ind["all_rows"]]
@@ -81,7 +90,9 @@ def foot_use(agent, individuals: int, seed: int, seconds: float) -> dict:
     speed = totals["x_velocity"] / n
     return {"agent": str(agent.path), "individuals": individuals, "falls": falls, "groups": groups,
             "reward_per_step": totals["reward"] / n, "speed_m_per_s": speed,
-            "work_term_per_speed": totals["reward_work"] / n / speed if speed else float("nan")}
+            "work_term_per_speed": totals["reward_work"] / n / speed if speed else float("nan"),
+            "muscle_costs_per_m": {k: totals[k] / totals["distance_m"] if totals["distance_m"] > 0 else float("nan")
+                                   for k in COSTS}}
 
 
 def render(result: dict) -> str:
@@ -96,6 +107,9 @@ def render(result: dict) -> str:
         n = len(vals[STRIDE_KEYS[0]])
         cells = [f"{np.nanmean(vals[k]):.3g}" if n and not np.all(np.isnan(vals[k])) else "-" for k in STRIDE_KEYS]
         lines.append(f"| {g} | {n} | " + " | ".join(cells) + " |")
+    costs = result["muscle_costs_per_m"]
+    lines += ["", "Candidate muscle costs per metre (analysis.muscle_costs): "
+              + ", ".join(f"{k} {v:.4g}" for k, v in costs.items()) + "."]
     return "\n".join(lines)
 
 

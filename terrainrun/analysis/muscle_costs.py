@@ -1,0 +1,58 @@
+"""Candidate metabolic costs of the muscles over a run, to ask which cost would pay a foot use.
+
+Each muscle i (a joint servo, or a lower-leg strut) has an activation proxy a_i = |F_i| / F_max,i:
+the servo's force over its force limit, the strut's tension (the tendon's elastic tension, which
+the isometric strut holds in series) over its yield force. Sums run over muscles and control
+steps (dt, s); forces are sampled at the end of each control step, work is the ledger's (exact).
+
+* ``metabolic_J``: W+/0.25 + |W-|/1.2, J (Margaria 1968; the task's muscle cost).
+* ``impulse_s``: sum_i integral a_i dt, s: the cost of generating force (Kram & Taylor 1990),
+  and the activation-maintenance heat of Hill-type muscle energetics, which grows with
+  activation x time (Umberger, Gerritsen & Martin 2003); their shortening heat goes with work.
+* ``effort2_s``, ``effort3_s``: sum_i integral a_i^p dt, s, p = 2, 3 (the muscle-effort costs
+  compared by Ackermann & van den Bogert 2010).
+* ``force_rate``: sum_i sum_steps |a_i(t) - a_i(t - dt)| (dimensionless): the cost of rapid
+  force development (Doke & Kuo 2007; van der Zee & Kuo 2021).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+COSTS = ("metabolic_J", "impulse_s", "effort2_s", "effort3_s", "force_rate")
+
+
+def tendon_tension_N(stretch_m: np.ndarray, elastic_energy_J: np.ndarray) -> np.ndarray:
+    """The tendon's elastic tension T = 2 E / dl (E = k dl^2 / 2), N; 0 while slack."""
+    stretch_m, elastic_energy_J = np.asarray(stretch_m, float), np.asarray(elastic_energy_J, float)
+    taut = stretch_m > 0.0
+    return np.where(taut, 2.0 * elastic_energy_J / np.where(taut, stretch_m, 1.0), 0.0)
+
+
+class MuscleCostMeter:
+    """Adds up ``COSTS`` step by step (``add``); ``per_metre(distance_m)`` gives them per metre."""
+
+    def __init__(self, force_max_N: np.ndarray):
+        self.force_max = np.asarray(force_max_N, float)
+        if self.force_max.ndim != 1 or not np.all(self.force_max > 0):
+            raise ValueError(f"force_max_N has value {force_max_N!r}; allowed: a vector of positive forces")
+        self.totals = dict.fromkeys(COSTS, 0.0)
+        self._prev = None
+
+    def add(self, force_N: np.ndarray, dt_s: float, metabolic_J: float) -> None:
+        """One control step: each muscle's force (N or Nm, ``force_max_N``'s order), its
+        duration (s) and the step's metabolic energy of work (J)."""
+        a = np.abs(np.asarray(force_N, float)) / self.force_max
+        t = self.totals
+        t["metabolic_J"] += metabolic_J
+        t["impulse_s"] += a.sum() * dt_s
+        t["effort2_s"] += (a * a).sum() * dt_s
+        t["effort3_s"] += (a ** 3).sum() * dt_s
+        if self._prev is not None:
+            t["force_rate"] += np.abs(a - self._prev).sum()
+        self._prev = a
+
+    def per_metre(self, distance_m: float) -> dict:
+        """Each cost over the distance (per m); NaN for a run that did not move forward."""
+        if not distance_m > 0.0:
+            return dict.fromkeys(COSTS, float("nan"))
+        return {k: v / distance_m for k, v in self.totals.items()}
