@@ -52,7 +52,11 @@ class MuscleCostMeter:
         self._prev = a
 
     def per_metre(self, distance_m: float) -> dict:
-        """Each cost over the distance (per m); NaN for a run that did not move forward."""
-        if not distance_m > 0.0:
-            return dict.fromkeys(COSTS, float("nan"))
-        return {k: v / distance_m for k, v in self.totals.items()}
+        return per_metre(self.totals, distance_m)
+
+
+def per_metre(totals: dict, distance_m: float) -> dict:
+    """Each of ``COSTS`` in ``totals`` over the distance (per m); NaN where it did not move forward."""
+    if not distance_m > 0.0:
+        return dict.fromkeys(COSTS, float("nan"))
+    return {k: totals[k] / distance_m for k in COSTS}

@@ -27,7 +27,7 @@ import numpy as np
 
 from terrainrun.analysis.gait import PRIOR_CYCLE_PARTS as GROUPS
 from terrainrun.analysis.gait import prior_cycle_part
-from terrainrun.analysis.muscle_costs import COSTS, MuscleCostMeter, tendon_tension_N
+from terrainrun.analysis.muscle_costs import MuscleCostMeter, per_metre, tendon_tension_N
 
 TERRAIN = "solid"
 PRIOR_KEYS = ("cpg_gait", "residual_scale", "cpg_frequency_range")   # the agent's own; the rest is the reward
@@ -91,8 +91,7 @@ def foot_use(agent, individuals: int, seed: int, seconds: float) -> dict:
     return {"agent": str(agent.path), "individuals": individuals, "falls": falls, "groups": groups,
             "reward_per_step": totals["reward"] / n, "speed_m_per_s": speed,
             "work_term_per_speed": totals["reward_work"] / n / speed if speed else float("nan"),
-            "muscle_costs_per_m": {k: totals[k] / totals["distance_m"] if totals["distance_m"] > 0 else float("nan")
-                                   for k in COSTS}}
+            "muscle_costs_per_m": per_metre(totals, totals["distance_m"])}
 
 
 def render(result: dict) -> str:
