@@ -395,3 +395,17 @@ def test_ship_a_checkpoint_and_refuse_a_bad_which(tmp_path):
     with pytest.raises(FileNotFoundError, match=missing):
         ship(run, tmp_path / "other", "checkpoint_9")
     assert not (tmp_path / "other").exists()
+
+
+def test_readme_summary_of_the_report_is_the_generated_report():
+    """The README's agreement, findings and board storage numbers are docs/report/metrics.json's
+    (regenerate both with `terrainrun report --agents agents/ --out docs/report`)."""
+    root = Path(__file__).resolve().parents[1]
+    readme = " ".join((root / "README.md").read_text().split())
+    doc = json.loads((root / "docs" / "report" / "metrics.json").read_text())
+    overall = doc["agreement"]["overall"]
+    reproduced = sum(f["status"] == "reproduced" for f in doc["headline_findings"])
+    storage = doc["solid"]["E_storage"]["sim"][0]
+    assert f"puts {overall['within']} of {overall['of']} Table 2/3 entries" in readme
+    assert f"reproduces {reproduced} of the {len(doc['headline_findings'])} headline findings" in readme
+    assert f"its tendon stores {storage:.3f} E_td at mid-stance" in readme
