@@ -89,7 +89,10 @@ def test_foot_use_on_the_shipped_solid_agent():
     assert 0.0 < res["speed_m_per_s"] < 3.0 and res["work_term_per_speed"] < 0.0
     assert "prior early swing" in render(res)
     costs = res["muscle_costs_per_m"]
-    assert all(0.0 < costs[k] < math.inf for k in costs)      # every muscle works while it runs
+    assert all(0.0 < costs[k] < math.inf for k in costs)
+    # the limits line up with the forces: no servo beyond its force limit, no strut beyond its yield
+    # force (a shifted or swapped limit vector puts a 10 N strut limit on a 1 mNm servo or back)
+    assert 0.05 < res["peak_activation"] <= 1.0 + 1e-9
     assert "impulse_s" in render(res)
 
 

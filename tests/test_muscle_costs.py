@@ -4,14 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from terrainrun.analysis.muscle_costs import COSTS, MuscleCostMeter, tendon_tension_N
-
-
-def test_tendon_tension_is_k_times_stretch_and_zero_when_slack():
-    k = 4.4e3
-    stretch = np.array([7.8e-4, 0.0, -1e-4])
-    energy = 0.5 * k * np.maximum(stretch, 0.0) ** 2
-    assert np.allclose(tendon_tension_N(stretch, energy), [k * 7.8e-4, 0.0, 0.0], rtol=1e-12, atol=0)
+from terrainrun.analysis.muscle_costs import COSTS, MuscleCostMeter
 
 
 def test_meter_against_hand_sums():
@@ -23,6 +16,7 @@ def test_meter_against_hand_sums():
     a = np.array([[0.5, 0.0], [1.0, 0.5], [0.0, 1.0]])
     expected = {"metabolic_J": 0.006, "impulse_s": a.sum() * dt, "effort2_s": (a ** 2).sum() * dt,
                 "effort3_s": (a ** 3).sum() * dt, "force_rate": np.abs(np.diff(a, axis=0)).sum()}
+    assert meter.peak_activation == 1.0
     per = meter.per_metre(0.5)
     assert set(per) == set(COSTS)
     for k, v in expected.items():
@@ -49,3 +43,9 @@ def test_no_cost_per_metre_without_forward_travel(distance):
 def test_force_limits_must_be_positive(bad):
     with pytest.raises(ValueError, match="force_max_N has value .*allowed: a vector of positive forces"):
         MuscleCostMeter(bad)
+
+
+def test_a_force_vector_of_another_length_is_refused():
+    meter = MuscleCostMeter(np.array([1.0, 2.0]))
+    with pytest.raises(ValueError, match=r"force_N has shape \(3,\); allowed: \(2,\), one force per limit"):
+        meter.add(np.zeros(3), 0.01, metabolic_J=0.0)

@@ -1,9 +1,13 @@
 """Candidate metabolic costs of the muscles over a run, to ask which cost would pay a foot use.
 
 Each muscle i (a joint servo, or a lower-leg strut) has an activation proxy a_i = |F_i| / F_max,i:
-the servo's force over its force limit, the strut's tension (the tendon's elastic tension, which
-the isometric strut holds in series) over its yield force. Sums run over muscles and control
-steps (dt, s); forces are sampled at the end of each control step, work is the ledger's (exact).
+the servo's force (Nm) over its force limit, the strut's force over its yield force (N; the strut
+holds the foot tendon's tension in series, ``LizardSim.tendon_tension_N``, sampled after the step's
+work is settled, when its hysteresis slider carries nothing: the spring's k dl, without the slider's
+share of up to eta = 0.46 of it while the tendon is being loaded or unloaded).
+Every muscle weighs the same, whatever its size (a toe servo's activation counts as the hip's).
+Sums run over muscles and control steps (dt, s); forces are sampled at the end of each control
+step, work is the ledger's (exact). Per metre of CoM travel the units gain a 1/m.
 
 * ``metabolic_J``: W+/0.25 + |W-|/1.2, J (Margaria 1968; the task's muscle cost).
 * ``impulse_s``: sum_i integral a_i dt, s: the cost of generating force (Kram & Taylor 1990),
@@ -21,13 +25,6 @@ import numpy as np
 COSTS = ("metabolic_J", "impulse_s", "effort2_s", "effort3_s", "force_rate")
 
 
-def tendon_tension_N(stretch_m: np.ndarray, elastic_energy_J: np.ndarray) -> np.ndarray:
-    """The tendon's elastic tension T = 2 E / dl (E = k dl^2 / 2), N; 0 while slack."""
-    stretch_m, elastic_energy_J = np.asarray(stretch_m, float), np.asarray(elastic_energy_J, float)
-    taut = stretch_m > 0.0
-    return np.where(taut, 2.0 * elastic_energy_J / np.where(taut, stretch_m, 1.0), 0.0)
-
-
 class MuscleCostMeter:
     """Adds up ``COSTS`` step by step (``add``); ``per_metre(distance_m)`` gives them per metre."""
 
@@ -36,12 +33,17 @@ class MuscleCostMeter:
         if self.force_max.ndim != 1 or not np.all(self.force_max > 0):
             raise ValueError(f"force_max_N has value {force_max_N!r}; allowed: a vector of positive forces")
         self.totals = dict.fromkeys(COSTS, 0.0)
+        self.peak_activation = 0.0      # the largest a_i seen: <= 1 where the limits match the forces
         self._prev = None
 
     def add(self, force_N: np.ndarray, dt_s: float, metabolic_J: float) -> None:
         """One control step: each muscle's force (N or Nm, ``force_max_N``'s order), its
         duration (s) and the step's metabolic energy of work (J)."""
-        a = np.abs(np.asarray(force_N, float)) / self.force_max
+        force_N = np.asarray(force_N, float)
+        if force_N.shape != self.force_max.shape:
+            raise ValueError(f"force_N has shape {force_N.shape}; allowed: {self.force_max.shape}, one force per limit")
+        a = np.abs(force_N) / self.force_max
+        self.peak_activation = max(self.peak_activation, float(a.max()))
         t = self.totals
         t["metabolic_J"] += metabolic_J
         t["impulse_s"] += a.sum() * dt_s
@@ -52,6 +54,7 @@ class MuscleCostMeter:
         self._prev = a
 
     def per_metre(self, distance_m: float) -> dict:
+        """``per_metre`` of this meter's totals."""
         return per_metre(self.totals, distance_m)
 
 

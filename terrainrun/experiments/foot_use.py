@@ -27,7 +27,7 @@ import numpy as np
 
 from terrainrun.analysis.gait import PRIOR_CYCLE_PARTS as GROUPS
 from terrainrun.analysis.gait import prior_cycle_part
-from terrainrun.analysis.muscle_costs import MuscleCostMeter, per_metre, tendon_tension_N
+from terrainrun.analysis.muscle_costs import MuscleCostMeter, per_metre
 
 TERRAIN = "solid"
 PRIOR_KEYS = ("cpg_gait", "residual_scale", "cpg_frequency_range")   # the agent's own; the rest is the reward
@@ -48,8 +48,9 @@ def run_individual(agent, individual, seed: int, seconds: float):
     kw = dict(agent.env_kwargs, imitation_weight=0.0, **reward)
     kw.update(terrain=TERRAIN, morphology=individual, randomize_morphology=False)
     env = gym.make(PURE_TERRAIN_ENV_ID[TERRAIN], max_episode_steps=None, **kw)
-    sim = env.unwrapped
-    meter = MuscleCostMeter(np.concatenate([sim.model.actuator_forcerange[:, 1], [sim.sim.strut_max_force_N] * 2]))
+    lizard = env.unwrapped
+    limits = np.concatenate([lizard.model.actuator_forcerange[:, 1], [lizard.sim.strut_max_force_N] * 2])
+    meter = MuscleCostMeter(limits)
     sums = {"steps": 0, "reward": 0.0, "x_velocity": 0.0, "reward_work": 0.0, "distance_m": 0.0}
 
     def add(r, info):
@@ -58,13 +59,13 @@ def run_individual(agent, individual, seed: int, seconds: float):
         sums["x_velocity"] += float(info["x_velocity"])
         sums["reward_work"] += float(info["reward_work"])
         sums["distance_m"] += float(info["x_velocity"]) * info["control_dt_s"]
-        tension = tendon_tension_N(info["tendon_stretch_m"], info["tendon_elastic_energy_J"])
-        meter.add(np.concatenate([sim.data.actuator_force, tension]), info["control_dt_s"], info["metabolic_energy_J"])
+        forces = np.concatenate([lizard.data.actuator_force, lizard.sim.tendon_tension_N()])   # servos, struts R, L
+        meter.add(forces, info["control_dt_s"], info["metabolic_energy_J"])
     try:
-        arrays, meta = record_policy(sim, agent.act, seconds, seed, on_step=add)
+        arrays, meta = record_policy(lizard, agent.act, seconds, seed, on_step=add)
     finally:
         env.close()
-    sums.update(meter.totals)
+    sums.update(meter.totals, peak_activation=meter.peak_activation)
     ind = analyse_individual(arrays, meta, f"{TERRAIN}_seed{seed}", WARMUP_S, None)
     phase = np.unwrap(arrays["cpg_phase_rad"])
     td_phase = [float(np.interp(r["t_touchdown_s"], arrays["t_s"], phase) % (2 * math.pi)) for r in ind["all_rows"]]
@@ -81,8 +82,9 @@ def foot_use(agent, individuals: int, seed: int, seconds: float) -> dict:
     for k, individual in enumerate(sample_individuals(individuals, seed=seed)):
         ind, td_phase, duty, sums, fell = run_individual(agent, individual, seed + k, seconds)
         falls += fell
-        for key, value in sums.items():
-            totals[key] = totals.get(key, 0.0) + value
+        for key, value in sums.items():       # sums over individuals; the peak is the largest
+            merge = max if key == "peak_activation" else (lambda a, b: a + b)
+            totals[key] = merge(totals.get(key, 0.0), value)
         for row, ph in zip(ind["all_rows"], td_phase):
             for key in STRIDE_KEYS:
                 groups[prior_cycle_part(ph, duty)][key].append(row.get(key, float("nan")))
@@ -91,7 +93,7 @@ def foot_use(agent, individuals: int, seed: int, seconds: float) -> dict:
     return {"agent": str(agent.path), "individuals": individuals, "falls": falls, "groups": groups,
             "reward_per_step": totals["reward"] / n, "speed_m_per_s": speed,
             "work_term_per_speed": totals["reward_work"] / n / speed if speed else float("nan"),
-            "muscle_costs_per_m": per_metre(totals, totals["distance_m"])}
+            "muscle_costs_per_m": per_metre(totals, totals["distance_m"]), "peak_activation": totals["peak_activation"]}
 
 
 def render(result: dict) -> str:
@@ -107,7 +109,7 @@ def render(result: dict) -> str:
         cells = [f"{np.nanmean(vals[k]):.3g}" if n and not np.all(np.isnan(vals[k])) else "-" for k in STRIDE_KEYS]
         lines.append(f"| {g} | {n} | " + " | ".join(cells) + " |")
     costs = result["muscle_costs_per_m"]
-    lines += ["", "Candidate muscle costs per metre (analysis.muscle_costs): "
+    lines += ["", "Candidate muscle costs per metre of travel (analysis.muscle_costs; each unit per m): "
               + ", ".join(f"{k} {v:.4g}" for k, v in costs.items()) + "."]
     return "\n".join(lines)
 
