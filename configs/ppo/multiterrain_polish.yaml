@@ -1,6 +1,6 @@
 # The eighth stage of LizardMultiTerrain-v5: the seventh stage's task (wide individuals, sand to
 # board four times as likely, every boundary 0.3-0.6 m ahead) with smaller, steadier updates:
-# learning rate 2e-5 and 8192-step rollouts (minibatches of 1024), from the seventh stage's agent,
+# learning rate 2e-5 and rollouts of 8192 steps per env (minibatches of 1024), from the seventh stage's agent,
 # its critic kept (no warm-up):
 #   terrainrun train --env terrainrun/LizardMultiTerrain-v5 --config configs/ppo/multiterrain_polish.yaml \
 #     --init-from <stage7>/LizardMultiTerrain-v5 --n-envs 2 --seed 99
