@@ -78,13 +78,13 @@ def foot_use(agent, individuals: int, seed: int, seconds: float) -> dict:
     from terrainrun.model.morphology import sample_individuals
 
     groups = {g: {k: [] for k in STRIDE_KEYS} for g in GROUPS}
-    totals, falls = {}, 0
+    totals, falls, peak = {}, 0, 0.0
     for k, individual in enumerate(sample_individuals(individuals, seed=seed)):
         ind, td_phase, duty, sums, fell = run_individual(agent, individual, seed + k, seconds)
         falls += fell
-        for key, value in sums.items():       # sums over individuals; the peak is the largest
-            merge = max if key == "peak_activation" else (lambda a, b: a + b)
-            totals[key] = merge(totals.get(key, 0.0), value)
+        peak = max(peak, sums.pop("peak_activation"))
+        for key, value in sums.items():
+            totals[key] = totals.get(key, 0.0) + value
         for row, ph in zip(ind["all_rows"], td_phase):
             for key in STRIDE_KEYS:
                 groups[prior_cycle_part(ph, duty)][key].append(row.get(key, float("nan")))
@@ -93,7 +93,7 @@ def foot_use(agent, individuals: int, seed: int, seconds: float) -> dict:
     return {"agent": str(agent.path), "individuals": individuals, "falls": falls, "groups": groups,
             "reward_per_step": totals["reward"] / n, "speed_m_per_s": speed,
             "work_term_per_speed": totals["reward_work"] / n / speed if speed else float("nan"),
-            "muscle_costs_per_m": per_metre(totals, totals["distance_m"]), "peak_activation": totals["peak_activation"]}
+            "muscle_costs_per_m": per_metre(totals, totals["distance_m"]), "peak_activation": peak}
 
 
 def render(result: dict) -> str:
