@@ -211,15 +211,17 @@ def animal_ranges() -> dict[str, tuple[float, float, str]]:
     return _ANIMAL_RANGES
 
 
-def _check_sampling(clip_sd, size_correlation) -> None:
-    if isinstance(clip_sd, bool) or not isinstance(clip_sd, (int, float)) \
-            or not (math.isfinite(clip_sd) and 0 < clip_sd <= MAX_CLIP_SD):
-        raise MorphologyError(f"clip_sd has value {clip_sd!r}; allowed: a finite number in"
-                              f" (0, {MAX_CLIP_SD:g}] (sd of Table 1)")
-    if isinstance(size_correlation, bool) or not isinstance(size_correlation, (int, float)) \
-            or not (math.isfinite(size_correlation) and 0 <= size_correlation < 1):
-        raise MorphologyError(f"size_correlation has value {size_correlation!r}; allowed: a finite"
-                              " number in [0, 1) (correlation between any two Table 1 dimensions)")
+def _require_number(name: str, value, ok, allowed: str) -> None:
+    """``value`` is a finite number (not a bool) for which ``ok(value)`` holds, else MorphologyError."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and ok(value)):
+        raise MorphologyError(f"{name} has value {value!r}; allowed: a finite number in {allowed}")
+
+
+def _check_sampling(clip_sd, size_correlation, sd_scale=1.0) -> None:
+    _require_number("clip_sd", clip_sd, lambda v: 0 < v <= MAX_CLIP_SD, f"(0, {MAX_CLIP_SD:g}] (sd of Table 1)")
+    _require_number("size_correlation", size_correlation, lambda v: 0 <= v < 1,
+                    "[0, 1) (correlation between any two Table 1 dimensions)")
+    _require_number("sd_scale", sd_scale, lambda v: 0 < v <= MAX_SD_SCALE, f"(0, {MAX_SD_SCALE:g}]")
 
 
 def sample_morphology(rng: np.random.Generator, clip_sd: float = 2.0,
@@ -238,10 +240,7 @@ def sample_morphology(rng: np.random.Generator, clip_sd: float = 2.0,
     extremes within +-clip_sd more often (a training curriculum; 1 is Table 1, the same draws
     bit for bit).
     """
-    _check_sampling(clip_sd, size_correlation)
-    if isinstance(sd_scale, bool) or not isinstance(sd_scale, (int, float)) \
-            or not (math.isfinite(sd_scale) and 0 < sd_scale <= MAX_SD_SCALE):
-        raise MorphologyError(f"sd_scale has value {sd_scale!r}; allowed: a finite number in (0, {MAX_SD_SCALE:g}]")
+    _check_sampling(clip_sd, size_correlation, sd_scale)
     base = Morphology()
     shared, own = math.sqrt(size_correlation), math.sqrt(1.0 - size_correlation)
     for _ in range(1000):
