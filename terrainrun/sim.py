@@ -447,7 +447,8 @@ class LizardSim:
 
     def tendon_tension_N(self) -> np.ndarray:
         """Tension of each foot tendon (R, L), N: the spring's k_el dl+ plus the slider force the
-        last substep applied (zero when slack)."""
+        last substep applied (zero when slack, and zero once a control step's work is settled:
+        the settlement books that force's pending work and clears it)."""
         x = np.maximum(self.tendon_stretch_m(), 0.0)
         return self.k_tendon * x + self._prev_f_loss
 

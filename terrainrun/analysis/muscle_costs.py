@@ -3,8 +3,8 @@
 Each muscle i (a joint servo, or a lower-leg strut) has an activation proxy a_i = |F_i| / F_max,i:
 the servo's force (Nm) over its force limit, the strut's force over its yield force (N; the strut
 holds the foot tendon's tension in series, ``LizardSim.tendon_tension_N``, sampled after the step's
-work is settled, when its hysteresis slider carries nothing: the spring's k dl, without the slider's
-share of up to eta = 0.46 of it while the tendon is being loaded or unloaded).
+work is settled, when that gives the spring's k dl alone, without the hysteresis slider's share of
+up to eta = 0.46 of it while the tendon is being loaded or unloaded).
 Every muscle weighs the same, whatever its size (a toe servo's activation counts as the hip's).
 Sums run over muscles and control steps (dt, s); forces are sampled at the end of each control
 step, work is the ledger's (exact). Per metre of CoM travel the units gain a 1/m.
