@@ -5,6 +5,9 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+# floats through SIMD, BLAS and libm: .ci/run runs these again with numpy's CPU dispatch reduced
+pytestmark = pytest.mark.numerics
+
 WORK_KEYS = ("work_muscle_positive_J", "work_muscle_negative_J", "work_substrate_J",
              "work_contact_J", "work_tendon_loss_J", "work_damping_J")
 TOLERANCE = 0.01   # of the gross work: the integrator's O(dt) error is ~1e-3 here

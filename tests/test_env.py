@@ -11,6 +11,9 @@ from gymnasium.utils.env_checker import check_env as gym_check_env
 
 from terrainrun.envs.registration import ENV_IDS
 
+# floats through SIMD, BLAS and libm: .ci/run runs these again with numpy's CPU dispatch reduced
+pytestmark = pytest.mark.numerics
+
 IDS = list(ENV_IDS)
 
 

@@ -13,6 +13,9 @@ from terrainrun.model import constants as C
 from terrainrun.sim import LizardSim, standing_qpos
 from terrainrun.validation.stance_foot import StanceFootRig, run_stance_foot
 
+# floats through SIMD, BLAS and libm: .ci/run runs these again with numpy's CPU dispatch reduced
+pytestmark = pytest.mark.numerics
+
 BODY_WEIGHT_N = 0.011 * 9.81
 
 

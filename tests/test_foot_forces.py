@@ -5,6 +5,9 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+# floats through SIMD, BLAS and libm: .ci/run runs these again with numpy's CPU dispatch reduced
+pytestmark = pytest.mark.numerics
+
 
 def _face_only_contacts(env):
     """(foot, yaw_rad) for each foot whose every rigid contact has a normal along x: the foot is

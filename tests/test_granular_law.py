@@ -6,6 +6,9 @@ from hypothesis import strategies as st
 
 from terrainrun.physics import granular as G
 
+# floats through SIMD, BLAS and libm: .ci/run runs these again with numpy's CPU dispatch reduced
+pytestmark = pytest.mark.numerics
+
 ALPHA = 3.5e5
 
 

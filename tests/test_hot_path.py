@@ -16,6 +16,9 @@ from terrainrun.envs import step_kernels as SK
 from terrainrun.model import constants as C
 from terrainrun.sim import GranularParams, LizardSim, standing_qpos
 
+# floats through SIMD, BLAS and libm: .ci/run runs these again with numpy's CPU dispatch reduced
+pytestmark = pytest.mark.numerics
+
 
 def _driven_pair(terrain: str, steps: int = 200):
     """A numpy-backend sim and a numba-backend copy of its exact state, mid-motion."""

@@ -4,6 +4,9 @@ import pytest
 
 from terrainrun.sim import LizardSim, standing_qpos
 
+# floats through SIMD, BLAS and libm: .ci/run runs these again with numpy's CPU dispatch reduced
+pytestmark = pytest.mark.numerics
+
 TERRAINS = ["solid", "granular", "transition", "granular_rft"]
 
 

@@ -6,6 +6,9 @@ import pytest
 
 from terrainrun.analysis.muscle_costs import COSTS, MuscleCostMeter
 
+# floats through SIMD, BLAS and libm: .ci/run runs these again with numpy's CPU dispatch reduced
+pytestmark = pytest.mark.numerics
+
 
 def test_meter_against_hand_sums():
     meter = MuscleCostMeter(np.array([0.01, 10.0]))

@@ -15,6 +15,9 @@ from terrainrun.model.morphology import (
 from terrainrun.physics import tendon as T
 from terrainrun.sim import LizardSim
 
+# floats through SIMD, BLAS and libm: .ci/run runs these again with numpy's CPU dispatch reduced
+pytestmark = pytest.mark.numerics
+
 
 def test_stretch_equals_sum_r_dtheta_for_prescribed_joint_angles():
     morph = Morphology()

@@ -13,6 +13,9 @@ from terrainrun.validation import plate as P
 from terrainrun.validation import report
 from terrainrun.validation.plate import run_plate
 
+# floats through SIMD, BLAS and libm: .ci/run runs these again with numpy's CPU dispatch reduced
+pytestmark = pytest.mark.numerics
+
 FAST = dict(dt_s=5e-3)          # 0.05 mm per step: 1520 steps per push, as resolved as the fit needs
 ALPHAS_N_PER_M3 = (1.0e5, 2.2e5, 3.5e5, 6.0e5)
 # (length, width) in m: the paper's A1, a custom plate, and a small one whose side walls
