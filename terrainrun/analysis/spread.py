@@ -1,0 +1,85 @@
+"""The spread of a report's stochastic figures over sets of individuals.
+
+A report measures one set of sampled individuals (``--seed``); its agreement counts, finding
+verdicts and simulated means are one draw. ``terrainrun report --sets N`` measures N sets (seeds
+``seed + SET_SEED_STRIDE * i``) and this module summarizes them: for each figure the value of
+every set, its range, and whether a verdict flips between sets. The range is also what another
+machine's report can be compared with: the last-bit differences between CPUs (SIMD paths of
+numpy, numba, OpenBLAS and torch) grow over a rollout like a change of individual does, so a
+regenerated report agrees with a committed one when its figures fall within this spread.
+"""
+from __future__ import annotations
+
+import math
+
+SET_SEED_STRIDE = 1000     # seeds of the sets: seed, seed + 1000, ... (individuals drawn independently)
+
+
+def set_seeds(seed: int, n_sets: int) -> list[int]:
+    """The seeds of ``n_sets`` sets of individuals, the first being the report's own ``seed``."""
+    return [seed + SET_SEED_STRIDE * i for i in range(n_sets)]
+
+
+def _range(values: list) -> dict:
+    """``{"values", "min", "max"}`` over the finite values (None where there is none)."""
+    finite = [v for v in values if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)]
+    return {"values": values, "min": min(finite) if finite else None, "max": max(finite) if finite else None}
+
+
+def _entries(doc: dict) -> dict:
+    """``{"terrain/variable": entry}`` for the entries with a paper value (those agreement counts)."""
+    out = {}
+    for terrain in ("solid", "granular"):
+        for name, e in (doc.get(terrain) or {}).items():
+            if isinstance(e, dict) and e.get("paper") is not None and "within_1sd" in e:
+                out[f"{terrain}/{name}"] = e
+    return out
+
+
+def _sim_mean(entry: dict | None):
+    sim = (entry or {}).get("sim")
+    return sim[0] if isinstance(sim, list) and sim else None
+
+
+def summarize_sets(docs: list[dict], seeds: list[int]) -> dict:
+    """Summarize the metrics documents of several sets of individuals (the first is the report's).
+
+    Returns ``{"seeds", "n_sets", "agreement": {group: range of "within"}, "findings_reproduced":
+    range, "findings": {id: {"statuses", "flips"}}, "entries": {"terrain/variable": {"sim_mean":
+    range, "within": [...], "flips"}}}``. A verdict *flips* when the sets do not all give the same one.
+    """
+    if len(docs) != len(seeds) or not docs:
+        raise ValueError(f"summarize_sets: {len(docs)} documents for {len(seeds)} seeds (need the same, >= 1)")
+    groups = docs[0]["agreement"].keys()
+    agreement = {g: {**_range([d["agreement"][g]["within"] for d in docs]), "of": docs[0]["agreement"][g]["of"]}
+                 for g in groups}
+    findings = {}
+    for f in docs[0]["headline_findings"]:
+        statuses = [next((g["status"] for g in d["headline_findings"] if g["id"] == f["id"]), None) for d in docs]
+        findings[f["id"]] = {"statuses": statuses, "flips": len(set(statuses)) > 1}
+    reproduced = _range([sum(f["status"] == "reproduced" for f in d["headline_findings"]) for d in docs])
+    per_set = [_entries(d) for d in docs]
+    entries = {}
+    for key in per_set[0]:
+        within = [bool((s.get(key) or {}).get("within_1sd")) for s in per_set]
+        entries[key] = {"sim_mean": _range([_sim_mean(s.get(key)) for s in per_set]), "within": within,
+                        "flips": len(set(within)) > 1}
+    return {"seeds": list(seeds), "n_sets": len(docs), "agreement": agreement,
+            "findings_reproduced": {**reproduced, "of": len(docs[0]["headline_findings"])},
+            "findings": findings, "entries": entries}
+
+
+def range_text(r: dict, fmt: str = "{:g}") -> str:
+    """``"17-21"`` (or ``"19"`` when every set agrees; ``"-"`` with no finite value)."""
+    if r["min"] is None:
+        return "-"
+    lo, hi = fmt.format(r["min"]), fmt.format(r["max"])
+    return lo if lo == hi else f"{lo}-{hi}"
+
+
+def spread_sentence(spread: dict | None, group: str = "overall") -> str:
+    """One line for a figure's spread, e.g. ``"17-21 over 5 sets of individuals (seeds 0, 1000, ...)"``."""
+    if not spread or spread["n_sets"] < 2:
+        return "one set of individuals: no spread measured (terrainrun report --sets N)"
+    seeds = ", ".join(str(s) for s in spread["seeds"])
+    return f"{range_text(spread['agreement'][group])} over {spread['n_sets']} sets of individuals (seeds {seeds})"
