@@ -177,6 +177,93 @@ def test_evaluate_prints_rounded_figures(agent_dir, capsys):
     out = capsys.readouterr().out
     assert "regularity=" in out
     assert not re.search(r"\d\.\d{4,}", out), out
+    lines = out.splitlines()
+    assert lines[-1].startswith("verdict: ") and sum(line.startswith("verdict:") for line in lines) == 1
+    assert any(line.startswith("legend: ") for line in lines)
+
+
+def _course(speed: float, falls: int, bar: float, own: bool, n: int = 5) -> dict:
+    episode = {"speed_m_per_s": speed, "fell": False, "lateral_drift_m": 0.01, "final_heading_deg": 3.0,
+               "periodic": True, "stride_regularity": 0.9, "diagonal_overlap": 0.8, "lateral_overlap": 0.2,
+               "hind_phase_lag_stride_fraction": 0.5}
+    return {"own_terrain": own, "mean_forward_speed_m_per_s": speed, "sd_forward_speed_m_per_s": 0.01,
+            "falls": falls, "fall_rate_ci95": [0.0, 0.4], "bar_m_per_s": bar,
+            "meets_bar": speed >= bar and falls == 0,
+            "episodes": [dict(episode, fell=k < falls) for k in range(n)]}
+
+
+def test_evaluate_prints_a_legend_and_one_verdict_on_its_own_courses(capsys):
+    """The console output ends with a legend of its abbreviations and one verdict line: the
+    shipping bar on the agent's own courses (an other course is shown, not judged)."""
+    from terrainrun.cli.evaluate import print_result
+
+    res = {"courses": ["solid", "granular", "solid_to_granular"], "own_courses": ["solid", "granular"],
+           "solid": _course(1.05, 0, 0.8, True), "granular": _course(0.95, 0, 0.8, True),
+           "solid_to_granular": _course(0.3, 2, 0.6, False)}
+    print_result(res)
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[-1] == "verdict: meets the shipping bar on 2/2 own courses"
+    assert sum(line.startswith("verdict:") for line in lines) == 1
+    legend = " ".join(line for line in lines if line.startswith(("legend:", "        ")))
+    for term in ("speed =", "bar", "own =", "other =", "drift =", "heading =", "regularity =", "periodic:",
+                 "LF|RH, RF|RH =", "hind lag =", "30%", "0.70"):
+        assert term in legend, term
+    res["granular"] = _course(0.62, 1, 0.8, True)
+    print_result(res)
+    assert capsys.readouterr().out.splitlines()[-1] == (
+        "verdict: does not meet the shipping bar (met on 1/2 own courses): granular speed 0.620 < 0.8 m/s"
+        " and 1/5 falls")
+    res = {"courses": ["solid", "granular"], "own_courses": ["solid"], "solid": _course(0.9, 1, 0.8, True),
+           "granular": _course(0.1, 0, 0.8, False)}
+    print_result(res)
+    assert capsys.readouterr().out.splitlines()[-1] == (
+        "verdict: does not meet the shipping bar (met on 0/1 own course): solid 1/5 falls")
+
+
+# ---------------------------------------------------------------- versions at loading
+def _recorded(agent: str = "LizardSolid-v5") -> dict:
+    return json.loads((ROOT / "agents" / agent / "training_meta.json").read_text())["versions"]
+
+
+def test_loading_an_agent_says_in_one_line_when_its_versions_differ(monkeypatch):
+    """load_agent compares the installed mujoco, torch and stable-baselines3 with the versions its
+    training recorded: nothing when they match, one line naming each that differs."""
+    from terrainrun.training import agents
+
+    recorded = _recorded()
+    same = {name: recorded[name] for name in agents.VERSION_CHECKED}
+    monkeypatch.setattr(agents, "_version_noticed", set())
+    monkeypatch.setattr(agents, "installed_versions", lambda packages=agents.VERSION_CHECKED: dict(same))
+    said = []
+    agents.load_agent(ROOT / "agents/LizardSolid-v5", log=said.append)
+    assert said == []
+    newer = {**same, "mujoco": "4.1.0", "torch": "2.14.0"}
+    monkeypatch.setattr(agents, "installed_versions", lambda packages=agents.VERSION_CHECKED: dict(newer))
+    agent = agents.load_agent(ROOT / "agents/LizardSolid-v5", log=said.append)
+    assert agent.env_id == "terrainrun/LizardSolid-v5"
+    assert len(said) == 1 and "\n" not in said[0]
+    assert said[0].startswith("terrainrun: notice: ")
+    assert f"mujoco {recorded['mujoco']} (installed: 4.1.0)" in said[0]
+    assert f"torch {recorded['torch']} (installed: 2.14.0)" in said[0]
+    assert "stable-baselines3" not in said[0]
+    assert "a mujoco minor version changes the dynamics" in said[0]
+    agents.load_agent(ROOT / "agents/LizardSolid-v5", log=said.append)
+    assert len(said) == 1                                  # once per agent directory and process
+
+
+def test_version_differences_ignore_build_labels_and_unrecorded_packages():
+    from terrainrun.training.agents import version_differences, version_line
+
+    recorded = {"mujoco": "4.0.1", "torch": "2.13.0+cpu", "stable-baselines3": "2.9.2"}
+    assert version_differences(recorded, {"mujoco": "4.0.1", "torch": "2.13.0", "stable-baselines3": "2.9.2"}) == []
+    assert version_differences({"mujoco": "4.0.1"}, {"mujoco": "4.0.1", "torch": "9"}) == []
+    assert version_differences({}, {"mujoco": "5.0.0"}) == []
+    patch = version_differences(recorded, {"mujoco": "4.0.2", "torch": "2.13.0+cpu", "stable-baselines3": "2.10.0"})
+    assert patch == [("mujoco", "4.0.1", "4.0.2"), ("stable-baselines3", "2.9.2", "2.10.0")]
+    assert "changes the dynamics" not in version_line(Path("a"), patch)
+    minor = version_differences(recorded, {"mujoco": "4.1.0", "torch": "2.13.0+cpu", "stable-baselines3": None})
+    assert minor == [("mujoco", "4.0.1", "4.1.0"), ("stable-baselines3", "2.9.2", "not installed")]
+    assert "a mujoco minor version changes the dynamics" in version_line(Path("a"), minor)
 
 
 def _parsers():

@@ -4,7 +4,10 @@
 falls, lateral drift, heading change, stride frequency, and the diagonal-gait check (right hind
 and left fore in stance together, phase lag of the left hind about half a stride).
 ``--ship RUN_DIR --out agents/`` copies a run's best (or final) model with its VecNormalize
-statistics and config into the agents layout first.
+statistics and config into the agents layout first. The console output ends with a legend and
+one verdict line (the shipping bar on the agent's own courses); ``--write-readme`` writes the
+agent's card, whose training command names only committed files and the current id (for an
+agent made in stages: its ``configs/stages/<EnvName>.sh``).
 """
 from __future__ import annotations
 
@@ -18,7 +21,7 @@ import numpy as np
 import yaml
 
 from terrainrun.analysis.gait_check import gait_check, step_log
-from terrainrun.envs.registration import PURE_TERRAIN_ENV_ID
+from terrainrun.envs.registration import ENV_IDS, PURE_TERRAIN_ENV_ID
 from terrainrun.training.checkpoints import checkpoint_candidates
 
 
@@ -46,53 +49,230 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run)
 
 
-def write_agent_readme(agent_dir: Path, res: dict) -> Path:
-    """README for a shipped agent from its training files and an evaluation result."""
-    agent_dir = Path(agent_dir)
-    def read_json(name: str) -> dict:
-        path = agent_dir / name
-        return json.loads(path.read_text()) if path.is_file() else {}
+# An agent made in several stages (fine-tuned from another agent) has one committed file that
+# runs all of them on the current id: configs/stages/<EnvName>.sh (its card's command).
+STAGES_DIR = "configs/stages"
+# options of `terrainrun train` / `distill` whose value is an input file or directory
+PATH_OPTIONS = ("--config", "--init-from", "--resume", "--solid", "--granular", "--crossing")
 
-    meta, status = read_json("training_meta.json"), read_json("training_status.json")
-    shipped = read_json("shipped.json")
+
+def repo_root() -> Path:
+    """The repository this terrainrun runs from (the cards' commands are relative to it)."""
+    return Path(__file__).resolve().parents[2]
+
+
+def stage_file(env_id: str) -> str | None:
+    """``configs/stages/<EnvName>.sh`` (relative to the repository) if it exists, else None."""
+    rel = f"{STAGES_DIR}/{env_id.split('/')[-1]}.sh"
+    return rel if (repo_root() / rel).is_file() else None
+
+
+def _read_json(path: Path) -> dict:
+    return json.loads(path.read_text()) if path.is_file() else {}
+
+
+def current_command(command: list[str], env_id: str) -> list[str] | None:
+    """The recorded ``train`` / ``distill`` command restated for the current id: ``terrainrun``
+    for the program's path, ``--env`` set to ``env_id`` (the id the agent was relabeled to),
+    ``--out`` dropped (its default runs/), distill's teachers named (the current specialists).
+    None when it names an input outside the repository or one the repository lacks, or fine-tunes
+    another agent (``--init-from``: an agent made in stages, whose command is its stage file)."""
+    if len(command) < 2 or command[1] not in ("train", "distill"):
+        return None
+    out, rest = ["terrainrun", command[1]], list(command[2:])
+    while rest:
+        arg = rest.pop(0)
+        name, eq, _ = arg.partition("=")
+        if name in ("--out", "--env", "--init-from", "--resume") and not eq and rest:
+            rest.pop(0)                # the option's value
+        if name == "--out":
+            continue
+        if name in ("--init-from", "--resume"):
+            return None
+        if name == "--env":
+            out += ["--env", env_id]
+            continue
+        out.append(arg)
+    if "--env" not in out:
+        out[2:2] = ["--env", env_id]
+    if command[1] == "distill":
+        from terrainrun.cli.distill import DEFAULT_TEACHERS
+        for surface, teacher in DEFAULT_TEACHERS.items():
+            if f"--{surface}" not in out and not any(a.startswith(f"--{surface}=") for a in out):
+                out += [f"--{surface}", teacher]
+    for k, arg in enumerate(out):
+        name, eq, value = arg.partition("=")
+        if name in PATH_OPTIONS:
+            path = Path(value if eq else (out[k + 1] if k + 1 < len(out) else ""))
+            if path.is_absolute() or ".." in path.parts or not (repo_root() / path).exists():
+                return None
+    return out
+
+
+def command_block(command: list[str], env_id: str) -> dict:
+    """The training block ``command`` (a ``current_command``) trains with, as ``train`` builds it."""
+    from terrainrun.cli.main import build_parser
+    from terrainrun.cli.train import DEFAULTS
+    from terrainrun.training.config import load_config, parse_env_kwargs, validate_block
+
+    args = build_parser().parse_args(command[1:])
+    cfg = load_config(repo_root() / (args.config or DEFAULTS["config"]), env_id)
+    if getattr(args, "n_timesteps", None) is not None:
+        cfg["n_timesteps"] = int(args.n_timesteps)
+    if getattr(args, "n_envs", None) is not None:
+        cfg["n_envs"] = args.n_envs
+    cfg["env_kwargs"].update(parse_env_kwargs(getattr(args, "env_kwargs", None)))
+    return validate_block(env_id, cfg, "the command's config")
+
+
+def with_env_kwargs(command: list[str], env_id: str, block: dict) -> list[str]:
+    """``command`` with ``--env-kwargs KEY=VALUE`` for each scalar env keyword of ``block`` (the
+    agent's config.yaml) that the command's config does not give (a relabeling may have recorded
+    one: the granular agent's independent draws are ``morphology_size_correlation=0.0``)."""
+    have = command_block(command, env_id)["env_kwargs"]
+    scalar = (bool, int, float, str)
+    pairs = [f"{k}={yaml.safe_dump(v, default_flow_style=True).strip().removesuffix(chr(10) + '...')}"
+             for k, v in (block.get("env_kwargs") or {}).items()
+             if isinstance(v, scalar) and have.get(k) != v]
+    if not pairs:
+        return command
+    out, k = [], 0
+    while k < len(command):            # the pairs join an --env-kwargs already there, else follow --env
+        out.append(command[k])
+        if command[k] == "--env-kwargs":
+            while k + 1 < len(command) and not command[k + 1].startswith("--"):
+                k += 1
+                out.append(command[k])
+            out += pairs
+            pairs = []
+        k += 1
+    if pairs:
+        at = out.index("--env") + 2 if "--env" in out else len(out)
+        out[at:at] = ["--env-kwargs", *pairs]
+    return out
+
+
+def command_settings_differ(command: list[str], env_id: str, block: dict) -> list[str]:
+    """Keys of the training block that ``command`` (a ``current_command``) would train with and
+    that differ from ``block`` (the agent's config.yaml), both merged over the defaults."""
+    from terrainrun.training.config import validate_block
+
+    cfg = command_block(command, env_id)
+    have = validate_block(env_id, block, "the agent's config.yaml")
+    return sorted(k for k in set(cfg) | set(have) if cfg.get(k) != have.get(k))
+
+
+def training_lines(agent_dir: Path, env_id: str) -> list[str]:
+    """The card's title, its first line and its Training section (up to the Evaluation heading):
+    a command that names only committed files and the current id, and where the shipped weights
+    came from."""
+    agent_dir = Path(agent_dir)
+    meta, status = _read_json(agent_dir / "training_meta.json"), _read_json(agent_dir / "training_status.json")
+    shipped, distilled = _read_json(agent_dir / "shipped.json"), _read_json(agent_dir / "training_distill.json")
     cfg = yaml.safe_load((agent_dir / "config.yaml").read_text())
-    model_text = {"best": "the EvalCallback's best model", "final": "the model at the end of training"
-                  " (of the distillation for a distilled agent)"}.get(
-        shipped.get("which"), "model")
-    env_id = res["env_id"]
-    distilled = read_json("training_distill.json")
-    command = meta.get("command", ["terrainrun", "train", "--env", env_id])
-    config = command[command.index("--config") + 1] if "--config" in command[:-1] else "configs/ppo/lizard.yaml"
-    lines = [f"# {env_id.split('/')[-1]} agent", "",
-             f"PPO (stable-baselines3) policy for `{env_id}`, with the config `{config}`.", "",
-             "## Training", "",
-             f"* command: `{' '.join(command)}`",
-             f"* git commit of the code that trained it: `{meta.get('git_commit')}`; seed {meta.get('seed')}"]
+    which = shipped.get("which")
+    model_text = {"best": "the EvalCallback's best model",
+                  "final": "the model at the end of " + ("the distillation" if distilled else "training")}.get(
+        which, f"{which} of the run" if which else "model")
+    recorded = meta.get("command", ["terrainrun", "train", "--env", env_id])
     chain, r = [], meta.get("relabeled")
     while r:                          # the latest relabeling holds the earlier ones
         chain.insert(0, r)
         r = r.get("earlier")
+    commit = meta.get("git_commit")
+    staged = bool(meta.get("init_from")) or "--init-from" in recorded
+    if staged:
+        stages = stage_file(env_id)
+        head = (f"trained in stages, each from the one before (`{stages}`)" if stages
+                else "fine-tuned from another agent")
+        if stages:
+            command_lines = [f"* command: `bash {stages}`: runs every stage of this agent on `{env_id}` from"
+                             " committed files (the stages, their seeds and the model each passes on: the file's"
+                             " header; what each gave: docs/training.md, Runs). The shipped weights came from the"
+                             f" runs the provenance below names, the last at git commit `{commit}`, seed"
+                             f" {meta.get('seed')}; a new run trains the same stages, not the same weights"]
+        else:
+            command_lines = [f"* command: none committed: the agent was fine-tuned from `{meta.get('init_from')}`"
+                             f" and no `{STAGES_DIR}/{env_id.split('/')[-1]}.sh` runs its stages"
+                             " (training_meta.json records the last stage's command)"]
+    else:
+        now = current_command(recorded, env_id)
+        config = (now[now.index("--config") + 1] if now and "--config" in now[:-1]
+                  else "configs/ppo/lizard.yaml")
+        head = f"with the config `{config}`"
+        if now is None:
+            command_lines = ["* command: none that names only committed files: training_meta.json records the"
+                             " command it was trained with"]
+        else:
+            try:
+                now = with_env_kwargs(now, env_id, cfg[env_id])
+                differ = command_settings_differ(now, env_id, cfg[env_id])
+                same = ("the training block of its config.yaml" if not differ else
+                        "its config.yaml's training block except " + ", ".join(f"`{k}`" for k in differ))
+            except (ValueError, OSError, KeyError, SystemExit) as err:   # ConfigError is a ValueError
+                same = f"a training block not compared with its config.yaml ({type(err).__name__})"
+            if distilled:
+                same += ", the current specialists as teachers"
+            trained_on = chain[0]["from_env_id"] if chain else env_id
+            command_lines = [f"* command: `{' '.join(now)}`: the current id and committed files, with {same}"]
+            if trained_on != env_id:
+                what = "distilled" if distilled else "trained"
+                command_lines[0] += (f". The shipped weights are not this command's output: they were {what} on"
+                                     f" `{trained_on}` (git commit `{commit}`, seed {meta.get('seed')};"
+                                     " training_meta.json records that command"
+                                     + ("; the teachers: below" if distilled else "")
+                                     + ") and relabeled to this id (below); a new run trains the same settings"
+                                     + (" from the current teachers" if distilled else "") + ", not the same weights")
+            else:
+                command_lines[0] += f"; the shipped weights: git commit `{commit}`, seed {meta.get('seed')}"
+    lines = [f"# {env_id.split('/')[-1]} agent", "",
+             f"PPO (stable-baselines3) policy for `{env_id}`, {head}.", "",
+             "## Training", "", *command_lines]
     for r in chain:
         lines.append(f"* relabeled from `{r['from_env_id']}` to `{r['to_env_id']}`: {r['why']}")
-    if meta.get("provenance"):        # what the command's paths held when it ran
+    if meta.get("provenance"):        # what the recorded command's paths held when it ran
         lines.append(f"* provenance: {meta['provenance']}")
     if distilled:
         hist = distilled["history"]
-        lines += [f"* distilled by DAgger (`terrainrun distill`, docs/training.md) from the teachers"
+        lines += [f"* distilled by DAgger (`terrainrun distill`, docs/training.md) from the teachers of that run"
                   f" {distilled['teachers']}: {len(hist)} iterations of {hist[-1]['episodes']} episodes,"
                   f" {hist[-1]['samples']} labelled steps, action noise {distilled['action_noise_std']};"
                   f" last fit: actor MSE {hist[-1]['actor_mse']:.4f}; no PPO update after it",
                   f"* wall clock: {distilled.get('wall_clock_s')} s on the 2-core CPU machine (one process)"]
     else:
-        lines += [f"* timesteps: {status.get('num_timesteps')} of {status.get('total_timesteps')} configured",
-                  f"* wall clock: {status.get('wall_clock_s')} s on the 2-core CPU machine with"
+        last = " (its last stage)" if staged else ""
+        lines += [f"* timesteps{last}: {status.get('num_timesteps')} of {status.get('total_timesteps')} configured",
+                  f"* wall clock{last}: {status.get('wall_clock_s')} s on the 2-core CPU machine with"
                   f" {_n_envs(cfg)} environment process(es)"]
     lines += [f"* files: `model.zip` ({model_text}), `vecnormalize.pkl` (its observation statistics),"
               " `config.yaml` (the resolved training block; env kwargs used for evaluation), `training_*.{json,csv}`",
               "* `model.zip` and `vecnormalize.pkl` are pickles, which can run code when loaded (as stable-baselines3"
               " documents for `load`); `load_agent` checks them against `../SHA256SUMS` first and prints a notice"
-              " for agents it does not list (docs/reliability.md)", "",
-              f"## Evaluation (`terrainrun evaluate {agent_dir} --episodes {res['episodes']}"
+              " for agents it does not list (docs/reliability.md)", ""]
+    return lines
+
+
+def rewrite_training_section(agent_dir: Path) -> Path:
+    """Regenerate an existing card's title and Training section from the agent's files, keeping
+    its evaluation (no episode is run)."""
+    agent_dir = Path(agent_dir)
+    path = agent_dir / "README.md"
+    text = path.read_text()
+    if "\n## Evaluation" not in text:
+        raise ValueError(f"{path} has no '## Evaluation' section to keep")
+    env_id = next(k for k in yaml.safe_load((agent_dir / "config.yaml").read_text()) if k in ENV_IDS)
+    path.write_text("\n".join(training_lines(agent_dir, env_id)) + "\n" + text[text.index("\n## Evaluation") + 1:])
+    return path
+
+
+def write_agent_readme(agent_dir: Path, res: dict) -> Path:
+    """README for a shipped agent from its training files and an evaluation result."""
+    agent_dir = Path(agent_dir)
+    meta = _read_json(agent_dir / "training_meta.json")
+    cfg = yaml.safe_load((agent_dir / "config.yaml").read_text())
+    env_id = res["env_id"]
+    lines = training_lines(agent_dir, env_id)
+    lines += [f"## Evaluation (`terrainrun evaluate {agent_dir} --episodes {res['episodes']}"
               f" --seconds {res['seconds']:g} --seed {res.get('seed', 1000)}`:"
               f" {res['episodes']} deterministic episodes of "
               f"{res['seconds']} s, individuals sampled from Table 1, seed {res.get('seed', 1000)})", "",
@@ -319,19 +499,66 @@ def run(args) -> int:
     if args.json:
         print(json.dumps(res, indent=2))
         return 0
+    print_result(res)
+    return 0
+
+
+def legend() -> list[str]:
+    """What the console figures of ``print_result`` mean."""
+    from terrainrun.analysis.gait_check import PERIOD_TOLERANCE, PERIODIC_FRACTION
+
+    return ["legend: speed = mean forward CoM speed (m/s), +- its sd over the episodes; a course's bar is met"
+            " by a mean speed at or above it with no fall; own = a course the agent is for (the verdict),"
+            " other = shown only",
+            f"        drift = lateral CoM drift; heading = final yaw (beyond 90 deg: turned back); regularity ="
+            f" fraction of right-hind (RH) touchdown intervals within {PERIOD_TOLERANCE:.0%} of their median"
+            f" (periodic: >= {PERIODIC_FRACTION:.2f})",
+            "        LF|RH, RF|RH = fraction of RH stance with the left / right fore foot in stance too (a diagonal"
+            " gait: LF|RH above RF|RH); hind lag = left hind touchdown after the RH's, in strides (0.5: the"
+            " hind feet alternate)"]
+
+
+def verdict(res: dict) -> str:
+    """One line: whether the agent meets the shipping bar on its own courses (speed at the bar, no
+    fall), naming each course that misses it and why; the other courses are not part of it."""
+    own = res["own_courses"]
+    missed = []
+    for course in own:
+        r = res[course]
+        if r["meets_bar"]:
+            continue
+        why = []
+        if r["mean_forward_speed_m_per_s"] < r["bar_m_per_s"]:
+            why.append(f"speed {r['mean_forward_speed_m_per_s']:.3f} < {r['bar_m_per_s']} m/s")
+        if r["falls"]:
+            why.append(f"{r['falls']}/{len(r['episodes'])} falls")
+        missed.append(f"{course} " + " and ".join(why))
+    n = f"{len(own) - len(missed)}/{len(own)} own course{'s' if len(own) > 1 else ''}"
+    if missed:
+        return f"verdict: does not meet the shipping bar (met on {n}): " + "; ".join(missed)
+    return f"verdict: meets the shipping bar on {n}"
+
+
+def print_result(res: dict, file=None) -> None:
+    """The console output of ``terrainrun evaluate``: a line per course and per episode, the
+    legend, and the verdict as the last line."""
+    file = file or sys.stdout
     for terrain in res["courses"]:
         r = res[terrain]
         tag = "own" if r["own_terrain"] else "other"
         print(f"{terrain:17s} ({tag}): speed {r['mean_forward_speed_m_per_s']:.3f} +- "
               f"{r['sd_forward_speed_m_per_s']:.3f} m/s, falls {r['falls']}/{len(r['episodes'])}"
               f" (rate 95% CI {r['fall_rate_ci95'][0]:.3f}-{r['fall_rate_ci95'][1]:.3f}), "
-              f"bar {r['bar_m_per_s']} m/s {'MET' if r['meets_bar'] else 'not met'}")
+              f"bar {r['bar_m_per_s']} m/s {'MET' if r['meets_bar'] else 'not met'}", file=file)
         for e in r["episodes"]:
             print(f"    {e['speed_m_per_s']:.3f} m/s  fell={e['fell']}  drift {e['lateral_drift_m'] * 100:.1f} cm"
                   f"  heading {e['final_heading_deg']:.0f} deg  periodic={e['periodic']}"
                   f"  regularity={_r2(e.get('stride_regularity'))}  LF|RH={_r2(e.get('diagonal_overlap'))}"
-                  f"  RF|RH={_r2(e.get('lateral_overlap'))}  hind lag={_r2(e.get('hind_phase_lag_stride_fraction'))}")
-    return 0
+                  f"  RF|RH={_r2(e.get('lateral_overlap'))}  hind lag={_r2(e.get('hind_phase_lag_stride_fraction'))}",
+                  file=file)
+    for line in legend():
+        print(line, file=file)
+    print(verdict(res), file=file)
 
 
 def _r2(value) -> str:

@@ -1,6 +1,7 @@
 """Load a trained agent (model.zip + vecnormalize.pkl + config.yaml) with clear errors, and roll it out."""
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -68,7 +69,8 @@ def _agent_block(d: Path) -> tuple[str, dict]:
 def inspect_agent(directory: str | Path, log=None) -> AgentFiles:
     """Check an agent directory (config.yaml, model.zip, and vecnormalize.pkl when the config
     says the agent normalized observations) and its sha256 manifest; print the pickle notice when
-    no manifest covers it. Nothing is unpickled here."""
+    no manifest covers it, and the version notice when the installed mujoco, torch or
+    stable-baselines3 is not what its training recorded. Nothing is unpickled here."""
     from terrainrun.training.manifest import pickle_notice, verify_agent
 
     d = Path(directory)
@@ -87,7 +89,79 @@ def inspect_agent(directory: str | Path, log=None) -> AgentFiles:
     checked = verify_agent(d)
     if not checked:
         pickle_notice(d, log)
+    version_notice(d, log)
     return AgentFiles(d, env_id, block, d / "model.zip", vn if normalized else None, normalized, checked)
+
+
+# the packages whose version changes what a loaded agent does: the simulator (a mujoco minor
+# version changes the dynamics), the policy's arithmetic and its loading
+VERSION_CHECKED = ("mujoco", "torch", "stable-baselines3")
+_version_noticed: set[str] = set()
+
+
+def recorded_versions(directory: Path) -> dict:
+    """The package versions recorded when the agent was trained: ``versions`` of its
+    training_meta.json (a shipped agent) or meta.json (a run directory); {} when neither has them."""
+    import json
+
+    for name in ("training_meta.json", "meta.json"):
+        path = Path(directory) / name
+        if path.is_file():
+            try:
+                versions = json.loads(path.read_text()).get("versions")
+            except (OSError, ValueError, AttributeError):
+                return {}
+            return versions if isinstance(versions, dict) else {}
+    return {}
+
+
+def installed_versions(packages=VERSION_CHECKED) -> dict:
+    """``{package: installed version or None}``."""
+    from importlib import metadata
+
+    out = {}
+    for name in packages:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def _release(version) -> str:
+    """A version without its local label (torch's ``+cpu``): the same release built for another device."""
+    return str(version).split("+")[0]
+
+
+def version_differences(recorded: dict, installed: dict) -> list[tuple[str, str, str]]:
+    """``(package, recorded, installed)`` for each of ``VERSION_CHECKED`` whose recorded release
+    differs from the installed one (a package the agent's files do not record is not compared)."""
+    return [(name, str(recorded[name]), str(installed.get(name) or "not installed"))
+            for name in VERSION_CHECKED
+            if recorded.get(name) and _release(recorded[name]) != _release(installed.get(name))]
+
+
+def version_line(directory: Path, differences: list[tuple[str, str, str]]) -> str:
+    """The one line that names each package whose version differs from the agent's training."""
+    parts = ", ".join(f"{name} {was} (installed: {now})" for name, was, now in differences)
+    minor = any(name == "mujoco" and was.split(".")[:2] != now.split(".")[:2] for name, was, now in differences)
+    why = ("a mujoco minor version changes the dynamics, so the agent may not run as its README's evaluation says"
+           if minor else "its README's evaluation ran on the recorded versions")
+    return f"terrainrun: notice: {directory} was trained with {parts}; {why}"
+
+
+def version_notice(directory: Path, log=None, installed: dict | None = None) -> str | None:
+    """One line (once per agent directory and process) when the installed mujoco, torch or
+    stable-baselines3 differs from the version the agent's training recorded; nothing when they
+    match or nothing was recorded. Returns the line, or None."""
+    diffs = version_differences(recorded_versions(directory), installed or installed_versions())
+    key = str(Path(directory).resolve())
+    if not diffs or key in _version_noticed:
+        return None
+    _version_noticed.add(key)
+    line = version_line(directory, diffs)
+    (log or (lambda s: print(s, file=sys.stderr)))(line)
+    return line
 
 
 def load_model(path: Path):
@@ -121,7 +195,9 @@ def _check_spaces(files: AgentFiles, model) -> None:
 
 def load_agent(directory: str | Path, log=None) -> Agent:
     """``directory`` holds model.zip, config.yaml (``{env_id: block}``) and, when the block says
-    ``normalize``, vecnormalize.pkl (required then). Checked against ``<parent>/SHA256SUMS`` first."""
+    ``normalize``, vecnormalize.pkl (required then). Checked against ``<parent>/SHA256SUMS`` first;
+    one line says when the installed mujoco, torch or stable-baselines3 is not the version its
+    training recorded (``version_notice``)."""
     files = inspect_agent(directory, log)
     model = load_model(files.model)
     _check_spaces(files, model)
