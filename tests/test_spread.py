@@ -26,7 +26,8 @@ def test_ranges_flips_and_counts_over_sets():
     speed = s["entries"]["solid/mean_forward_speed_m_per_s"]
     assert speed["sim_mean"]["min"] == 0.85 and speed["sim_mean"]["max"] == 1.13
     assert speed["within"] == [True, False, True] and speed["flips"] is True
-    assert "solid/heel_load_share_midstance" not in s["entries"]          # agreement does not count it
+    heel = s["entries"]["solid/heel_load_share_midstance"]             # no paper value: a range, no verdict
+    assert heel["sim_mean"]["min"] == 0.2 and "within" not in heel
     assert range_text(s["agreement"]["overall"]) == "17-21"
     assert range_text(s["agreement"]["table3"]) == "3"
     assert spread_sentence(s) == "17-21 over 3 sets of individuals (seeds 0, 1000, 2000)"

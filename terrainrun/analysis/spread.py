@@ -27,11 +27,11 @@ def _range(values: list) -> dict:
 
 
 def _entries(doc: dict) -> dict:
-    """``{"terrain/variable": entry}`` for the entries with a paper value (those agreement counts)."""
+    """``{"terrain/variable": entry}`` for every measured entry (with or without a paper value)."""
     out = {}
     for terrain in ("solid", "granular"):
         for name, e in (doc.get(terrain) or {}).items():
-            if isinstance(e, dict) and e.get("paper") is not None and "within_1sd" in e:
+            if isinstance(e, dict) and "sim" in e:
                 out[f"{terrain}/{name}"] = e
     return out
 
@@ -46,7 +46,7 @@ def summarize_sets(docs: list[dict], seeds: list[int]) -> dict:
 
     Returns ``{"seeds", "n_sets", "agreement": {group: range of "within"}, "findings_reproduced":
     range, "findings": {id: {"statuses", "flips"}}, "entries": {"terrain/variable": {"sim_mean":
-    range, "within": [...], "flips"}}}``. A verdict *flips* when the sets do not all give the same one.
+    range, and where the paper has a value "within": [...], "flips"}}}``. A verdict *flips* when the sets do not all give the same one.
     """
     if len(docs) != len(seeds) or not docs:
         raise ValueError(f"summarize_sets: {len(docs)} documents for {len(seeds)} seeds (need the same, >= 1)")
@@ -60,10 +60,12 @@ def summarize_sets(docs: list[dict], seeds: list[int]) -> dict:
     reproduced = _range([sum(f["status"] == "reproduced" for f in d["headline_findings"]) for d in docs])
     per_set = [_entries(d) for d in docs]
     entries = {}
-    for key in per_set[0]:
-        within = [bool((s.get(key) or {}).get("within_1sd")) for s in per_set]
-        entries[key] = {"sim_mean": _range([_sim_mean(s.get(key)) for s in per_set]), "within": within,
-                        "flips": len(set(within)) > 1}
+    for key, first in per_set[0].items():
+        entry = {"sim_mean": _range([_sim_mean(s.get(key)) for s in per_set])}
+        if first.get("paper") is not None:                 # judged against the paper: its verdict per set
+            within = [bool((s.get(key) or {}).get("within_1sd")) for s in per_set]
+            entry.update(within=within, flips=len(set(within)) > 1)
+        entries[key] = entry
     return {"seeds": list(seeds), "n_sets": len(docs), "agreement": agreement,
             "findings_reproduced": {**reproduced, "of": len(docs[0]["headline_findings"])},
             "findings": findings, "entries": entries}
