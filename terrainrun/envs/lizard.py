@@ -642,6 +642,9 @@ class LizardEnv(gym.Env, EzPickle):
 
     # ------------------------------------------------------------------ rendering
     def render(self):
+        """The "side" camera's frame (``width`` x ``height`` pixels): RGB (uint8) or the raw depth
+        buffer, through Gymnasium's ``MujocoRenderer``. The clip planes and the model's visual
+        scale are the builder's (``model.builder.VIEW_EXTENT_M`` and after), in metres."""
         if self.render_mode is None:
             gym.logger.warn("render() called with render_mode=None; pass render_mode='rgb_array'")
             return None
@@ -649,6 +652,11 @@ class LizardEnv(gym.Env, EzPickle):
             from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
             self._renderer = MujocoRenderer(self.sim.model, self.sim.data, None, self.width,
                                             self.height, camera_name=self.camera_name)
+        elif self._renderer.viewer is not None:
+            # MujocoRenderer makes its OpenGL context current only when it is made (or holds
+            # several viewers): another env's renderer, or a mujoco.Renderer closed since, would
+            # leave this frame drawn in the wrong context (another model's frame, or black)
+            self._renderer.viewer.make_context_current()
         return self._renderer.render(self.render_mode)
 
     def close(self):

@@ -179,6 +179,26 @@ TERRAINS = ("solid", "granular", "transition")
 TRANSITION_ORDERS = ("solid_to_granular", "granular_to_solid")
 TRACK_HALF_LENGTH_M = 50.0      # the transition track's boxes extend this far each way, m
 
+# The renderer's scale (visual only: MuJoCo's physics never reads model.stat.extent, and no array of
+# the compiled model changes with it). MuJoCo states the clip planes and the shadow map's reach as
+# fractions of model.stat.extent (MJCF visual/map), and the compiler would take the extent from the
+# geoms' bounding box: 0.17 m for the lizard on a plane, but 100 m on the transition track, whose
+# boxes reach +-TRACK_HALF_LENGTH_M; the near plane then lay 1 m from the side camera, beyond the
+# lizard 0.35 m away, and the frame was black. So the builder fixes the extent at the lizard's
+# scale on every terrain and states each distance in metres.
+VIEW_EXTENT_M = 0.2                     # model.stat.extent (MJCF statistic/extent), about the lizard's length, m
+SIDE_CAMERA_POS_M = (0.0, -0.35, 0.06)  # the "side" camera from the trunk, tracking the CoM (trackcom), m
+CLIP_NEAR_M = 0.002                     # near clip plane's distance from the camera, m (the lizard: 0.3-0.4 m;
+# 0.01 of VIEW_EXTENT_M, the fraction the model had: MuJoCo also sets cam_intrinsic's focal length from it,
+# and the compiled arrays stay those of tests/data/builder)
+CLIP_FAR_M = 10.0                       # far clip plane's distance, m: the plane's ground then ends 0.5 deg
+# below the horizon, seen from the camera 9 cm up (the transition track, 2 m wide, shows to under 2 m; a
+# plane drawn to 20 m or farther leaves shadow artifacts in a renderer's first frame, seen with EGL)
+SHADOW_HALF_WIDTH_M = 0.2               # the sun's shadow map covers |x|, |y| up to this from the origin, m
+# (the sun is fixed in the world, so the lizard casts a shadow over its first 0.2 m only; a wider map leaves
+# dark patches near its edge (seen at 0.5 m) and shadow acne on the distant plane (1 m and more); a shadow
+# along the run needs a light that tracks the lizard, a change of the model's arrays)
+
 
 def build_lizard(morph: Morphology, terrain: str = "solid", timestep_s: float = 5e-4,
                  transition_x_m: float = 0.5, transition_order: str = "solid_to_granular") -> LizardSpec:
@@ -430,17 +450,20 @@ def _terrain(terrain: str, transition_x_m: float, transition_order: str) -> tupl
 
 
 def _document(timestep_s: float, floor: str, trunk: str, limbs: str, tendons: str, acts: list[str]) -> str:
-    """The whole MJCF: options (implicit-fast integrator, energy), visuals, defaults (stiff joint
-    limits, ground contact), materials, the world with the lizard on its free joint."""
+    """The whole MJCF: options (implicit-fast integrator, energy), visuals (the extent, clip planes
+    and shadow reach in metres, VIEW_EXTENT_M and after), defaults (stiff joint limits, ground
+    contact), materials, the world with the lizard on its free joint."""
     return f"""<mujoco model="zebra_tailed_lizard">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{timestep_s:.6g}" integrator="implicitfast" gravity="0 0 {-GRAVITY_M_PER_S2:.7g}">
     <flag energy="enable"/>
   </option>
   <size memory="4M"/>
+  <statistic extent="{VIEW_EXTENT_M:.7g}"/>
   <visual>
     <global offwidth="640" offheight="480"/>
-    <map znear="0.01" zfar="50"/>
+    <map znear="{CLIP_NEAR_M / VIEW_EXTENT_M:.7g}" zfar="{CLIP_FAR_M / VIEW_EXTENT_M:.7g}\"""" \
+        f""" shadowclip="{SHADOW_HALF_WIDTH_M / VIEW_EXTENT_M:.7g}"/>
     <scale framelength="0.01" framewidth="0.001" contactwidth="0.002" contactheight="0.001" forcewidth="0.001"/>
   </visual>
   <default>
@@ -462,7 +485,7 @@ def _document(timestep_s: float, floor: str, trunk: str, limbs: str, tendons: st
     {floor}
     <body name="{C.TRUNK_BODY}" pos="0 0 0.03">
       <freejoint name="{C.ROOT_JOINT}"/>
-      <camera name="side" pos="0 -0.35 0.06" xyaxes="1 0 0 0 0.17 1" mode="trackcom"/>
+      <camera name="side" pos="{_v(*SIDE_CAMERA_POS_M)}" xyaxes="1 0 0 0 0.17 1" mode="trackcom"/>
       {trunk}
       {limbs}
     </body>
