@@ -256,7 +256,8 @@ def test_validate_all_json_has_every_key_and_the_checks_pass(monkeypatch, tmp_pa
         assert {"max_torque_Nm", "max_angular_displacement_rad", "loading_rate", "resilience"} <= set(tr)
     assert doc["n_checks"] == len(doc["rows"]) >= 20
     for row in doc["rows"]:
-        assert {"check", "paper", "simulated", "tolerance", "pass"} <= set(row)
+        assert {"check", "paper", "simulated", "tolerance", "pass", "paper_value", "paper_shown",
+                "accepted"} <= set(row)
     # the checks that must pass; the trend rows (change of R across each range) are reported
     # whatever their outcome here, their full-grid outcome is tested above
     must_pass = [r for r in doc["rows"] if r["experiment"] in ("plate", "foot_rotation", "tendon", "hydrostatic")
@@ -267,7 +268,7 @@ def test_validate_all_json_has_every_key_and_the_checks_pass(monkeypatch, tmp_pa
                  "foot_rotation.png", "tendon.png", "hydrostatic.csv", "hydrostatic.png"):
         assert (tmp_path / name).stat().st_size > 0, name
     assert json.loads((tmp_path / "validation.json").read_text())["rows"] == doc["rows"]
-    assert "| check | paper | simulated |" in (tmp_path / "validation.md").read_text()
+    assert "| check | paper | accepted | simulated | unit | result |" in (tmp_path / "validation.md").read_text()
 
 
 @pytest.mark.integration

@@ -35,6 +35,9 @@ def test_custom_plate_is_compared_with_the_configured_alpha(capsys):
     alpha_rows = [r for r in doc["checks"] if "fitted alpha" in r["check"]]
     assert len(alpha_rows) == 1 and len(doc["checks"]) == 3
     assert alpha_rows[0]["paper"] == 2.2e5           # the configured alpha, not the paper's 3.5e5
+    # shown: the paper's own alpha in the paper column, the band around the configured one apart
+    assert alpha_rows[0]["paper_value"] == 3.5e5 and alpha_rows[0]["paper_shown"] == "3.5e+05 (Eqn 1, Fig. 10)"
+    assert alpha_rows[0]["accepted"] == "[2.156e+05, 2.244e+05] (configured alpha ± 2%)"
     assert alpha_rows[0]["simulated"] == pytest.approx(2.2e5, rel=0.02)
     assert all(r["pass"] for r in doc["checks"])
     assert "A1" not in plate["plate"] and "5 x 3.3 cm" in alpha_rows[0]["check"]

@@ -34,6 +34,7 @@ FINDING_PHRASES = {
 }
 MAX_HEEL_LOAD_SHARE = 0.1          # digitigrade: the heel (ankle -> MP) carries ~no load
 POSTURE_VARIABLE = "touchdown_foot_angle_deg"   # the transition's "foot posture"
+POSTURE_LABEL = "touchdown foot angle"           # ... as the criteria's texts name it
 
 
 @dataclass
@@ -255,13 +256,13 @@ CRITERIA: dict[str, list[Criterion]] = {
                   "[-1.5, -0.5] (proportional to 1/A_foot: -1)", _sweep_slope("E_substrate"),
                   lambda v, r: -1.5 <= v <= -0.5)],
     "transition": [
-        Criterion("posture_change", f"{POSTURE_VARIABLE}: median over individuals of |steady new-surface value - "
+        Criterion("posture_change", f"{POSTURE_LABEL}: median over individuals of |steady new-surface value - "
                   "last old-surface step| / steady sd = {v} > 1 (a posture to adjust to)",
                   _ta(lambda per: _median(_change_in_sds(p) for p in per)), lambda v, r: v > 1),
-        Criterion("partial_first_step", f"{POSTURE_VARIABLE}: median over individuals of the share of the change made "
+        Criterion("partial_first_step", f"{POSTURE_LABEL}: median over individuals of the share of the change made "
                   "on the first step on the new surface = {v}, in [0.1, 0.9] (partial)",
                   _ta(lambda per: _median(_first_step_fraction(p) for p in per)), lambda v, r: 0.1 <= v <= 0.9),
-        Criterion("adapted_on_second_step", f"{POSTURE_VARIABLE}: share of individuals whose steps to adapt (first "
+        Criterion("adapted_on_second_step", f"{POSTURE_LABEL}: share of individuals whose steps to adapt (first "
                   "step on the new surface within 1 sd of the steady value) is 2 = {v} >= 0.5 (fully on the second "
                   "step)", _ta(_adapted_on_second_share), lambda v, r: v >= 0.5)],
 }

@@ -3,7 +3,10 @@
 A block is a tuple: ("h1" | "h2" | "h3", text), ("p", text), ("ul", [items]),
 ("table", header, rows) or ("img", caption, path). :func:`report_blocks` builds the whole
 document from the report's data (the same data metrics.json holds), so report.md and report.html
-say the same.
+say the same. The document opens with the headline findings' verdicts and the agreement summary
+(after the title and one source paragraph); the tables, the evidence and the method follow. Rows
+are named as the paper names them, with units (:mod:`labels`); metrics.json keeps its keys. The
+HTML page is self-contained: one embedded stylesheet (``STYLE``), figures inlined.
 """
 from __future__ import annotations
 
@@ -11,8 +14,33 @@ import base64
 import html
 from pathlib import Path
 
+from terrainrun.analysis.labels import label
 from terrainrun.analysis.metrics import DEFINITIONS, TERRAINS, metric_keys
 from terrainrun.reference import load_li2012
+
+STATUSES = ("reproduced", "not reproduced", "not assessed")
+# the page's one stylesheet: no external resources (fonts, scripts, images)
+STYLE = """
+:root { color-scheme: light; }
+body { font: 15px/1.55 -apple-system, BlinkMacSystemFont, "Segoe UI", Roboto, "Helvetica Neue", Arial,
+       sans-serif; color: #1f2328; background: #fff; max-width: 1100px; margin: 0 auto; padding: 1.5em 1.25em 4em; }
+h1 { font-size: 1.6em; line-height: 1.25; margin: 0.3em 0 0.5em; }
+h2 { font-size: 1.3em; margin: 2.2em 0 0.6em; padding-bottom: 0.25em; border-bottom: 2px solid #d8dee4; }
+h3 { font-size: 1.08em; margin: 1.6em 0 0.4em; }
+p, li { max-width: 80ch; }
+ul { padding-left: 1.4em; }
+table { border-collapse: collapse; margin: 0.6em 0 1.4em; font-size: 13px; font-variant-numeric: tabular-nums;
+        display: block; max-width: 100%; overflow-x: auto; }
+th, td { border: 1px solid #d0d7de; padding: 4px 9px; text-align: left; vertical-align: top; }
+th { background: #eef1f4; font-weight: 600; }
+tbody tr:nth-child(even) td { background: #f6f8fa; }
+td.v-reproduced { color: #1a7f37; font-weight: 600; }
+td.v-not-reproduced { color: #cf222e; font-weight: 600; }
+td.v-not-assessed { color: #6e7781; font-weight: 600; }
+figure { margin: 1.6em 0; }
+figure img { display: block; max-width: 100%; height: auto; margin: 0 auto; }
+figcaption { font-size: 0.9em; color: #57606a; text-align: center; margin-top: 0.4em; }
+"""
 
 GROUP_LABELS = {"prior_constrained": "Table 2, prior-constrained", "emergent_table2": "Table 2, emergent",
                 "table3": "Table 3 (energetics, emergent)", "emergent": "emergent (Table 2 + Table 3)",
@@ -60,13 +88,19 @@ def _html(b) -> str:
     if kind == "ul":
         return "<ul>" + "".join(f"<li>{e(x)}</li>" for x in b[1]) + "</ul>"
     if kind == "table":
-        return ("<table><tr>" + "".join(f"<th>{e(h)}</th>" for h in b[1]) + "</tr>" +
-                "".join("<tr>" + "".join(f"<td>{e(str(c))}</td>" for c in r) + "</tr>" for r in b[2]) + "</table>")
+        return ("<table><thead><tr>" + "".join(f"<th>{e(h)}</th>" for h in b[1]) + "</tr></thead><tbody>" +
+                "".join("<tr>" + "".join(_td(c) for c in r) + "</tr>" for r in b[2]) + "</tbody></table>")
     if kind == "img":
         data = base64.b64encode(b[2].read_bytes()).decode("ascii")
         return (f'<figure><img alt="{e(b[1])}" src="data:image/png;base64,{data}">'
                 f"<figcaption>{e(b[1])}</figcaption></figure>")
     raise ValueError(f"unknown block kind {kind!r}; allowed: h1, h2, h3, p, ul, table, img")
+
+
+def _td(c) -> str:
+    text = str(c)
+    cls = f' class="v-{text.replace(" ", "-")}"' if text in STATUSES else ""
+    return f"<td{cls}>{html.escape(text)}</td>"
 
 
 def render_blocks(blocks: list, fmt: str, out_dir: Path) -> str:
@@ -75,16 +109,48 @@ def render_blocks(blocks: list, fmt: str, out_dir: Path) -> str:
         return "\n\n".join(_md(b, out_dir) for b in blocks) + "\n"
     if fmt != "html":
         raise ValueError(f"fmt has value {fmt!r}; allowed: 'md', 'html'")
-    style = ("body{font-family:sans-serif;max-width:1100px;margin:auto;padding:1em}table{border-collapse:collapse;"
-             "font-size:13px}td,th{border:1px solid #bbb;padding:2px 6px}img{max-width:100%}")
-    return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>terrainrun report</title>"
-            f"<style>{style}</style></head><body>" + "\n".join(_html(b) for b in blocks) + "</body></html>\n")
+    return ("<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>"
+            "<meta name='viewport' content='width=device-width, initial-scale=1'><title>terrainrun report</title>"
+            f"<style>{STYLE}</style></head><body>\n" + "\n".join(_html(b) for b in blocks) + "\n</body></html>\n")
 
 
 # ---------------------------------------------------------------- sections
 def _header(doc: dict) -> list:
+    """Title and one source paragraph (which terrains are missing, and why, included)."""
     info = doc["info"]
-    B = [("h1", "terrainrun report: the simulated lizard measured like Li, Hsieh & Goldman (2012)"),
+    missing = " ".join(f"{t}: MISSING - {doc['missing'][t]}." for t in TERRAINS if doc["missing"].get(t))
+    return [("h1", "terrainrun report: the simulated lizard measured like Li, Hsieh & Goldman (2012)"),
+            ("p", f"Source: {info.get('source')}; {len(doc['individuals'])} individual run(s), each measured as the "
+                  "paper measured its lizards (Table 2: gait and kinematics, Table 3: energetics normalized by "
+                  "E_touchdown) and compared with the paper's mean ± sd over its 7 runs (one per animal) per substrate."
+                  + (f" {missing}" if missing else "") + " Method, individuals and versions: at the end.")]
+
+
+def _summary(doc: dict) -> list:
+    """The headline findings' verdicts and the agreement counts: the report's first section."""
+    fs, c = doc["headline_findings"], doc["agreement"]
+    n = {s: sum(f["status"] == s for f in fs) for s in STATUSES}
+    o = c["overall"]
+    share = f" ({100 * o['within'] / o['of']:.0f}%)" if o["of"] else ""
+    rows = [[f["status"], f["finding"], _criteria_met(f), f.get("reason") or ""] for f in fs]
+    return [("h2", "Summary: headline findings and agreement with the paper"),
+            ("p", f"Headline findings: {n['reproduced']} of {len(fs)} reproduced, {n['not reproduced']} not "
+                  f"reproduced, {n['not assessed']} not assessed (reproduced: every criterion met; the criteria "
+                  f"and the evidence are under 'Headline findings: criteria and evidence'). Table 2/3: "
+                  f"{o['within']} of {o['of']} entries{share} within the paper's mean ± 1 sd."),
+            ("table", ["verdict", "headline finding (the paper's words)", "criteria met", "note"], rows),
+            *_agreement(doc)]
+
+
+def _criteria_met(f: dict) -> str:
+    met = [ch["met"] for ch in f["checks"]]
+    na = sum(m is None for m in met)
+    return f"{sum(m is True for m in met)} of {len(met)}" + (f" ({na} n/a)" if na else "")
+
+
+def _method(doc: dict) -> list:
+    info = doc["info"]
+    B = [("h2", "Method, individuals and versions"),
          ("p", f"Source: {info.get('source')}. Warm-up discarded: {info.get('warmup_s')} s; at most "
                f"{info.get('max_strides')} strides per individual. Kinematics: 9 right-side markers at 500 Hz, "
                "Butterworth low-pass 75 Hz (order 4, zero phase); CoM kinematics from the CoM marker, energetics "
@@ -92,10 +158,9 @@ def _header(doc: dict) -> list:
                "agreement = sim mean within 1 paper sd.")]
     if info.get("versions"):
         B.append(("p", "Package versions: " + ", ".join(f"{k} {v}" for k, v in info["versions"].items()) + "."))
-    B += [("p", f"{t}: MISSING - {doc['missing'][t]}") for t in TERRAINS if doc["missing"].get(t)]
     rows = [[i["terrain"], i["label"], f"{(i['svl_m'] or 0) * 100:.2f}", f"{i['seconds']:.2f}", i["strides"],
              i["strides_used"], "yes" if i["fell"] else "no", i["notes"] or "-"] for i in doc["individuals"]]
-    return B + [("h2", "Individuals"), ("table", ["terrain", "individual", "SVL (cm)", "recorded (s)", "strides",
+    return B + [("h3", "Individuals"), ("table", ["terrain", "individual", "SVL (cm)", "recorded (s)", "strides",
                                                   "strides used", "fell", "notes"], rows)]
 
 
@@ -115,7 +180,7 @@ def _tables(doc: dict) -> list:
         rows = []
         for k in keys:
             s, g = metrics["solid"][k], metrics["granular"][k]
-            rows.append([k, _pm(s["paper"]), _pm(s["sim"]), _pm(g["paper"]), _pm(g["sim"]),
+            rows.append([label(k), _pm(s["paper"]), _pm(s["sim"]), _pm(g["paper"]), _pm(g["sim"]),
                          f"solid {_agree(s)}, granular {_agree(g)}"] + ([_prior_cell(k, constrained)] if prior else []))
         return rows
     head = ["variable", "paper solid", "sim solid", "paper granular", "sim granular", "within 1 sd"]
@@ -127,8 +192,10 @@ def _tables(doc: dict) -> list:
          ("h2", "Table 3: energetics (normalized by E_touchdown of the same stride)"),
          ("table", head, table([k for k in paper_keys if k not in ref["gait_table2"]]))]
     B.append(("p", _muscle_ratio_text(doc["w_muscle_ratio"])))
-    B += [("h3", "Extra variables (not in the paper's tables)"), ("table", head, table(extra))]
-    nulls = [f"{t}/{k}: {metrics[t][k]['reason']}" for t in TERRAINS for k in paper_keys
+    extras = [[label(k), _pm(metrics["solid"][k]["sim"]), _pm(metrics["granular"][k]["sim"])] for k in extra]
+    B += [("h3", "Extra variables (not in the paper's tables)"), ("table", ["variable", "sim solid", "sim granular"],
+                                                                   extras)]
+    nulls = [f"{t}: {label(k)}: {metrics[t][k]['reason']}" for t in TERRAINS for k in paper_keys
              if metrics[t][k]["sim"] is None]
     return B + ([("h3", "Values that could not be computed"), ("ul", nulls)] if nulls else [])
 
@@ -152,7 +219,7 @@ def _agreement(doc: dict) -> list:
     c = doc["agreement"]
     rows = [[GROUP_LABELS[g], c[g]["within"], c[g]["of"],
              "-" if not c[g]["of"] else f"{100 * c[g]['within'] / c[g]['of']:.0f}%"] for g in GROUP_LABELS]
-    return [("h2", "Agreement with the paper"),
+    return [("h3", "Agreement with the paper"),
             ("p", "Entries (terrain, variable) with a paper value whose sim mean lies within the paper's mean ± 1 sd; "
                   "E_touchdown (1 by the normalization) is not counted; an entry without a sim value counts as not "
                   "within."),
@@ -162,7 +229,7 @@ def _agreement(doc: dict) -> list:
 def _findings(doc: dict) -> list:
     fs = doc["headline_findings"]
     n = {s: sum(f["status"] == s for f in fs) for s in ("reproduced", "not reproduced", "not assessed")}
-    B = [("h2", "Headline findings"),
+    B = [("h2", "Headline findings: criteria and evidence"),
          ("p", f"{n['reproduced']} of {len(fs)} reproduced, {n['not reproduced']} not reproduced, "
                f"{n['not assessed']} not assessed. A finding is reproduced when every criterion is met.")]
     for f in fs:
@@ -186,7 +253,7 @@ def _statistics(doc: dict) -> list:
         r = []
         for k, v in anc.items():
             p = ref["gait_table2"].get(k, [None, None, None, None])
-            r.append([k, _num(v.get("F")), _num(v.get("P")), _num(p[2]), _num(p[3]),
+            r.append([label(k), _num(v.get("F")), _num(v.get("P")), _num(p[2]), _num(p[3]),
                       "yes" if v.get("size_corrected") else "no", v.get("reason") or ""])
         B += [("p", "Substrate effect: size-corrected against SVL where P < 0.05, then ANCOVA with substrate and "
                     "speed (speed itself: one-way ANOVA)."),
@@ -221,7 +288,13 @@ def foot_area_blocks(res: dict | None, reason: str | None) -> list:
 
 def report_blocks(doc: dict, figs: list, transition_blocks: list, specialist_blocks: list = ()) -> list:
     """The whole document, in order."""
-    B = _header(doc) + _agreement(doc) + _tables(doc) + list(specialist_blocks) + _findings(doc) + transition_blocks
+    B = _header(doc) + _summary(doc) + _tables(doc) + list(specialist_blocks) + _findings(doc) + transition_blocks
     B += foot_area_blocks(doc["experiments"].get("foot_area"), doc["experiments"].get("foot_area_reason"))
-    B += _statistics(doc) + [("h2", "Figures")] + [("img", cap, path) for cap, path in figs]
-    return B + [("h2", "How each variable is measured"), ("ul", [f"{k}: {v}" for k, v in DEFINITIONS.items()])]
+    B += _statistics(doc) + [("h2", "Figures"),
+                             ("p", "Simulation: mean ± sd over individuals (line and shaded band, solid red, granular "
+                                   "blue, as in the paper). The paper's Table 2/3 values are drawn on the panels that "
+                                   "show them: a dotted line with a hatched band, or a black-edged marker with "
+                                   "error bars, labelled 'paper mean ± sd'.")]
+    B += [("img", cap, path) for cap, path in figs] + _method(doc)
+    return B + [("h2", "How each variable is measured"),
+                ("ul", [f"{label(k)} [{k}]: {v}" if label(k) != k else f"{k}: {v}" for k, v in DEFINITIONS.items()])]

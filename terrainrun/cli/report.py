@@ -27,6 +27,7 @@ that ``analysis.report.write_report`` writes, once, as JSON, Markdown and HTML.
 from __future__ import annotations
 
 import dataclasses
+import textwrap
 from pathlib import Path
 
 from terrainrun.envs.registration import PURE_TERRAIN_ENV_ID, TASK_KWARGS, TERRAIN_ENV_ID
@@ -40,6 +41,7 @@ DEFAULT_ORDER = TASK_KWARGS[TERRAIN_ENV_ID["transition"]]["transition_order"]
 SPECIALIST_INDIVIDUALS = 3        # individuals per specialist beside a one-policy report
 MIN_STRIDE_FREQUENCY_HZ = 5.0     # recording length assumes strides no slower than this
 FOOT_AREA_FACTORS = (0.5, 1.0, 2.0)
+CONSOLE_WIDTH = 100               # the console summary wraps at word boundaries within this width
 
 
 def add_parser(sub) -> None:
@@ -360,6 +362,19 @@ def report_agents(args, out: Path) -> dict:
     return write_report(results, out, missing, info, foot_area, transition, reasons, notes, specialists)
 
 
+def summary_lines(doc: dict, width: int = CONSOLE_WIDTH) -> list[str]:
+    """The console summary: each headline finding with its verdict (whole, wrapped on word
+    boundaries; continuation lines indented under the text), then the agreement count."""
+    lines = []
+    for f in doc["headline_findings"]:
+        head = f"  [{f['status']}] "
+        lines += textwrap.wrap(f["finding"], width, initial_indent=head, subsequent_indent=" " * len(head),
+                               break_long_words=False, break_on_hyphens=False)
+    c = doc["agreement"]["overall"]
+    lines.append(f"  {c['within']} of {c['of']} Table 2/3 entries within the paper's mean ± 1 sd")
+    return lines
+
+
 def run(args) -> int:
     from terrainrun.analysis.report import report_from_rollouts
     from terrainrun.outputs import check_output_dir
@@ -379,9 +394,6 @@ def run(args) -> int:
     for t, e in ((doc.get("specialists") or {}).get("terrains") or {}).items():
         if not e["rows"]:
             print(f"terrainrun report: no {t} specialist beside the agent: {e['reason']}")
-    for f in doc["headline_findings"]:
-        print(f"  [{f['status']}] {f['finding'][:90]}")
-    c = doc["agreement"]["overall"]
-    print(f"  {c['within']} of {c['of']} Table 2/3 entries within the paper's mean +- 1 sd")
+    print("\n".join(summary_lines(doc)))
     print(f"report written to {out / 'report.html'} (also report.md, metrics.json, strides.csv, figures/)")
     return 0

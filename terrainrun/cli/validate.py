@@ -1,7 +1,10 @@
 """``terrainrun validate``: reproduce the paper's own experiments on the project's physics.
 
 Subcommands plate, workloop, foot-rotation, tendon, hydrostatic (each with its physical
-parameters as options, defaults = the paper's) and all. ``--json`` prints one JSON object
+parameters as options, defaults = the paper's) and all. Each check is one row of a table: the
+check, the paper's value with its source ("-" where the paper gives none, e.g. a
+model-consistency check), the accepted band, the simulated value, the unit and pass/FAIL
+(``validation.report``). ``--json`` prints one JSON object
 (SI units); ``--out DIR`` also writes the raw series (CSV) and a plot (PNG) per experiment,
 and for ``all`` DIR/validation.md and DIR/validation.json.
 """
@@ -166,7 +169,8 @@ def add_parser(sub) -> None:
                            **extra)
         _common(q)
         q.set_defaults(func=run_one, sub=name)
-    q = vsub.add_parser("all", help="every experiment with the paper's defaults, one row per check")
+    q = vsub.add_parser("all", help="every experiment with the paper's defaults, one row per check (the paper's "
+                                    "value, the accepted band, the simulated value)")
     _common(q)
     q.add_argument("--strict", action="store_true", help="exit with status 1 if any check fails")
     q.set_defaults(func=run_all_cmd)
