@@ -1,12 +1,13 @@
 """Training YAML is validated semantically before anything is written: each error names the
-key, the value and what is allowed."""
+key, the value and what is allowed. The files are RL Zoo blocks plus terrainrun's own settings
+under ``terrainrun:``, and resolve to the settings the shipped agents were trained with."""
 import numpy as np
 import pytest
 import yaml
 
 from terrainrun.config import ConfigError
 from terrainrun.envs.registration import ENV_IDS
-from terrainrun.training.config import check_env_builds, load_config, validate_block
+from terrainrun.training.config import check_env_builds, load_config, validate_block, zoo_hyperparameters
 
 ENV_ID = next(iter(ENV_IDS))
 GOOD = {"n_timesteps": 1000, "n_envs": 1, "ppo": {"n_steps": 128, "batch_size": 64}}
@@ -62,14 +63,158 @@ def test_semantic_errors_name_key_value_and_allowed(block, fragment):
 def test_shipped_config_blocks_are_valid():
     for env_id in ENV_IDS:
         load_config("configs/ppo/lizard.yaml", env_id)
-    load_config("configs/ppo/multiterrain_crossing.yaml", "terrainrun/LizardMultiTerrain-v5")
-    load_config("configs/ppo/multiterrain_edge.yaml", "terrainrun/LizardMultiTerrain-v5")
-    load_config("configs/ppo/multiterrain_all.yaml", "terrainrun/LizardMultiTerrain-v5")
+
+
+# ---------------------------------------------------------------- the shipped files' settings
+def _resolved(n_timesteps, ppo, env_kwargs, **own):
+    """A resolved block from literal values: the shipped files share the policy and normalization."""
+    return {"n_envs": 1, "normalize": {"gamma": 0.995}, "policy": "MlpPolicy",
+            "policy_kwargs": {"log_std_init": -1.5, "net_arch": {"pi": [256, 256], "vf": [256, 256]}},
+            "ppo": {"gamma": 0.995, "gae_lambda": 0.95, "n_epochs": 10, "clip_range": 0.2, **ppo},
+            "env_kwargs": env_kwargs, "vec_env": "subproc", "torch_threads": 1, "critic_warmup_timesteps": 0,
+            "episode_steps": None, "n_timesteps": n_timesteps, **own}
+
+
+_LIZARD_PPO = {"n_steps": 2048, "batch_size": 256, "learning_rate": 3.0e-4}
+_LIZARD_OWN = {"eval_freq": 25000, "n_eval_episodes": 3, "eval_episode_steps": 400, "checkpoint_freq": 50000}
+_RANDOM = {"randomize_morphology": True}
+_MIX2 = {"solid": 1.0, "granular": 1.0, "solid_to_granular": 1.0, "granular_to_solid": 2.0}
+_MIX4 = {"solid": 1.0, "granular": 1.0, "solid_to_granular": 1.0, "granular_to_solid": 4.0}
+_STAGE_OWN = {"n_eval_episodes": 8, "eval_episode_steps": 800}
+# What each block of the files gave before they took RL Zoo's format (git history of configs/ppo).
+SHIPPED = [
+    ("lizard.yaml", "terrainrun/LizardSolid-v5", _resolved(1000000, _LIZARD_PPO, _RANDOM, **_LIZARD_OWN)),
+    ("lizard.yaml", "terrainrun/LizardGranular-v5", _resolved(1000000, _LIZARD_PPO, _RANDOM, **_LIZARD_OWN)),
+    ("lizard.yaml", "terrainrun/LizardTransition-v5", _resolved(300000, _LIZARD_PPO, _RANDOM, **_LIZARD_OWN)),
+    ("lizard.yaml", "terrainrun/LizardMultiTerrain-v5",
+     _resolved(1000000, _LIZARD_PPO, _RANDOM, **{**_LIZARD_OWN, "n_eval_episodes": 4})),
+    ("multiterrain_crossing.yaml", "terrainrun/LizardMultiTerrain-v5",
+     _resolved(500000, {"n_steps": 2048, "batch_size": 256, "learning_rate": 1.0e-4},
+               {**_RANDOM, "course_weights": {"granular_to_solid": 1.0}},
+               eval_freq=25000, checkpoint_freq=50000, critic_warmup_timesteps=100000, **_STAGE_OWN)),
+    ("multiterrain_edge.yaml", "terrainrun/LizardMultiTerrain-v5",
+     _resolved(1000000, {"n_steps": 2048, "batch_size": 256, "learning_rate": 1.0e-4},
+               {**_RANDOM, "course_weights": {"granular_to_solid": 1.0}, "transition_distance_range_m": [0.3, 0.6]},
+               episode_steps=240, eval_freq=50000, checkpoint_freq=125000, critic_warmup_timesteps=50000,
+               **_STAGE_OWN)),
+    ("multiterrain_all.yaml", "terrainrun/LizardMultiTerrain-v5",
+     _resolved(300000, {"n_steps": 2048, "batch_size": 256, "learning_rate": 1.0e-4}, _RANDOM,
+               eval_freq=50000, checkpoint_freq=100000, critic_warmup_timesteps=50000, **_STAGE_OWN)),
+    ("multiterrain_speed.yaml", "terrainrun/LizardMultiTerrain-v5",
+     _resolved(800000, {"n_steps": 4096, "batch_size": 512, "learning_rate": 5.0e-5},
+               {**_RANDOM, "course_weights": _MIX2},
+               eval_freq=100000, checkpoint_freq=100000, critic_warmup_timesteps=50000, **_STAGE_OWN)),
+    ("multiterrain_wide.yaml", "terrainrun/LizardMultiTerrain-v5",
+     _resolved(600000, {"n_steps": 4096, "batch_size": 512, "learning_rate": 5.0e-5},
+               {**_RANDOM, "course_weights": _MIX2, "morphology_sd_scale": 1.5},
+               eval_freq=100000, checkpoint_freq=100000, critic_warmup_timesteps=50000, **_STAGE_OWN)),
+    ("multiterrain_wide_edge.yaml", "terrainrun/LizardMultiTerrain-v5",
+     _resolved(400000, {"n_steps": 4096, "batch_size": 512, "learning_rate": 5.0e-5},
+               {**_RANDOM, "course_weights": _MIX4, "morphology_sd_scale": 1.5,
+                "transition_distance_range_m": [0.3, 0.6]},
+               eval_freq=100000, checkpoint_freq=100000, critic_warmup_timesteps=50000, **_STAGE_OWN)),
+    ("multiterrain_polish.yaml", "terrainrun/LizardMultiTerrain-v5",
+     _resolved(400000, {"n_steps": 8192, "batch_size": 1024, "learning_rate": 2.0e-5},
+               {**_RANDOM, "course_weights": _MIX4, "morphology_sd_scale": 1.5,
+                "transition_distance_range_m": [0.3, 0.6]},
+               eval_freq=100000, checkpoint_freq=100000, critic_warmup_timesteps=0, **_STAGE_OWN)),
+]
+
+
+@pytest.mark.parametrize("name, env_id, expected", SHIPPED, ids=[f"{n}-{e.split('/')[1]}" for n, e, _ in SHIPPED])
+def test_shipped_files_resolve_to_the_settings_they_trained_with(name, env_id, expected):
+    assert load_config(f"configs/ppo/{name}", env_id) == expected
+
+
+def test_every_shipped_file_is_covered():
+    from pathlib import Path
+    assert {p.name for p in Path("configs/ppo").glob("*.yaml")} == {name for name, _, _ in SHIPPED}
+
+
+# ---------------------------------------------------------------- the file format
+ZOO_BLOCK = {"n_timesteps": 1000, "n_envs": 1, "policy": "MlpPolicy", "n_steps": 128, "batch_size": 64}
+
+
+def _file(tmp_path, data) -> str:
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return str(path)
+
+
+@pytest.mark.parametrize("data, fragment", [
+    ({ENV_ID: {**ZOO_BLOCK, "ppo": {"n_steps": 128}}},
+     r"key 'ppo' has value a mapping of 'n_steps'; allowed: each PPO keyword at the block's top level"),
+    ({ENV_ID: {**ZOO_BLOCK, "eval_freq": 500}},
+     r"key 'eval_freq' has value 500, a terrainrun train setting that RL Zoo would pass to PPO\(\); allowed: under"
+     r" 'terrainrun:'"),
+    ({ENV_ID: {**ZOO_BLOCK, "gama": 0.9}},
+     r"unknown key 'gama' with value 0.9 \(did you mean 'gamma'\?\); allowed keys: .*n_steps"),
+    ({ENV_ID: {**ZOO_BLOCK, "frame_stack": 4}}, r"unknown key 'frame_stack'"),
+    ({ENV_ID: {**ZOO_BLOCK, "gamma": 1.5}}, r"key 'gamma' has value 1.5; allowed: a finite number in \(0, 1\]"),
+    ({ENV_ID: {**ZOO_BLOCK, "batch_size": 100}}, r"'batch_size' has value 100 with n_steps 128 x n_envs 1"),
+    ({ENV_ID: {k: v for k, v in ZOO_BLOCK.items() if k != "n_timesteps"}},
+     r"key 'n_timesteps' is required \(RL Zoo reads it\); allowed: a finite number >= 1"),
+    ({ENV_ID: [1, 2]}, r"block for 'terrainrun/LizardSolid-v5' has value \[1, 2\]; allowed: a mapping"),
+    ({ENV_ID: {**ZOO_BLOCK, "normalize": "{'gamma': 0.99, 'norm_obs': __import__('os')}"}},
+     r"key 'normalize' has value .*__import__\('os'\)\" is not read here\); allowed: a mapping, or RL Zoo's text"),
+    ({ENV_ID: {**ZOO_BLOCK, "normalize": "{'gamma': "}}, r"key 'normalize' has value .*\(not Python"),
+    ({ENV_ID: {**ZOO_BLOCK, "policy_kwargs": "[64, 64]"}},
+     r"key 'policy_kwargs' has value '\[64, 64\]' \(not a mapping\)"),
+    ({ENV_ID: {**ZOO_BLOCK, "policy_kwargs": {"activation_fn": "tanh"}}},
+     r"policy_kwargs key 'activation_fn' has value 'tanh' in a mapping, .*allowed: policy_kwargs in Zoo's text form,"
+     r" e.g. \"dict\(activation_fn=nn.Tanh, ...\)\""),
+    ({ENV_ID: ZOO_BLOCK, "terrainrun": {ENV_ID: {"eval_freq": 0}}},
+     r"\[terrainrun: terrainrun/LizardSolid-v5\]: key 'eval_freq' has value 0; allowed: an integer >= 1"),
+    ({ENV_ID: ZOO_BLOCK, "terrainrun": {ENV_ID: {"n_steps": 64}}},
+     r"\[terrainrun: terrainrun/LizardSolid-v5\]: key 'n_steps' has value 64, an RL Zoo hyperparameter .*;"
+     r" allowed: in the file's 'terrainrun/LizardSolid-v5' block"),
+    ({ENV_ID: ZOO_BLOCK, "terrainrun": {ENV_ID: {"eval_freqs": 64}}},
+     r"\[terrainrun: terrainrun/LizardSolid-v5\]: unknown key 'eval_freqs' with value 64 \(did you mean 'eval_freq'"
+     r"\?\); allowed keys: checkpoint_freq, .*vec_env"),
+    ({ENV_ID: ZOO_BLOCK, "terrainrun": {"terrainrun/LizardGranular-v5": {"eval_freq": 5}}},
+     r"\[terrainrun\]: key 'terrainrun/LizardGranular-v5' has no RL Zoo block in the file; allowed: the file's env"
+     r" ids \(terrainrun/LizardSolid-v5\)"),
+    ({ENV_ID: ZOO_BLOCK, "terrainrun": [1]}, r"\[terrainrun\]: has value \[1\]; allowed: a mapping of env id"),
+    ({ENV_ID: ZOO_BLOCK, "default": {}}, r"unknown env id 'default'; allowed: .*, or 'terrainrun'"),
+])
+def test_file_errors_name_key_value_and_allowed(tmp_path, data, fragment):
+    with pytest.raises(ConfigError, match=fragment):
+        load_config(_file(tmp_path, data), ENV_ID)
+
+
+def test_a_block_means_what_it_means_to_rl_zoo(tmp_path):
+    """Omitted n_envs and normalize are Zoo's defaults (1, false), not terrainrun's dict defaults,
+    and Zoo's text forms of normalize and policy_kwargs are read (without eval)."""
+    cfg = load_config(_file(tmp_path, {ENV_ID: {"n_timesteps": 1000, "n_steps": 128, "batch_size": 64}}), ENV_ID)
+    assert cfg["n_envs"] == 1 and cfg["normalize"] is False and cfg["ppo"] == {"n_steps": 128, "batch_size": 64}
+    assert cfg["policy"] == "MlpPolicy"
+    block = {**ZOO_BLOCK, "normalize": "{'gamma': 0.99, 'norm_reward': False}",
+             "policy_kwargs": "dict(log_std_init=-2, net_arch=dict(pi=[64, 64], vf=(64,)), activation_fn=nn.ReLU)"}
+    cfg = load_config(_file(tmp_path, {ENV_ID: block, "terrainrun": {ENV_ID: {"eval_freq": 500}}}), ENV_ID)
+    assert cfg["normalize"] == {"gamma": 0.99, "norm_reward": False}
+    assert cfg["policy_kwargs"] == {"log_std_init": -2, "net_arch": {"pi": [64, 64], "vf": [64]},
+                                    "activation_fn": "relu"}
+    assert cfg["eval_freq"] == 500 and cfg["checkpoint_freq"] == 50000       # terrainrun's own default
+
+
+def test_zoo_hyperparameters_give_the_block_back(tmp_path):
+    """A resolved block, written back as Zoo's block plus its terrainrun settings, loads as itself."""
+    from terrainrun.training.config import OWN_KEYS
+
+    for name, env_id, _ in SHIPPED:
+        cfg = load_config(f"configs/ppo/{name}", env_id)
+        own = {k: cfg[k] for k in OWN_KEYS}
+        assert load_config(_file(tmp_path, {env_id: zoo_hyperparameters(cfg), "terrainrun": {env_id: own}}),
+                           env_id) == cfg
+    cfg = load_config(_file(tmp_path, {ENV_ID: {**ZOO_BLOCK, "policy_kwargs": "dict(activation_fn=nn.Tanh)"}}), ENV_ID)
+    zoo = zoo_hyperparameters(cfg)
+    assert zoo["policy_kwargs"] == "dict(activation_fn=nn.Tanh)" and "ppo" not in zoo and zoo["n_steps"] == 128
+    assert load_config(_file(tmp_path, {ENV_ID: zoo}), ENV_ID)["policy_kwargs"] == {"activation_fn": "tanh"}
 
 
 def test_duplicate_yaml_keys_are_rejected(tmp_path):
     path = tmp_path / "c.yaml"
-    path.write_text(f"{ENV_ID}:\n  n_timesteps: 1000\n  ppo: {{learning_rate: 3.0e-4, learning_rate: 1.0}}\n")
+    path.write_text(f"{ENV_ID}:\n  n_timesteps: 1000\n  learning_rate: 3.0e-4\n  learning_rate: 1.0\n")
     with pytest.raises(ConfigError, match="duplicate key 'learning_rate' \\(first at line 3\\)"):
         load_config(path, ENV_ID)
     path.write_text(f"{ENV_ID}:\n  n_timesteps: 1000\n{ENV_ID}:\n  n_timesteps: 5\n")
@@ -92,7 +237,7 @@ def test_bad_training_config_writes_nothing(tmp_path):
         train(ENV_ID, _with("env_kwargs", morphology={"mass_kg": 1e-9}), 0, out)
     assert not out.exists()
     path = tmp_path / "c.yaml"
-    path.write_text(yaml.safe_dump({ENV_ID: GOOD}))
+    path.write_text(yaml.safe_dump({ENV_ID: ZOO_BLOCK}))
     assert load_config(path, ENV_ID)["ppo"]["batch_size"] == 64
 
 

@@ -1,7 +1,13 @@
-# PPO hyperparameters, one block per env id (RL Zoo convention). The task (gait prior, reward,
-# transition track) is the registered id's: terrainrun.envs.registration.TASK_KWARGS, which
-# gym.make(id) uses too. env_kwargs here only override it for training: randomize_morphology draws
-# a new individual from Table 1 at each reset.
+# PPO hyperparameters in RL Zoo's format, one block per env id:
+#   python -m rl_zoo3.train --algo ppo --env terrainrun/LizardSolid-v5 --gym-packages terrainrun \
+#     --conf-file configs/ppo/lizard.yaml
+# trains a block as `terrainrun train --env terrainrun/LizardSolid-v5` does (README, "RL Zoo"). In
+# each block n_timesteps, n_envs, policy, normalize, policy_kwargs and env_kwargs are Zoo's own keys
+# and every other key is a stable_baselines3.PPO keyword; terrainrun train's own settings
+# (evaluation, checkpoints) are under `terrainrun:` at the end, which Zoo does not read.
+# The task (gait prior, reward, transition track) is the registered id's:
+# terrainrun.envs.registration.TASK_KWARGS, which gym.make(id) uses too. env_kwargs here only
+# override it for training: randomize_morphology draws a new individual from Table 1 at each reset.
 # Control is 200 Hz, so gamma 0.995 is a 1 s horizon (about 8 strides). Every terrain uses the same
 # hyperparameters (as it uses the same prior and reward). Why these settings, and what the
 # alternatives gave: docs/training.md.
@@ -10,30 +16,32 @@
 terrainrun/LizardSolid-v5:
   n_timesteps: 1000000
   n_envs: 1
-  normalize: {gamma: 0.995}
   policy: MlpPolicy
+  normalize: {gamma: 0.995}
   policy_kwargs: {log_std_init: -1.5, net_arch: {pi: [256, 256], vf: [256, 256]}}
-  ppo: {n_steps: 2048, batch_size: 256, gamma: 0.995, gae_lambda: 0.95, learning_rate: 3.0e-4,
-        n_epochs: 10, clip_range: 0.2}
   env_kwargs: {randomize_morphology: true}
-  eval_freq: 25000
-  n_eval_episodes: 3
-  eval_episode_steps: 400
-  checkpoint_freq: 50000
+  n_steps: 2048
+  batch_size: 256
+  gamma: 0.995
+  gae_lambda: 0.95
+  learning_rate: 3.0e-4
+  n_epochs: 10
+  clip_range: 0.2
 
 terrainrun/LizardGranular-v5:
   n_timesteps: 1000000
   n_envs: 1
-  normalize: {gamma: 0.995}
   policy: MlpPolicy
+  normalize: {gamma: 0.995}
   policy_kwargs: {log_std_init: -1.5, net_arch: {pi: [256, 256], vf: [256, 256]}}
-  ppo: {n_steps: 2048, batch_size: 256, gamma: 0.995, gae_lambda: 0.95, learning_rate: 3.0e-4,
-        n_epochs: 10, clip_range: 0.2}
   env_kwargs: {randomize_morphology: true}
-  eval_freq: 25000
-  n_eval_episodes: 3
-  eval_episode_steps: 400
-  checkpoint_freq: 50000
+  n_steps: 2048
+  batch_size: 256
+  gamma: 0.995
+  gae_lambda: 0.95
+  learning_rate: 3.0e-4
+  n_epochs: 10
+  clip_range: 0.2
 
 # Solid -> granular at 0.5 m (the lizard starts at x = 0 and crosses after ~0.6 s). The shipped agent
 # is the two specialists distilled on this track (terrainrun distill --env terrainrun/LizardTransition-v5,
@@ -41,16 +49,17 @@ terrainrun/LizardGranular-v5:
 terrainrun/LizardTransition-v5:
   n_timesteps: 300000
   n_envs: 1
-  normalize: {gamma: 0.995}
   policy: MlpPolicy
+  normalize: {gamma: 0.995}
   policy_kwargs: {log_std_init: -1.5, net_arch: {pi: [256, 256], vf: [256, 256]}}
-  ppo: {n_steps: 2048, batch_size: 256, gamma: 0.995, gae_lambda: 0.95, learning_rate: 3.0e-4,
-        n_epochs: 10, clip_range: 0.2}
   env_kwargs: {randomize_morphology: true}
-  eval_freq: 25000
-  n_eval_episodes: 3
-  eval_episode_steps: 400
-  checkpoint_freq: 50000
+  n_steps: 2048
+  batch_size: 256
+  gamma: 0.995
+  gae_lambda: 0.95
+  learning_rate: 3.0e-4
+  n_epochs: 10
+  clip_range: 0.2
 
 # Every episode draws solid, granular or a transition either way (TASK_KWARGS). The shipped agent is
 # the two specialists distilled (terrainrun distill), then PPO on the sand-to-board course
@@ -59,13 +68,38 @@ terrainrun/LizardTransition-v5:
 terrainrun/LizardMultiTerrain-v5:
   n_timesteps: 1000000
   n_envs: 1
-  normalize: {gamma: 0.995}
   policy: MlpPolicy
+  normalize: {gamma: 0.995}
   policy_kwargs: {log_std_init: -1.5, net_arch: {pi: [256, 256], vf: [256, 256]}}
-  ppo: {n_steps: 2048, batch_size: 256, gamma: 0.995, gae_lambda: 0.95, learning_rate: 3.0e-4,
-        n_epochs: 10, clip_range: 0.2}
   env_kwargs: {randomize_morphology: true}
-  eval_freq: 25000
-  n_eval_episodes: 4
-  eval_episode_steps: 400
-  checkpoint_freq: 50000
+  n_steps: 2048
+  batch_size: 256
+  gamma: 0.995
+  gae_lambda: 0.95
+  learning_rate: 3.0e-4
+  n_epochs: 10
+  clip_range: 0.2
+
+# terrainrun train's own settings, by env id. Under RL Zoo the evaluation and checkpoints are its
+# command-line options (--eval-freq, --eval-episodes, --save-freq).
+terrainrun:
+  terrainrun/LizardSolid-v5:
+    eval_freq: 25000
+    n_eval_episodes: 3
+    eval_episode_steps: 400
+    checkpoint_freq: 50000
+  terrainrun/LizardGranular-v5:
+    eval_freq: 25000
+    n_eval_episodes: 3
+    eval_episode_steps: 400
+    checkpoint_freq: 50000
+  terrainrun/LizardTransition-v5:
+    eval_freq: 25000
+    n_eval_episodes: 3
+    eval_episode_steps: 400
+    checkpoint_freq: 50000
+  terrainrun/LizardMultiTerrain-v5:
+    eval_freq: 25000
+    n_eval_episodes: 4
+    eval_episode_steps: 400
+    checkpoint_freq: 50000

@@ -8,22 +8,14 @@
 terrainrun/LizardMultiTerrain-v5:
   n_timesteps: 800000
   n_envs: 1
+  policy: MlpPolicy
   normalize:
     gamma: 0.995
-  policy: MlpPolicy
   policy_kwargs:
     log_std_init: -1.5
     net_arch:
       pi: [256, 256]
       vf: [256, 256]
-  ppo:
-    n_steps: 4096
-    batch_size: 512
-    gamma: 0.995
-    gae_lambda: 0.95
-    learning_rate: 0.00005
-    n_epochs: 10
-    clip_range: 0.2
   env_kwargs:
     randomize_morphology: true
     course_weights:
@@ -31,8 +23,18 @@ terrainrun/LizardMultiTerrain-v5:
       granular: 1.0
       solid_to_granular: 1.0
       granular_to_solid: 2.0
-  eval_freq: 100000
-  n_eval_episodes: 8
-  eval_episode_steps: 800
-  checkpoint_freq: 100000
-  critic_warmup_timesteps: 50000
+  n_steps: 4096
+  batch_size: 512
+  gamma: 0.995
+  gae_lambda: 0.95
+  learning_rate: 5.0e-05
+  n_epochs: 10
+  clip_range: 0.2
+# terrainrun train's own settings (RL Zoo reads only the block above)
+terrainrun:
+  terrainrun/LizardMultiTerrain-v5:
+    eval_freq: 100000
+    n_eval_episodes: 8
+    eval_episode_steps: 800
+    checkpoint_freq: 100000
+    critic_warmup_timesteps: 50000

@@ -1,18 +1,37 @@
-"""Training configuration: one YAML block per env id (RL Zoo style), validated on load.
+"""Training configuration: RL Zoo hyperparameters, one block per env id, plus terrainrun's own
+settings under ``terrainrun:``; validated on load.
 
-Example (``configs/ppo/lizard.yaml``)::
+The file (``configs/ppo/lizard.yaml``) is what ``python -m rl_zoo3.train --conf-file`` reads::
 
-    terrainrun/LizardSolid-v5:
+    terrainrun/LizardSolid-v5:            # RL Zoo's block: Zoo's own keys, then PPO keywords
       n_timesteps: 1.0e6
       n_envs: 2
-      normalize: {gamma: 0.98}
       policy: MlpPolicy
+      normalize: {gamma: 0.98}
       policy_kwargs: {log_std_init: -1.0, net_arch: {pi: [128, 128], vf: [128, 128]}}
-      ppo: {n_steps: 1024, batch_size: 256, gamma: 0.98, learning_rate: 3.0e-4}
       env_kwargs: {randomize_morphology: true}
-      eval_freq: 20000
-      n_eval_episodes: 3
-      checkpoint_freq: 50000
+      n_steps: 1024
+      batch_size: 256
+      gamma: 0.98
+      learning_rate: 3.0e-4
+
+    terrainrun:                           # terrainrun train's own settings, by env id
+      terrainrun/LizardSolid-v5: {eval_freq: 20000, n_eval_episodes: 3, checkpoint_freq: 50000}
+
+RL Zoo takes ``ZOO_KEYS`` itself and passes every other key of the block to ``PPO()``, and it
+reads only the block of the id it trains, so terrainrun's settings (``OWN_KEYS``: evaluation,
+checkpoints, critic warm-up, episode length) live in the ``terrainrun:`` mapping. A block means
+what it means to Zoo: ``n_timesteps`` is required, an omitted ``n_envs`` is 1 and an omitted
+``normalize`` is false (``ZOO_DEFAULTS``; only ``policy`` defaults, to the one allowed,
+``MlpPolicy``, which Zoo needs written), and ``normalize`` / ``policy_kwargs`` may be
+Zoo's text form (``"{'gamma': 0.99}"``, ``"dict(activation_fn=nn.ReLU)"``), read here without
+``eval``: literals, ``dict(...)`` and ``nn.ReLU`` / ``nn.Tanh`` / ``nn.ELU``. An activation needs
+that text form (Zoo hands a mapping to PPO as it is, and PPO needs the class).
+
+``load_config`` turns the two into the resolved block that ``terrainrun train`` runs and writes to
+a run's ``config.yaml``: Zoo's keys and terrainrun's at the top, the PPO keywords under ``ppo``,
+merged over ``DEFAULTS`` (``validate_block``); ``zoo_hyperparameters`` turns a resolved block back
+into Zoo's block.
 
 Validation is semantic, not only by type: every number SB3 needs positive is a finite number > 0
 (``max_grad_norm: -1`` would flip the gradient, ``clip_obs: -1`` would clip every observation to
@@ -25,6 +44,7 @@ the key, the value and what is allowed.
 """
 from __future__ import annotations
 
+import ast
 import copy
 from pathlib import Path
 
@@ -115,6 +135,16 @@ DEFAULTS = {"n_envs": 2, "normalize": True, "policy": "MlpPolicy", "policy_kwarg
             "env_kwargs": {}, "eval_freq": 20000, "n_eval_episodes": 3, "eval_episode_steps": 400,
             "checkpoint_freq": 50000, "vec_env": "subproc", "torch_threads": 1, "critic_warmup_timesteps": 0,
             "episode_steps": None}
+
+# The file's blocks are RL Zoo's: Zoo takes these keys itself and passes every other key to PPO().
+ZOO_KEYS = ("n_timesteps", "n_envs", "policy", "normalize", "policy_kwargs", "env_kwargs")
+ZOO_REQUIRED = ("n_timesteps",)       # policy: MlpPolicy, the one allowed, where a block has none
+ZOO_DEFAULTS = {"n_envs": 1, "normalize": False}
+FILE_SCHEMA = {**{k: BLOCK_SCHEMA[k] for k in ZOO_KEYS}, **PPO_SCHEMA}
+# terrainrun train's own settings: the file's ``terrainrun:`` mapping, by env id (Zoo never reads it).
+OWN_SECTION = "terrainrun"
+OWN_KEYS = tuple(k for k in BLOCK_SCHEMA if k not in ZOO_KEYS and k != "ppo")
+ZOO_ACTIVATIONS = {"ReLU": "relu", "Tanh": "tanh", "ELU": "elu"}
 
 
 # ---------------------------------------------------------------- YAML
@@ -280,15 +310,146 @@ def validate_block(env_id: str, block: dict, where: str) -> dict:
     return out
 
 
+# ---------------------------------------------------------------- the file: RL Zoo blocks + terrainrun's own
+class _Unreadable(ValueError):
+    """A node of Zoo's text form that is not a literal, dict(...) or an activation class."""
+
+
+def _zoo_value(node):
+    if isinstance(node, ast.Constant) and not isinstance(node.value, bytes):
+        return node.value
+    if (isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd))
+            and isinstance(node.operand, ast.Constant) and is_finite_number(node.operand.value)):
+        return -node.operand.value if isinstance(node.op, ast.USub) else node.operand.value
+    if isinstance(node, (ast.List, ast.Tuple)):
+        return [_zoo_value(e) for e in node.elts]
+    if isinstance(node, ast.Dict) and all(isinstance(k, ast.Constant) and isinstance(k.value, str)
+                                          for k in node.keys):
+        return {k.value: _zoo_value(v) for k, v in zip(node.keys, node.values)}
+    if (isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "dict"
+            and not node.args and all(kw.arg is not None for kw in node.keywords)):
+        return {kw.arg: _zoo_value(kw.value) for kw in node.keywords}
+    if (isinstance(node, ast.Attribute) and ast.unparse(node.value) in ("nn", "th.nn")
+            and node.attr in ZOO_ACTIVATIONS):
+        return ZOO_ACTIVATIONS[node.attr]
+    raise _Unreadable(ast.unparse(node))
+
+
+def _zoo_text(key: str, value, where: str):
+    """``normalize`` / ``policy_kwargs`` as Zoo's text form (which Zoo ``eval``s) read as a
+    mapping, without eval; any other value is returned as it is."""
+    if not isinstance(value, str):
+        return value
+    allowed = ("a mapping, or RL Zoo's text form of one (literals, dict(...), nn.ReLU, nn.Tanh, nn.ELU)"
+               + (", or true/false" if key == "normalize" else ""))
+    try:
+        parsed = _zoo_value(ast.parse(value.strip(), mode="eval").body)
+    except SyntaxError as err:
+        raise ConfigError(f"{where}: key {key!r} has value {value!r} (not Python: {err.msg});"
+                          f" allowed: {allowed}") from err
+    except _Unreadable as err:
+        raise ConfigError(f"{where}: key {key!r} has value {value!r} ({str(err)!r} is not read here);"
+                          f" allowed: {allowed}") from err
+    if not isinstance(parsed, dict):
+        raise ConfigError(f"{where}: key {key!r} has value {value!r} (not a mapping); allowed: {allowed}")
+    return parsed
+
+
+def _check_zoo_block(env_id: str, block, where: str) -> dict:
+    """The file's block for ``env_id`` as Zoo reads it: its keys checked, Zoo's text forms read."""
+    if not isinstance(block, dict):
+        raise ConfigError(f"{where}: block for {env_id!r} has value {block!r:.80}; allowed: a mapping of RL Zoo"
+                          " hyperparameters")
+    if "ppo" in block:
+        ppo = block["ppo"]
+        text = f"a mapping of {', '.join(map(repr, ppo))}" if isinstance(ppo, dict) else repr(ppo)
+        raise ConfigError(f"{where}: key 'ppo' has value {text:.160}; allowed: each PPO keyword at the block's top"
+                          " level, where RL Zoo reads it (n_steps: 2048 beside n_timesteps, not under ppo:)")
+    for key, value in block.items():
+        if key in OWN_KEYS:
+            raise ConfigError(f"{where}: key {key!r} has value {value!r}, a terrainrun train setting that RL Zoo"
+                              f" would pass to PPO(); allowed: under '{OWN_SECTION}:' -> {env_id!r} ->"
+                              f" {key!r} (keys of this block: {', '.join((*ZOO_KEYS, *PPO_SCHEMA))})")
+    block = {k: _zoo_text(k, v, where) if k in ("normalize", "policy_kwargs") else v for k, v in block.items()}
+    _check(block, FILE_SCHEMA, where)
+    for key in ZOO_REQUIRED:
+        if key not in block:
+            raise ConfigError(f"{where}: key {key!r} is required (RL Zoo reads it);"
+                              f" allowed: {BLOCK_SCHEMA[key].allowed}")
+    return block
+
+
+def _check_activation_form(raw_block: dict, where: str) -> None:
+    """An activation named in a policy_kwargs mapping reaches PPO as text under Zoo: refused."""
+    pk = raw_block.get("policy_kwargs")
+    if isinstance(pk, dict) and "activation_fn" in pk:
+        name = pk["activation_fn"]
+        cls = {v: k for k, v in ZOO_ACTIVATIONS.items()}.get(name, "ReLU")
+        raise ConfigError(f"{where}: policy_kwargs key 'activation_fn' has value {name!r} in a mapping, which RL Zoo"
+                          " passes to PPO as it is (PPO needs the class); allowed: policy_kwargs in Zoo's text"
+                          f" form, e.g. \"dict(activation_fn=nn.{cls}, ...)\"")
+
+
+def _own_settings(data: dict, path: Path) -> dict:
+    own = data.get(OWN_SECTION, {})
+    where = f"{path} [{OWN_SECTION}]"
+    if not isinstance(own, dict):
+        raise ConfigError(f"{where}: has value {own!r:.80}; allowed: a mapping of env id -> terrainrun train"
+                          f" settings ({', '.join(OWN_KEYS)})")
+    for env_id, settings in own.items():
+        if env_id not in data or env_id == OWN_SECTION:
+            raise ConfigError(f"{where}: key {env_id!r} has no RL Zoo block in the file; allowed: the file's env ids"
+                              f" ({', '.join(k for k in data if k != OWN_SECTION) or 'none'})")
+        if not isinstance(settings, dict):
+            raise ConfigError(f"{where}: key {env_id!r} has value {settings!r:.80}; allowed: a mapping of"
+                              f" {', '.join(OWN_KEYS)}")
+        where_id = f"{path} [{OWN_SECTION}: {env_id}]"
+        for key, value in settings.items():
+            if key in FILE_SCHEMA:
+                raise ConfigError(f"{where_id}: key {key!r} has value {value!r}, an RL Zoo hyperparameter (Zoo does"
+                                  f" not read this section); allowed: in the file's {env_id!r} block")
+        _check(settings, {k: BLOCK_SCHEMA[k] for k in OWN_KEYS}, where_id)
+    return own
+
+
+def resolved_block(env_id: str, zoo_block, own: dict, where: str) -> dict:
+    """The block terrainrun train runs, from the file's RL Zoo block and terrainrun settings
+    (not yet merged over DEFAULTS: ``validate_block`` does that)."""
+    block = _check_zoo_block(env_id, zoo_block, where)
+    _check_activation_form(zoo_block, where)
+    out = {**ZOO_DEFAULTS, **{k: block[k] for k in ZOO_KEYS if k in block}}
+    out["ppo"] = {k: v for k, v in block.items() if k in PPO_SCHEMA}
+    out.update(own)
+    return copy.deepcopy(out)
+
+
 def load_config(path: str | Path, env_id: str) -> dict:
+    """The resolved block of ``env_id`` in a training file (RL Zoo blocks + ``terrainrun:``)."""
     path = Path(path)
     data = load_yaml_mapping(path)
     for key in data:
-        if key not in ENV_IDS:
-            raise ConfigError(f"{path}: unknown env id {key!r}; allowed: {', '.join(ENV_IDS)}")
+        if key not in ENV_IDS and key != OWN_SECTION:
+            raise ConfigError(f"{path}: unknown env id {key!r}; allowed: {', '.join(ENV_IDS)}, or {OWN_SECTION!r}"
+                              " (terrainrun train's own settings by env id)")
+    own = _own_settings(data, path)
     if env_id not in data:
-        raise ConfigError(f"{path}: has no block for env id {env_id!r} (it has: {', '.join(data)})")
-    return validate_block(env_id, data[env_id], f"{path} [{env_id}]")
+        raise ConfigError(f"{path}: has no block for env id {env_id!r} (it has:"
+                          f" {', '.join(k for k in data if k != OWN_SECTION) or 'none'})")
+    where = f"{path} [{env_id}]"
+    return validate_block(env_id, resolved_block(env_id, data[env_id], own.get(env_id, {}), where), where)
+
+
+def zoo_hyperparameters(cfg: dict) -> dict:
+    """A resolved block as RL Zoo's block (terrainrun's own settings left out): what
+    ``rl_zoo3.enjoy`` reads from a run's ``config.yml``, and what ``--conf-file`` trains."""
+    out = {k: copy.deepcopy(cfg[k]) for k in ZOO_KEYS if k in cfg}
+    pk = cfg.get("policy_kwargs") or {}
+    if "activation_fn" in pk:
+        classes = {v: k for k, v in ZOO_ACTIVATIONS.items()}
+        items = [f"{k}=nn.{classes[v]}" if k == "activation_fn" else f"{k}={v!r}" for k, v in pk.items()]
+        out["policy_kwargs"] = f"dict({', '.join(items)})"
+    out.update(copy.deepcopy(cfg.get("ppo") or {}))
+    return out
 
 
 def parse_env_kwargs(pairs: list[str]) -> dict:
