@@ -136,3 +136,35 @@ def test_figures_carry_the_papers_mean_and_sd(monkeypatch, tmp_path):
     # fig 11 D: E_substrate as a band
     line = captured["fig11_granular.png"][(2, f"{figures.PAPER_LABEL}, granular: E_substrate")]
     assert set(line.get_ydata()) == {t3["E_substrate"][1][0]}
+
+
+def test_a_report_over_several_sets_shows_each_figures_range_and_marks_the_flips(tmp_path):
+    """Two sets whose agreement and one verdict differ: the summary gives the range and names the
+    finding that flips, and its table row says FLIPS; one set says no spread was measured."""
+    results = _results()
+    first = write_report(results, tmp_path / "a", info={"source": "synthetic recordings", "seed": 0})
+    assert "no spread over sets was measured" in (tmp_path / "a" / "report.md").read_text()
+    other = json.loads(json.dumps(first))
+    other["agreement"]["overall"]["within"] = first["agreement"]["overall"]["within"] + 3
+    flipped = other["headline_findings"][0]
+    flipped["status"] = "reproduced" if flipped["status"] != "reproduced" else "not reproduced"
+    doc = write_report(results, tmp_path / "b", info={"source": "synthetic recordings", "seed": 0},
+                       other_sets=([0, 1000], [other]))
+    md = (tmp_path / "b" / "report.md").read_text()
+    w = first["agreement"]["overall"]["within"]
+    assert f"Table 2/3 {w}-{w + 3} of 56 entries within 1 sd" in md
+    assert f"findings whose verdict flips between sets: {flipped['id']}" in md
+    assert "FLIPS: " in md and "sim solid mean over sets" in md
+    assert doc["spread"]["seeds"] == [0, 1000] and doc["spread"]["findings"][flipped["id"]]["flips"]
+    lines = R.summary_lines(doc)
+    assert lines[-1].startswith("  over 2 sets of individuals (seeds 0, 1000)") and flipped["id"] in lines[-1]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["report", "--sets", "0"], "--sets has value 0"),
+    (["report", "--rollout", "x.npz", "--sets", "3"], "saved rollouts (--rollout) are one set"),
+    (["report", "--seed", "2147483000", "--sets", "5"], "its last set's seed"),
+])
+def test_bad_sets_are_refused_before_any_work(argv, message, capsys, tmp_path):
+    assert main(argv + ["--out", str(tmp_path / "r")]) == 2
+    assert message in capsys.readouterr().err

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from terrainrun.analysis.labels import label
 from terrainrun.analysis.metrics import DEFINITIONS, TERRAINS, metric_keys
+from terrainrun.analysis.spread import range_text
 from terrainrun.reference import load_li2012
 
 STATUSES = ("reproduced", "not reproduced", "not assessed")
@@ -132,14 +133,48 @@ def _summary(doc: dict) -> list:
     n = {s: sum(f["status"] == s for f in fs) for s in STATUSES}
     o = c["overall"]
     share = f" ({100 * o['within'] / o['of']:.0f}%)" if o["of"] else ""
-    rows = [[f["status"], f["finding"], _criteria_met(f), f.get("reason") or ""] for f in fs]
+    sp = doc.get("spread")
+    over = sp is not None and sp["n_sets"] > 1
+    rows = [[f["status"], f["finding"], _criteria_met(f)] + ([_over_sets(sp["findings"].get(f["id"]))] if over else [])
+            + [f.get("reason") or ""] for f in fs]
     return [("h2", "Summary: headline findings and agreement with the paper"),
             ("p", f"Headline findings: {n['reproduced']} of {len(fs)} reproduced, {n['not reproduced']} not "
                   f"reproduced, {n['not assessed']} not assessed (reproduced: every criterion met; the criteria "
                   f"and the evidence are under 'Headline findings: criteria and evidence'). Table 2/3: "
                   f"{o['within']} of {o['of']} entries{share} within the paper's mean ± 1 sd."),
-            ("table", ["verdict", "headline finding (the paper's words)", "criteria met", "note"], rows),
+            ("p", _spread_text(doc)),
+            ("table", ["verdict", "headline finding (the paper's words)", "criteria met"]
+             + (["verdict over the sets"] if over else []) + ["note"], rows),
             *_agreement(doc)]
+
+
+def _over_sets(f: dict | None) -> str:
+    """A finding's verdicts over the sets of individuals: the same in all, or FLIPS with the counts."""
+    if not f:
+        return "-"
+    n = len(f["statuses"])
+    if not f["flips"]:
+        return f"the same in {n} of {n} sets"
+    counts = {st: f["statuses"].count(st) for st in dict.fromkeys(f["statuses"])}
+    return "FLIPS: " + ", ".join(f"{st} in {k} of {n}" for st, k in counts.items())
+
+
+def _spread_text(doc: dict) -> str:
+    """The figures' spread over sets of individuals (what another machine's report is compared with)."""
+    sp = doc.get("spread")
+    if not sp or sp["n_sets"] < 2:
+        return ("Spread: one set of individuals only, so no spread over sets was measured (terrainrun report "
+                "--sets N measures N sets).")
+    o, r = sp["agreement"]["overall"], sp["findings_reproduced"]
+    flips = [f for f, v in sp["findings"].items() if v["flips"]]
+    entries = [k for k, v in sp["entries"].items() if v.get("flips")]
+    return (f"Spread over {sp['n_sets']} sets of {len(doc['individuals']) // max(1, len(TERRAINS))} individuals "
+            f"(seeds {', '.join(map(str, sp['seeds']))}; this report shows the first): Table 2/3 "
+            f"{range_text(o)} of {o['of']} entries within 1 sd, {range_text(r)} of {r['of']} findings reproduced; "
+            f"findings whose verdict flips between sets: {', '.join(flips) or 'none'}; entries whose verdict flips: "
+            f"{len(entries)} (marked 'flips' in Tables 2 and 3). A simulated number differs in its last bits "
+            "between CPUs and a rollout amplifies that like a change of individual, so a report regenerated on "
+            "another machine agrees with this one when its figures lie within these ranges.")
 
 
 def _criteria_met(f: dict) -> str:
@@ -176,14 +211,27 @@ def _tables(doc: dict) -> list:
     metrics, constrained = doc, doc["prior_constrained"]
     paper_keys, extra = metric_keys_of(doc)
 
+    sp = doc.get("spread")
+    over = sp is not None and sp["n_sets"] > 1
+
+    def verdict(t, k):
+        e = sp["entries"].get(f"{t}/{k}", {}) if over else {}
+        return f"{t} {_agree(metrics[t][k])}" + (" (flips)" if e.get("flips") else "")
+
+    def ranges(k):
+        return [range_text(sp["entries"].get(f"{t}/{k}", {"sim_mean": {"min": None}})["sim_mean"], "{:.3g}")
+                for t in TERRAINS] if over else []
+
     def table(keys, prior=False):
         rows = []
         for k in keys:
             s, g = metrics["solid"][k], metrics["granular"][k]
-            rows.append([label(k), _pm(s["paper"]), _pm(s["sim"]), _pm(g["paper"]), _pm(g["sim"]),
-                         f"solid {_agree(s)}, granular {_agree(g)}"] + ([_prior_cell(k, constrained)] if prior else []))
+            rows.append([label(k), _pm(s["paper"]), _pm(s["sim"]), _pm(g["paper"]), _pm(g["sim"])] + ranges(k)
+                        + [f"{verdict('solid', k)}, {verdict('granular', k)}"]
+                        + ([_prior_cell(k, constrained)] if prior else []))
         return rows
-    head = ["variable", "paper solid", "sim solid", "paper granular", "sim granular", "within 1 sd"]
+    head = ["variable", "paper solid", "sim solid", "paper granular", "sim granular"] + (
+        ["sim solid mean over sets", "sim granular mean over sets"] if over else []) + ["within 1 sd"]
     t2 = [k for k in paper_keys if k in ref["gait_table2"]]
     B = [("h2", "Table 2: gait and kinematics"),
          ("p", "prior-constrained: an entry the agent's oscillator prior sets directly (PRIOR_CONSTRAINED in "

@@ -87,9 +87,13 @@ def build_document(results: dict, missing: dict, info: dict, foot_area: dict | N
 
 def write_report(results: dict, out_dir: str | Path, missing: dict | None = None, info: dict | None = None,
                  foot_area: dict | None = None, transition: dict | None = None, reasons: dict | None = None,
-                 notes: dict | None = None, specialists: dict | None = None) -> dict:
+                 notes: dict | None = None, specialists: dict | None = None,
+                 other_sets: tuple[list, list] | None = None) -> dict:
     """Write metrics.json, strides.csv, figures, report.md and report.html from one document;
-    returns the document (JSON-safe)."""
+    returns the document (JSON-safe). ``other_sets`` = (the seed of every set of individuals, this
+    one's first; the other sets' documents): the document's ``spread`` summarizes them all
+    (:func:`terrainrun.analysis.spread.summarize_sets`); without it the spread is this set alone."""
+    from terrainrun.analysis.spread import summarize_sets
     from terrainrun.versions import package_versions
 
     out = Path(out_dir)
@@ -101,6 +105,8 @@ def write_report(results: dict, out_dir: str | Path, missing: dict | None = None
         if t not in results and t not in missing:
             missing[t] = f"no {t} rollout or agent"
     doc = to_jsonable(build_document(results, missing, info, foot_area, transition, reasons, notes, specialists))
+    seeds, others = other_sets or ([info.get("seed")], [])
+    doc["spread"] = summarize_sets([doc, *others], seeds)
     figs = figures.make_figures({t: v for t, v in results.items() if v}, out / "figures")
     blocks = report_blocks(doc, figs, transition_blocks(doc["transition"], doc["transition_reason"]),
                            specialist_blocks(doc["specialists"], doc["specialists_reason"]))

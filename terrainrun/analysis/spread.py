@@ -46,7 +46,8 @@ def summarize_sets(docs: list[dict], seeds: list[int]) -> dict:
 
     Returns ``{"seeds", "n_sets", "agreement": {group: range of "within"}, "findings_reproduced":
     range, "findings": {id: {"statuses", "flips"}}, "entries": {"terrain/variable": {"sim_mean":
-    range, and where the paper has a value "within": [...], "flips"}}}``. A verdict *flips* when the sets do not all give the same one.
+    range, and where the paper has a value "within": [...], "flips"}}}``. A verdict *flips* when
+    the sets do not all give the same one.
     """
     if len(docs) != len(seeds) or not docs:
         raise ValueError(f"summarize_sets: {len(docs)} documents for {len(seeds)} seeds (need the same, >= 1)")

@@ -26,7 +26,9 @@ that ``analysis.report.write_report`` writes, once, as JSON, Markdown and HTML.
 """
 from __future__ import annotations
 
+import argparse
 import dataclasses
+import tempfile
 import textwrap
 from pathlib import Path
 
@@ -41,6 +43,7 @@ DEFAULT_ORDER = TASK_KWARGS[TERRAIN_ENV_ID["transition"]]["transition_order"]
 SPECIALIST_INDIVIDUALS = 3        # individuals per specialist beside a one-policy report
 MIN_STRIDE_FREQUENCY_HZ = 5.0     # recording length assumes strides no slower than this
 FOOT_AREA_FACTORS = (0.5, 1.0, 2.0)
+SETS = 5                          # sets of individuals an agent report measures (the spread of its figures)
 CONSOLE_WIDTH = 100               # the console summary wraps at word boundaries within this width
 
 
@@ -59,6 +62,10 @@ def add_parser(sub) -> None:
     p.add_argument("--individuals", type=int, default=7, help="number of sampled individuals (default 7)")
     p.add_argument("--strides", type=int, default=6, help="strides analysed per individual (default 6)")
     p.add_argument("--seed", type=int, default=0, help="seed of the individuals and of the episodes")
+    p.add_argument("--sets", type=int, default=None,
+                   help=f"sets of --individuals individuals an agent report measures (seeds --seed, --seed + 1000, "
+                        f"...): the report is the first set's, with each figure's range and the verdicts that flip "
+                        f"over all sets (default {SETS}; 1: no spread; saved rollouts are one set)")
     p.add_argument("--warmup", type=float, default=1.0, help="seconds discarded at the start (default 1)")
     p.add_argument("--out", default="reports", help="output directory (default reports/)")
     p.add_argument("--rollout", nargs="+", metavar="FILE.npz", help="analyse saved rollouts instead of agents")
@@ -323,18 +330,46 @@ def run_foot_area(args, agents: dict, who: str = "the granular agent") -> tuple[
 
 def check_args(args) -> None:
     from terrainrun.cli import checks
+    from terrainrun.config import ConfigError
 
     checks.numbers(args, {"individuals": ("integer", 1, 1000), "strides": ("integer", 1, 1000), "seed": ("seed",),
                           "warmup": ("number", 0, 60, {"unit": "s"}),
                           "transition_seconds": ("number", 0, 600, {"lo_open": True, "unit": "s"}),
                           "foot_area_individuals": ("integer", 0, 100),
                           "specialist_individuals": ("integer", 0, 1000)})
+    checks.integer("--sets", args.sets, 1, 100)
+    if args.sets is not None and args.sets > 1 and args.rollout:
+        raise ConfigError(f"--sets has value {args.sets}; saved rollouts (--rollout) are one set: allowed with "
+                          "--rollout: 1")
+    from terrainrun.analysis.spread import SET_SEED_STRIDE
+    last = args.seed + SET_SEED_STRIDE * ((args.sets or SETS) - 1)
+    if last > checks.MAX_SEED:
+        raise ConfigError(f"--seed has value {args.seed}; with --sets {args.sets or SETS} its last set's seed "
+                          f"{last} exceeds {checks.MAX_SEED}: allowed: --seed <= "
+                          f"{checks.MAX_SEED - SET_SEED_STRIDE * ((args.sets or SETS) - 1)}")
     for f in args.foot_area_factors:
         checks.number("--foot-area-factors", f, 0, 100, lo_open=True)
 
 
 def report_agents(args, out: Path) -> dict:
-    """The report on agents: one policy (``kind == "agent"``) or the specialists."""
+    """The report on agents, on ``--sets`` sets of individuals: the sets after the first are
+    measured first (their documents kept, their files in a temporary directory), then the first
+    set is written to ``out`` with the spread over all of them (:mod:`terrainrun.analysis.spread`)."""
+    from terrainrun.analysis.spread import set_seeds
+
+    seeds = set_seeds(args.seed, args.sets or SETS)
+    others = []
+    with tempfile.TemporaryDirectory(prefix="terrainrun-report-sets-") as tmp:
+        for seed in seeds[1:]:
+            print(f"terrainrun report: set of individuals with seed {seed} ({len(others) + 2} of {len(seeds)})")
+            other = argparse.Namespace(**{**vars(args), "seed": seed, "save_rollouts": False})
+            others.append(report_one_set(other, Path(tmp) / f"seed_{seed}"))
+    return report_one_set(args, out, (seeds, others))
+
+
+def report_one_set(args, out: Path, other_sets: tuple[list, list] | None = None) -> dict:
+    """The report on agents for one set of individuals (``--seed``): one policy (``kind ==
+    "agent"``) or the specialists; ``other_sets`` = (every set's seed, the other sets' documents)."""
     from terrainrun.analysis.report import write_report
 
     kind, directory = report_source(args)
@@ -359,12 +394,14 @@ def report_agents(args, out: Path) -> dict:
         runs.append(("specialists", specialists, s_note))
     reasons = {fid: note for fid, res, note in runs if res is None}     # why the evidence is missing
     notes = {fid: note for fid, res, note in runs if res is not None}   # how it was obtained
-    return write_report(results, out, missing, info, foot_area, transition, reasons, notes, specialists)
+    return write_report(results, out, missing, info, foot_area, transition, reasons, notes, specialists, other_sets)
 
 
 def summary_lines(doc: dict, width: int = CONSOLE_WIDTH) -> list[str]:
     """The console summary: each headline finding with its verdict (whole, wrapped on word
-    boundaries; continuation lines indented under the text), then the agreement count."""
+    boundaries; continuation lines indented under the text), then the agreement count and, over
+    several sets of individuals, its range and the findings whose verdict flips."""
+    from terrainrun.analysis.spread import range_text
     lines = []
     for f in doc["headline_findings"]:
         head = f"  [{f['status']}] "
@@ -372,6 +409,13 @@ def summary_lines(doc: dict, width: int = CONSOLE_WIDTH) -> list[str]:
                                break_long_words=False, break_on_hyphens=False)
     c = doc["agreement"]["overall"]
     lines.append(f"  {c['within']} of {c['of']} Table 2/3 entries within the paper's mean ± 1 sd")
+    sp = doc.get("spread")
+    if sp and sp["n_sets"] > 1:
+        flips = [fid for fid, f in sp["findings"].items() if f["flips"]]
+        lines.append(f"  over {sp['n_sets']} sets of individuals (seeds {', '.join(map(str, sp['seeds']))}): "
+                     f"{range_text(sp['agreement']['overall'])} of {c['of']} entries within 1 sd, "
+                     f"{range_text(sp['findings_reproduced'])} of {sp['findings_reproduced']['of']} findings "
+                     f"reproduced; verdicts that flip: {', '.join(flips) or 'none'}")
     return lines
 
 
