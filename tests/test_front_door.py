@@ -493,6 +493,24 @@ def test_readme_summary_of_the_report_is_the_generated_report():
     overall = doc["agreement"]["overall"]
     reproduced = sum(f["status"] == "reproduced" for f in doc["headline_findings"])
     storage = doc["solid"]["E_storage"]["sim"][0]
+    n_findings = len(doc["headline_findings"])
     assert f"puts {overall['within']} of {overall['of']} Table 2/3 entries" in readme
-    assert f"reproduces {reproduced} of the {len(doc['headline_findings'])} headline findings" in readme
+    assert f"reproduces {reproduced} of the {n_findings} headline findings" in readme
     assert f"its tendon stores {storage:.3f} E_td at mid-stance" in readme
+    # each figure with its spread over the report's sets of individuals, and the CPU that made them
+    from terrainrun.analysis.spread import range_text
+
+    sp = doc["spread"]
+    assert sp["n_sets"] >= 5 and f"the first of {sp['n_sets']} sets of {doc['info']['individuals']} individuals" \
+        in readme
+    assert f"on an {doc['info']['versions']['cpu']}" in readme
+    assert f"({range_text(sp['agreement']['overall'])} over the sets)" in readme
+    lo, hi = sp["findings_reproduced"]["min"], sp["findings_reproduced"]["max"]
+    assert (f"({lo} in every set" if lo == hi else f"({lo}-{hi} over the sets") in readme
+    flips = [f for f, v in sp["findings"].items() if v["flips"]]
+    assert ("no finding's verdict flips" in readme) == (not flips)
+    second = doc["solid"]["touchdown_in_prior_early_swing_share"]["sim"][0]
+    second_range = range_text(sp["entries"]["solid/touchdown_in_prior_early_swing_share"]["sim_mean"], "{:.2g}")
+    assert f"and {second:.2f} of its touchdowns ({second_range}) are a second landing" in readme
+    storage_range = range_text(sp["entries"]["solid/E_storage"]["sim_mean"], "{:.2g}")
+    assert f"E_td at mid-stance ({storage_range})" in readme

@@ -496,8 +496,9 @@ def run(args) -> int:
     res = evaluate_agent(agent_dir, args.episodes, args.seconds, args.seed, args.size_correlation)
     if args.write_readme:
         print(f"wrote {write_agent_readme(Path(agent_dir), res)}")
-    if args.json:
-        print(json.dumps(res, indent=2))
+    if args.json:                  # with the CPU and versions that produced it (they change the numbers)
+        from terrainrun.versions import package_versions
+        print(json.dumps({**res, "versions": package_versions()}, indent=2))
         return 0
     print_result(res)
     return 0
