@@ -164,7 +164,30 @@ def test_a_report_over_several_sets_shows_each_figures_range_and_marks_the_flips
     (["report", "--sets", "0"], "--sets has value 0"),
     (["report", "--rollout", "x.npz", "--sets", "3"], "saved rollouts (--rollout) are one set"),
     (["report", "--seed", "2147483000", "--sets", "5"], "its last set's seed"),
+    (["report", "--against", "no/such/metrics.json"], "--against has value 'no/such/metrics.json'"),
 ])
 def test_bad_sets_are_refused_before_any_work(argv, message, capsys, tmp_path):
     assert main(argv + ["--out", str(tmp_path / "r")]) == 2
     assert message in capsys.readouterr().err
+
+
+def test_against_refuses_a_report_without_spread(tmp_path, capsys):
+    (tmp_path / "m.json").write_text(json.dumps({"spread": {"n_sets": 1}}))
+    assert main(["report", "--against", str(tmp_path / "m.json"), "--out", str(tmp_path / "r")]) == 2
+    assert "no spread over sets of individuals" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()                 # refused before any work
+
+
+def test_comparison_lines_say_what_agrees(tmp_path):
+    results = _results()
+    a = write_report(results, tmp_path / "a", info={"source": "synthetic", "seed": 0})
+    other = json.loads(json.dumps(a))
+    other["agreement"]["overall"]["within"] += 1
+    doc = write_report(results, tmp_path / "b", info={"source": "synthetic", "seed": 0}, other_sets=([0, 1], [other]))
+    far = json.loads(json.dumps(doc["spread"]))
+    far["agreement"]["overall"].update(min=50, max=52)
+    lines = R.comparison_lines(doc["spread"], far, "ref.json")
+    assert lines[0].startswith("  against ref.json (2 sets; here 2)")
+    assert any(x.startswith("    DIFFERS: Table 2/3 entries within 1 sd") for x in lines)
+    assert any(x.startswith("    agrees: findings reproduced") for x in lines)
+    assert "do not overlap: 0 of" in lines[-1]

@@ -1,7 +1,7 @@
 """The spread of a report's figures over sets of individuals (analysis.spread), on hand-made documents."""
 import pytest
 
-from terrainrun.analysis.spread import range_text, set_seeds, spread_sentence, summarize_sets
+from terrainrun.analysis.spread import compare_spreads, range_text, set_seeds, spread_sentence, summarize_sets
 
 
 def _doc(within_overall: int, statuses: list[str], speed: float, speed_within: bool) -> dict:
@@ -43,3 +43,17 @@ def test_one_set_says_no_spread_was_measured_and_mismatches_are_refused():
 def test_set_seeds_start_at_the_reports_seed_and_do_not_repeat():
     seeds = set_seeds(7, 5)
     assert seeds[0] == 7 and len(set(seeds)) == 5
+
+
+def test_compare_spreads_agrees_on_overlapping_ranges_and_names_the_entries_apart():
+    here = summarize_sets([_doc(19, ["reproduced"], 1.06, True), _doc(17, ["reproduced"], 1.10, True)], [0, 1000])
+    there = summarize_sets([_doc(20, ["reproduced"], 1.20, True), _doc(22, ["not reproduced"], 1.25, True)],
+                           [0, 1000])
+    c = compare_spreads(here, there)
+    figures = {name: (mine, ref, ok) for name, mine, ref, ok in c["headline"]}
+    assert figures["Table 2/3 entries within 1 sd"] == ("17-19", "20-22", False)
+    assert figures["findings reproduced"] == ("1", "0-1", True)
+    assert figures["finding f0"] == ("reproduced", "not reproduced/reproduced", True)
+    assert c["entries_apart"] == ["solid/mean_forward_speed_m_per_s"]      # 1.06-1.10 against 1.20-1.25
+    assert c["entries_compared"] == 2                                      # the speed and the heel share
+    assert abs(c["chance_apart"] - 2 * 2 * 2 / 24) < 1e-12                 # 2 (2!)^2 / 4!

@@ -86,3 +86,37 @@ def spread_sentence(spread: dict | None, group: str = "overall") -> str:
         return "one set of individuals: no spread measured (terrainrun report --sets N)"
     seeds = ", ".join(str(s) for s in spread["seeds"])
     return f"{range_text(spread['agreement'][group])} over {spread['n_sets']} sets of individuals (seeds {seeds})"
+
+
+def _overlap(a: dict, b: dict) -> bool | None:
+    if a["min"] is None or b["min"] is None:
+        return None
+    return a["min"] <= b["max"] and b["min"] <= a["max"]
+
+
+def compare_spreads(mine: dict, reference: dict) -> dict:
+    """How a report's spread agrees with a reference report's (e.g. a committed one from another machine).
+
+    Two sets of ranges from the same distribution overlap unless one lies wholly beyond the other:
+    for n sets each that happens by chance with probability 2 (n!)^2 / (2n)! (0.8% for 5 and 5).
+    Returns ``{"headline": [(figure, mine, reference, agrees)], "entries_compared", "entries_apart":
+    [keys whose ranges do not overlap], "chance_apart": that probability}``; a headline figure
+    agrees when the ranges overlap (a count) or some set gives the same verdict (a finding).
+    """
+    headline = [("Table 2/3 entries within 1 sd", range_text(mine["agreement"]["overall"]),
+                 range_text(reference["agreement"]["overall"]),
+                 _overlap(mine["agreement"]["overall"], reference["agreement"]["overall"])),
+                ("findings reproduced", range_text(mine["findings_reproduced"]),
+                 range_text(reference["findings_reproduced"]),
+                 _overlap(mine["findings_reproduced"], reference["findings_reproduced"]))]
+    for fid, f in mine["findings"].items():
+        ref = reference["findings"].get(fid)
+        if ref is not None:
+            headline.append((f"finding {fid}", "/".join(sorted(set(f["statuses"]))),
+                             "/".join(sorted(set(ref["statuses"]))), bool(set(f["statuses"]) & set(ref["statuses"]))))
+    pairs = {k: _overlap(e["sim_mean"], reference["entries"][k]["sim_mean"])
+             for k, e in mine["entries"].items() if k in reference["entries"]}
+    n, m = mine["n_sets"], reference["n_sets"]
+    chance = 2 * math.factorial(n) * math.factorial(m) / math.factorial(n + m)
+    return {"headline": headline, "entries_compared": sum(v is not None for v in pairs.values()),
+            "entries_apart": sorted(k for k, v in pairs.items() if v is False), "chance_apart": chance}

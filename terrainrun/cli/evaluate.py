@@ -267,6 +267,8 @@ def rewrite_training_section(agent_dir: Path) -> Path:
 
 def write_agent_readme(agent_dir: Path, res: dict) -> Path:
     """README for a shipped agent from its training files and an evaluation result."""
+    from terrainrun.versions import package_versions
+
     agent_dir = Path(agent_dir)
     meta = _read_json(agent_dir / "training_meta.json")
     cfg = yaml.safe_load((agent_dir / "config.yaml").read_text())
@@ -276,14 +278,16 @@ def write_agent_readme(agent_dir: Path, res: dict) -> Path:
               f" --seconds {res['seconds']:g} --seed {res.get('seed', 1000)}`:"
               f" {res['episodes']} deterministic episodes of "
               f"{res['seconds']} s, individuals sampled from Table 1, seed {res.get('seed', 1000)})", "",
-              "| course | mean forward CoM speed (m/s) | sd | falls | bar (m/s) | bar met |",
+              "| course | mean forward CoM speed (m/s) | sd over the episodes | falls (fall rate's 95% interval) |"
+              " bar (m/s) | bar met |",
               "|---|---|---|---|---|---|"]
     for terrain in res["courses"]:
         r = res[terrain]
         tag = " (own)" if r["own_terrain"] else " (other)"
         met = "met" if r["meets_bar"] else "NOT met"
         lines.append(f"| {terrain}{tag} | {r['mean_forward_speed_m_per_s']:.3f} | {r['sd_forward_speed_m_per_s']:.3f} |"
-                     f" {r['falls']}/{len(r['episodes'])} | {r['bar_m_per_s']} | {met} |")
+                     f" {r['falls']}/{len(r['episodes'])} ({r['fall_rate_ci95'][0]:.2f}-{r['fall_rate_ci95'][1]:.2f}) |"
+                     f" {r['bar_m_per_s']} | {met} |")
     lines += ["", f"Per episode ({res['own_courses'][0]}):", "",
               "| speed (m/s) | fell | lateral drift (cm) | final heading (deg) | periodic (regularity) |"
               " RH duty factor | LF / RF in stance with RH | LH lag (stride) | stride period (s) |",
@@ -300,7 +304,11 @@ def write_agent_readme(agent_dir: Path, res: dict) -> Path:
     lines += ["", "Gait check (`terrainrun.analysis.gait_check.gait_check`, debounced foot contacts > 5% body weight):"
               " periodic = at least 70% of right-hind touchdown intervals within 30% of their median (regularity ="
               " that fraction); a diagonal gait has the left fore foot in stance with the right hind more often than"
-              " the right fore (LF / RF columns); LH lag 0.5 = hind feet alternate.", ""]
+              " the right fore (LF / RF columns); LH lag 0.5 = hind feet alternate.", "",
+              "Evaluated with: " + ", ".join(f"{k} {v}" for k, v in package_versions().items()
+                                              if k not in ("platform", "machine")) + ". The speeds differ in the"
+              " last digits on another CPU or mujoco version (a rollout amplifies last-bit differences); the sd"
+              " and the falls' interval are the spread to compare with.", ""]
     from terrainrun.envs.registration import task_kwargs
     from terrainrun.training.agents import loading_snippet
 

@@ -66,6 +66,10 @@ def add_parser(sub) -> None:
                    help=f"sets of --individuals individuals an agent report measures (seeds --seed, --seed + 1000, "
                         f"...): the report is the first set's, with each figure's range and the verdicts that flip "
                         f"over all sets (default {SETS}; 1: no spread; saved rollouts are one set)")
+    p.add_argument("--against", metavar="METRICS_JSON",
+                   help="compare this report's spread over its sets with another report's metrics.json (e.g. the "
+                        "committed docs/report/metrics.json, made on another machine): which headline figures and "
+                        "entries agree within the spread")
     p.add_argument("--warmup", type=float, default=1.0, help="seconds discarded at the start (default 1)")
     p.add_argument("--out", default="reports", help="output directory (default reports/)")
     p.add_argument("--rollout", nargs="+", metavar="FILE.npz", help="analyse saved rollouts instead of agents")
@@ -397,6 +401,40 @@ def report_one_set(args, out: Path, other_sets: tuple[list, list] | None = None)
     return write_report(results, out, missing, info, foot_area, transition, reasons, notes, specialists, other_sets)
 
 
+def read_reference(path: str | None) -> dict | None:
+    """The metrics.json of ``--against`` (checked before any work: readable, with a spread over >= 2 sets)."""
+    import json
+
+    from terrainrun.config import ConfigError
+
+    if path is None:
+        return None
+    try:
+        doc = json.loads(Path(path).read_text())
+    except (OSError, ValueError) as e:
+        raise ConfigError(f"--against has value {path!r}; allowed: a report's metrics.json ({e})") from None
+    sp = doc.get("spread") if isinstance(doc, dict) else None
+    if not isinstance(sp, dict) or sp.get("n_sets", 0) < 2:
+        raise ConfigError(f"--against has value {path!r}: it has no spread over sets of individuals; allowed: the "
+                          "metrics.json of a report made with --sets 2 or more")
+    return doc
+
+
+def comparison_lines(mine: dict, reference: dict, path: str) -> list[str]:
+    """The console comparison of this report's spread with ``--against``'s."""
+    from terrainrun.analysis.spread import compare_spreads
+
+    c = compare_spreads(mine, reference)
+    lines = [f"  against {path} ({reference['n_sets']} sets; here {mine['n_sets']}):"]
+    for name, here, there, ok in c["headline"]:
+        lines.append(f"    {'agrees' if ok else 'DIFFERS'}: {name}: {here} here, {there} there")
+    apart = c["entries_apart"]
+    lines.append(f"    entries whose ranges over the sets do not overlap: {len(apart)} of {c['entries_compared']} "
+                 f"(by chance about {c['chance_apart'] * c['entries_compared']:.1f} expected)"
+                 + (f": {', '.join(apart)}" if apart else ""))
+    return lines
+
+
 def summary_lines(doc: dict, width: int = CONSOLE_WIDTH) -> list[str]:
     """The console summary: each headline finding with its verdict (whole, wrapped on word
     boundaries; continuation lines indented under the text), then the agreement count and, over
@@ -425,6 +463,7 @@ def run(args) -> int:
 
     check_args(args)
     kind, _ = report_source(args)                      # conflicting sources fail before any work
+    reference = read_reference(args.against)
     out = check_output_dir(args.out, "--out")
     if kind == "rollouts":
         doc = report_from_rollouts(args.rollout, out, args.warmup, args.strides)
@@ -439,5 +478,7 @@ def run(args) -> int:
         if not e["rows"]:
             print(f"terrainrun report: no {t} specialist beside the agent: {e['reason']}")
     print("\n".join(summary_lines(doc)))
+    if reference is not None:
+        print("\n".join(comparison_lines(doc["spread"], reference["spread"], args.against)))
     print(f"report written to {out / 'report.html'} (also report.md, metrics.json, strides.csv, figures/)")
     return 0
