@@ -514,3 +514,33 @@ def test_readme_summary_of_the_report_is_the_generated_report():
     assert f"and {second:.2f} of its touchdowns ({second_range}) are a second landing" in readme
     storage_range = range_text(sp["entries"]["solid/E_storage"]["sim_mean"], "{:.2g}")
     assert f"E_td at mid-stance ({storage_range})" in readme
+
+
+def test_readme_falls_are_the_generated_evaluations_with_their_intervals():
+    """The README's 100-individual figures are docs/evaluation/*.json's (regenerate with
+    `terrainrun evaluate agents/<id> --episodes 100 --seconds 4 --seed 100 --json > docs/evaluation/<id>.json`)."""
+    root = Path(__file__).resolve().parents[1]
+    readme = " ".join((root / "README.md").read_text().split())
+
+    def course(agent, name):
+        doc = json.loads((root / "docs" / "evaluation" / f"{agent}.json").read_text())
+        assert doc["episodes"] == 100 and doc["seed"] == 100 and doc["seconds"] == 4.0 and doc["versions"]["cpu"]
+        r = doc[name]
+        lo, hi = (100 * x for x in r["fall_rate_ci95"])
+        return r, f"({lo:.1f}-{hi:.1f}%)"
+
+    solid, ci = course("LizardSolid-v5", "solid")
+    assert f"the solid specialist falls in {solid['falls']} of 100 episodes {ci}" in readme
+    board, ci = course("LizardMultiTerrain-v5", "solid")
+    sand, sand_ci = course("LizardMultiTerrain-v5", "granular")
+    assert (f"({board['mean_forward_speed_m_per_s']:.2f} +- {board['sd_forward_speed_m_per_s']:.2f} m/s on the board, "
+            f"{sand['mean_forward_speed_m_per_s']:.2f} +- {sand['sd_forward_speed_m_per_s']:.2f} on sand) in "
+            f"{board['falls']} of 100 on the board {ci}, {sand['falls']} on sand {sand_ci}") in readme
+    s2g, ci = course("LizardMultiTerrain-v5", "solid_to_granular")
+    assert f"{s2g['falls']} from board to sand {ci}" in readme
+    edge, ci = course("LizardMultiTerrain-v5", "granular_to_solid")
+    standing = [e for e in edge["episodes"] if not e["fell"]]
+    slow = sum(e["speed_m_per_s"] < 0.6 for e in standing)
+    back = sum(abs(e["final_heading_deg"]) > 90 for e in standing)
+    assert (f"{edge['falls']} at the sand-to-board edge {ci}, where {slow} more stay below 0.6 m/s ({back} of them "
+            "turned back)") in readme
