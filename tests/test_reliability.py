@@ -110,6 +110,7 @@ def test_nan_action_error_names_the_source():
 
 
 # ---------------------------------------------------------------- training
+OWN_KEYS = ("eval_freq", "n_eval_episodes", "eval_episode_steps", "checkpoint_freq")
 TINY = {"n_timesteps": 6000, "n_envs": 2, "normalize": {"gamma": 0.98},
         "policy_kwargs": {"net_arch": {"pi": [16], "vf": [16]}},
         "ppo": {"n_steps": 128, "batch_size": 64, "n_epochs": 1},
@@ -119,7 +120,9 @@ TINY = {"n_timesteps": 6000, "n_envs": 2, "normalize": {"gamma": 0.98},
 @pytest.mark.integration
 def test_sigterm_saves_checkpoint_and_resume_completes(tmp_path):
     cfg = tmp_path / "tiny.yaml"
-    cfg.write_text(yaml.safe_dump({"terrainrun/LizardSolid-v5": TINY}))
+    zoo = {k: v for k, v in TINY.items() if k != "ppo" and k not in OWN_KEYS} | TINY["ppo"]
+    own = {k: v for k, v in TINY.items() if k in OWN_KEYS}     # the file format: RL Zoo's block + terrainrun:
+    cfg.write_text(yaml.safe_dump({"terrainrun/LizardSolid-v5": zoo, "terrainrun": {"terrainrun/LizardSolid-v5": own}}))
     out = tmp_path / "runs"
     cmd = [sys.executable, "-m", "terrainrun.cli.main", "train", "--config", str(cfg), "--out", str(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
