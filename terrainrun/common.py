@@ -14,10 +14,18 @@ import numpy as np
 GRAVITY_M_PER_S2 = 9.81
 
 
+_FLOAT_MAX = 1.7976931348623157e308
+
+
 def is_finite_number(v) -> bool:
     """True for a finite int or float; False for booleans (a bool is an int in Python, but
-    ``True`` given for a number is a mistake), NaN, inf, strings and None."""
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+    ``True`` given for a number is a mistake), NaN, inf, strings, None and integers too large
+    for a float (``10**400``: ``math.isfinite`` would raise OverflowError)."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return False
+    if isinstance(v, int):
+        return -_FLOAT_MAX <= v <= _FLOAT_MAX       # exact int/float comparison: never overflows
+    return math.isfinite(v)
 
 
 def finite_mean(values) -> float:

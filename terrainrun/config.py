@@ -6,14 +6,63 @@ so a misspelled key or a non-physical value fails at once instead of silently de
 from __future__ import annotations
 
 import difflib
+import reprlib
 from dataclasses import dataclass
 from typing import Any, Callable
 
 from terrainrun.common import is_finite_number
 
+# The most characters of a value that an error message echoes (a value from a YAML file or the
+# command line may be megabytes; the message stays one short line).
+MAX_ECHO_CHARS = 200
+# The most digits of an integer that a message writes out (beyond about 1.8e308 no float holds it).
+_MAX_ECHO_DIGITS = 40
+
+
+def _integer_text(value: int) -> str:
+    """An integer as written, or by its number of digits when it is longer than _MAX_ECHO_DIGITS."""
+    if value.bit_length() <= 3.33 * _MAX_ECHO_DIGITS:
+        return repr(value)
+    if value.bit_length() <= 14_000:          # str() works up to Python's 4300-digit limit
+        return f"{'-' if value < 0 else ''}<an integer of {len(str(abs(value)))} digits>"
+    return f"{'-' if value < 0 else ''}<an integer of about {int(value.bit_length() * 0.30103) + 1} digits>"
+
+
+class _Repr(reprlib.Repr):
+    def repr_int(self, x, level):
+        return _integer_text(x)
+
+
+_REPR = _Repr()
+_REPR.maxlevel, _REPR.maxdict, _REPR.maxlist, _REPR.maxtuple, _REPR.maxset = 3, 6, 8, 8, 8
+_REPR.maxstring, _REPR.maxother = 80, 80
+
 
 class ConfigError(ValueError):
     """A setting is unknown, of the wrong type, or out of its allowed range."""
+
+
+def short_repr(value, limit: int = MAX_ECHO_CHARS) -> str:
+    """A one-line repr of ``value`` of at most about ``limit`` characters, for error messages:
+    containers are abbreviated without building their whole repr (an alias-expanded YAML list
+    of millions of items costs no memory here), a longer text ends in ``... (N chars)``, an
+    integer too long to print is described by its digit count."""
+    if isinstance(value, int) and not isinstance(value, bool):
+        return _integer_text(value)
+    if isinstance(value, (str, bytes)):
+        text = repr(value[:limit + 1])
+        n = len(value)
+    else:
+        try:
+            text = _REPR.repr(value)
+        except Exception:  # noqa: BLE001  a repr that raises is still named
+            text = f"<{type(value).__name__} object>"
+        n = None
+    text = " ".join(text.split())
+    if len(text) > limit or (n is not None and n > limit):
+        total = f" ({n} chars)" if n is not None else ""
+        text = text[:limit] + "..." + total
+    return text
 
 
 @dataclass(frozen=True)
@@ -39,8 +88,11 @@ def boolean() -> Setting:
     return Setting(bool, "true or false")
 
 
-def positive_int() -> Setting:
-    return Setting(int, "an integer >= 1", lambda v: not isinstance(v, bool) and v >= 1)
+def positive_int(hi: int | None = None, unit: str = "") -> Setting:
+    """An integer >= 1 (and <= ``hi`` when given)."""
+    if hi is None:
+        return Setting(int, "an integer >= 1", lambda v: not isinstance(v, bool) and v >= 1)
+    return int_in(1, hi, unit)
 
 
 def _interval(lo: float, hi: float, lo_open: bool, hi_open: bool) -> str:
@@ -61,18 +113,32 @@ def number_in(lo: float, hi: float, unit: str = "", *, lo_open: bool = False, hi
     return Setting((int, float), text, check)
 
 
+def _int_text(v: int) -> str:
+    """``1000`` as it is, ``10**12`` as ``1e12``, ``2**20`` as ``1048576``."""
+    digits = len(str(abs(v))) - 1
+    return f"1e{digits}" if v >= 10**6 and v == 10**digits else str(v)
+
+
 def int_in(lo: int, hi: int, unit: str = "") -> Setting:
-    return Setting(int, f"an integer in [{lo}, {hi}]" + (f" {unit}" if unit else ""),
+    return Setting(int, f"an integer in [{_int_text(lo)}, {_int_text(hi)}]" + (f" {unit}" if unit else ""),
                    lambda v: not isinstance(v, bool) and lo <= v <= hi)
 
 
 def check_settings(values: dict, schema: dict[str, Setting], where: str) -> dict:
-    """Validate ``values`` against ``schema``; return them unchanged or raise ConfigError."""
+    """Validate ``values`` against ``schema``; return them unchanged or raise ConfigError. Keys
+    are text; a value is echoed at most ``MAX_ECHO_CHARS`` long; a check that cannot judge a
+    value (e.g. an integer too large for a float) refuses it instead of raising."""
+    if not isinstance(values, dict):
+        raise ConfigError(f"{where}: has value {short_repr(values)} of type {type(values).__name__};"
+                          f" allowed: a mapping with keys from {', '.join(sorted(schema))}")
     for key, value in values.items():
+        if not isinstance(key, str):
+            raise ConfigError(f"{where}: key {short_repr(key)} of type {type(key).__name__} (with value"
+                              f" {short_repr(value)}) is not text; allowed keys: {', '.join(sorted(schema))}")
         if key not in schema:
-            close = difflib.get_close_matches(key, schema, n=1)
+            close = difflib.get_close_matches(key[:100], schema, n=1)
             hint = f" (did you mean {close[0]!r}?)" if close else ""
-            raise ConfigError(f"{where}: unknown key {key!r} with value {value!r}{hint};"
+            raise ConfigError(f"{where}: unknown key {short_repr(key, 80)} with value {short_repr(value)}{hint};"
                               f" allowed keys: {', '.join(sorted(schema))}")
         s = schema[key]
         if value is None and s.type is type(None):
@@ -81,8 +147,12 @@ def check_settings(values: dict, schema: dict[str, Setting], where: str) -> dict
         if float in types and isinstance(value, int) and not isinstance(value, bool):
             pass
         elif not isinstance(value, types) or (isinstance(value, bool) and bool not in types):
-            raise ConfigError(f"{where}: key {key!r} has value {value!r} of type"
+            raise ConfigError(f"{where}: key {key!r} has value {short_repr(value)} of type"
                               f" {type(value).__name__}; allowed: {s.allowed}")
-        if not s.check(value):
-            raise ConfigError(f"{where}: key {key!r} has value {value!r}; allowed: {s.allowed}")
+        try:
+            ok = bool(s.check(value))
+        except (TypeError, ValueError, OverflowError, ArithmeticError):
+            ok = False
+        if not ok:
+            raise ConfigError(f"{where}: key {key!r} has value {short_repr(value)}; allowed: {s.allowed}")
     return values

@@ -65,7 +65,7 @@ def test_numeric_keywords_have_a_physical_range(kwargs, allowed):
 def test_a_gait_mappings_own_frequency_is_checked():
     from terrainrun.envs import cpg
     gait = dict(cpg.load_gait("solid"), frequency_Hz=math.inf)
-    with pytest.raises(ConfigError, match="'cpg_gait' has frequency_Hz inf; allowed: .*\\(0, 30\\] Hz"):
+    with pytest.raises(ConfigError, match="'cpg_gait'.* has frequency_Hz inf; allowed: .*\\(0, 30\\] Hz"):
         LizardEnv(cpg_gait=gait)
 
 

@@ -126,41 +126,85 @@ def _gait_dir():
     return Path(__file__).with_name("gaits")
 
 
+# A gait mapping's keys: the three the oscillator reads, and the records the search, the refinement
+# and the inverse kinematics keep beside them (carried, not read). Any other key is refused (a
+# misspelled "frequency_hz" would otherwise be ignored silently).
+GAIT_KEYS = ("frequency_Hz", "duty_factor", "joints")
+GAIT_RECORD_KEYS = {"source": (str,), "provenance": (str, dict), "search": (dict,), "refine": (dict,),
+                    "keyframes": (dict,), "worst_residual": (int, float)}
+FREQUENCY_RANGE_HZ = (0.0, 30.0)         # stride frequency, Hz (the presets: 7.4-12)
+# A joint's whole range is within +-pi, so a coefficient beyond 2 pi rad means no gait (and far
+# larger ones overflow the reference to inf - inf = NaN).
+MAX_GAIT_COEFFICIENT_RAD = 2 * math.pi
+
+
+def _gait_error(key: str, value, allowed: str) -> ValueError:
+    from terrainrun.config import short_repr
+    return ValueError(f"cpg_gait key {key} has value {short_repr(value)}; allowed: {allowed}")
+
+
+def _gait_number(v) -> bool:
+    from terrainrun.common import is_finite_number
+    return is_finite_number(v)
+
+
 def load_gait(spec) -> dict | None:
     """Resolve a ``cpg_gait`` value: ``"handset"`` -> None (the hand-set shape above), a preset
-    name -> its JSON, a mapping -> validated copy. Raises ValueError naming the bad key."""
+    name -> its JSON, a mapping -> validated copy. Raises ValueError naming the bad key, its value
+    (at most 200 characters of it) and what is allowed: every key of the mapping is a known one
+    (``GAIT_KEYS``, ``GAIT_RECORD_KEYS``), numbers are numbers (not booleans or text), in range."""
     import json
-    if spec == "handset":
-        return None
-    if spec in ("animal", "animal_lifted"):      # computed: the inverse kinematics of envs.animal_gait
-        from terrainrun.envs.animal_gait import animal_gait
-        return load_gait(animal_gait(swing="mid" if spec == "animal" else "lifted"))
+
+    from terrainrun.config import short_repr
     if isinstance(spec, str):
+        if spec == "handset":
+            return None
+        if spec in ("animal", "animal_lifted"):      # computed: the inverse kinematics of envs.animal_gait
+            from terrainrun.envs.animal_gait import animal_gait
+            return load_gait(animal_gait(swing="mid" if spec == "animal" else "lifted"))
         if spec not in GAIT_PRESETS:
-            raise ValueError(f"cpg_gait has value {spec!r}; allowed: {GAIT_PRESETS} or a mapping")
+            raise ValueError(f"cpg_gait has value {short_repr(spec)}; allowed: {GAIT_PRESETS} or a mapping")
         return load_gait(json.loads((_gait_dir() / f"{spec}.json").read_text()))
     if not isinstance(spec, dict):
-        raise ValueError(f"cpg_gait has value {spec!r}; allowed: {GAIT_PRESETS} or a mapping")
-    for key in ("frequency_Hz", "duty_factor", "joints"):
+        raise ValueError(f"cpg_gait has value {short_repr(spec)} of type {type(spec).__name__}; allowed:"
+                         f" {GAIT_PRESETS} or a mapping")
+    allowed_keys = f"{', '.join(GAIT_KEYS)} (required) and {', '.join(GAIT_RECORD_KEYS)} (records)"
+    for key in spec:
+        if not isinstance(key, str) or (key not in GAIT_KEYS and key not in GAIT_RECORD_KEYS):
+            raise ValueError(f"cpg_gait: unknown key {short_repr(key, 80)} with value {short_repr(spec[key])};"
+                             f" allowed keys: {allowed_keys}")
+    for key in GAIT_KEYS:
         if key not in spec:
             raise ValueError(f"cpg_gait: missing key {key!r}; a gait needs frequency_Hz, duty_factor, joints")
+    for key, types in GAIT_RECORD_KEYS.items():
+        v = spec.get(key)
+        if key in spec and (not isinstance(v, types) or isinstance(v, bool)
+                            or (types == (int, float) and not _gait_number(v))):
+            raise _gait_error(repr(key), v, f"{' or '.join(t.__name__ for t in types)} (a record, not read)")
+    f, df = spec["frequency_Hz"], spec["duty_factor"]
+    lo, hi = FREQUENCY_RANGE_HZ
+    if not (_gait_number(f) and lo < f <= hi):
+        raise ValueError(f"cpg_gait has frequency_Hz {short_repr(f)}; allowed: a finite number in ({lo:g}, {hi:g}]"
+                         " Hz (not true/false or text)")
+    if not (_gait_number(df) and 0 < df < 1):
+        raise _gait_error("'duty_factor'", df, "a number in (0, 1) (not true/false or text)")
     joints = spec["joints"]
-    missing = set(GAIT_JOINTS) - set(joints)
-    unknown = set(joints) - set(GAIT_JOINTS)
+    if not isinstance(joints, dict):
+        raise _gait_error("'joints'", joints, f"a mapping of each of {GAIT_JOINTS} to its coefficients")
+    missing = [j for j in GAIT_JOINTS if j not in joints]
+    unknown = [short_repr(j, 40) for j in joints if j not in GAIT_JOINTS]
     if missing or unknown:
-        raise ValueError(f"cpg_gait['joints']: missing {sorted(missing)}, unknown {sorted(unknown)};"
-                         f" allowed joints: {GAIT_JOINTS}")
+        raise ValueError(f"cpg_gait['joints']: missing {missing}, unknown {unknown[:5]}; allowed joints: {GAIT_JOINTS}")
+    joints = {name: coef.tolist() if isinstance(coef, np.ndarray) and coef.ndim == 1 else coef
+              for name, coef in joints.items()}
     for name, coef in joints.items():
-        if len(coef) not in (3, 5) or not all(math.isfinite(float(x)) for x in coef):
-            raise ValueError(f"cpg_gait['joints'][{name!r}] has value {coef!r}; allowed: [c, a, b] or"
-                             " [c, a, b, a2, b2], finite (rad)")
-    f, df = float(spec["frequency_Hz"]), float(spec["duty_factor"])
-    if not f > 0:
-        raise ValueError(f"cpg_gait['frequency_Hz'] has value {f!r}; allowed: > 0 Hz")
-    if not 0 < df < 1:
-        raise ValueError(f"cpg_gait['duty_factor'] has value {df!r}; allowed: in (0, 1)")
+        if (not isinstance(coef, (list, tuple)) or len(coef) not in (3, 5)
+                or not all(_gait_number(x) and abs(x) <= MAX_GAIT_COEFFICIENT_RAD for x in coef)):
+            raise ValueError(f"cpg_gait['joints'][{name!r}] has value {short_repr(coef)}; allowed: [c, a, b] or"
+                             f" [c, a, b, a2, b2], numbers (not true/false or text) in"
+                             f" [-{MAX_GAIT_COEFFICIENT_RAD:.4g}, {MAX_GAIT_COEFFICIENT_RAD:.4g}] rad")
     out = {k: v for k, v in spec.items() if k != "joints"}
-    out.update(frequency_Hz=f, duty_factor=df,
+    out.update(frequency_Hz=float(f), duty_factor=float(df),
                joints={k: [float(x) for x in joints[k]] + [0.0] * (5 - len(joints[k])) for k in GAIT_JOINTS})
     return out
 

@@ -9,12 +9,14 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
-from terrainrun.config import ConfigError, Setting, boolean, check_settings, int_in, number_in, one_of
+from terrainrun.common import is_finite_number
+from terrainrun.config import ConfigError, Setting, boolean, check_settings, int_in, number_in, one_of, short_repr
 from terrainrun.envs import cpg
 from terrainrun.envs import rewards as R
 from terrainrun.envs import step_kernels as SK
 from terrainrun.envs.step_state import DIVERGENCE_WARNINGS, REWARD_TERMS, StepBuffers, StepScalar
 from terrainrun.model import constants as C
+from terrainrun.model.builder import TRACK_HALF_LENGTH_M
 from terrainrun.model.morphology import (
     MAX_CLIP_SD,
     MAX_SD_SCALE,
@@ -26,7 +28,16 @@ from terrainrun.model.morphology import (
 from terrainrun.sim import GranularParams, LizardSim, standing_qpos
 
 # Every numeric keyword is a finite number in a physical range (no inf, NaN or booleans).
-_CPG_FREQUENCY_HZ = (0.0, 30.0)      # stride frequency: the presets are 7.4-12 Hz
+_CPG_FREQUENCY_HZ = cpg.FREQUENCY_RANGE_HZ   # stride frequency: (0, 30] Hz; the presets are 7.4-12 Hz
+# The control rate 1 / (timestep_s * frame_skip) must give the oscillator at its fastest
+# (cpg_frequency_Hz * (1 + cpg_frequency_range), the frequency action at +1) at least this many
+# control steps per cycle: the gaits' second harmonic (cos 2 psi, sin 2 psi) needs more than 4
+# (Nyquist: twice 2 f), and with 5 a stance or swing of duty 0.45 / 0.55 still spans 2 steps.
+# Every registered id has 17 (200 Hz, 7.8 Hz x 1.5). Only in cpg_residual mode: in direct mode
+# the oscillator does not drive the joints (its phase does not advance).
+MIN_CONTROL_STEPS_PER_CYCLE = 5
+_HANDSET_GAIT = (7.5, 0.45)          # the hand-set prior's stride frequency (Hz) and duty factor
+MAX_COURSE_WEIGHT = 1e6
 _WEIGHT = number_in(0, 1000)         # reward weights (dimensionless, per control step)
 # A hind foot carrying more than this fraction of body weight is in stance (the gait analysis's
 # touchdown threshold): its ankle swing servo is off for the next control step.
@@ -38,22 +49,30 @@ COURSES = ("solid", "granular", "solid_to_granular", "granular_to_solid")
 
 
 def _valid_course_weights(v) -> bool:
-    if not isinstance(v, dict) or set(v) - set(COURSES):
+    """A mapping of course names (text) to finite numbers in [0, 1e6] (not booleans, not
+    numeric text) with a positive sum."""
+    if not isinstance(v, dict) or not all(isinstance(k, str) and k in COURSES for k in v):
         return False
     w = list(v.values())
-    return all(isinstance(x, (int, float)) and math.isfinite(x) and x >= 0 for x in w) and sum(w) > 0
+    return all(is_finite_number(x) and 0 <= x <= MAX_COURSE_WEIGHT for x in w) and sum(w) > 0
+
+
+def _valid_range(v) -> bool:
+    """(lo, hi) of finite numbers (not booleans, not text), 0 < lo <= hi < the track's half length."""
+    return (len(v) == 2 and all(is_finite_number(x) for x in v)
+            and 0 < v[0] <= v[1] < TRACK_HALF_LENGTH_M)
 
 
 ENV_SCHEMA: dict[str, Setting] = {
     "terrain": one_of("solid", "granular", "transition", "multi"),
     "course_weights": Setting((dict, type(None)), "None (all courses equally likely) or a mapping"
-                              " {course: weight >= 0} over 'solid', 'granular', 'solid_to_granular',"
-                              " 'granular_to_solid' with a positive sum",
+                              " {course: weight} over 'solid', 'granular', 'solid_to_granular',"
+                              " 'granular_to_solid', each weight a number in [0, 1e6] (not true/false or"
+                              " text), with a positive sum",
                               lambda v: v is None or _valid_course_weights(v)),
-    "transition_distance_range_m": Setting((tuple, list), "(lo, hi) with 0 < lo <= hi <= 50, m",
-                                           lambda v: len(v) == 2 and all(isinstance(x, (int, float)) and
-                                                                         math.isfinite(x) for x in v)
-                                           and 0 < v[0] <= v[1] <= 50),
+    "transition_distance_range_m": Setting((tuple, list), f"(lo, hi), numbers (not true/false or text) with"
+                                           f" 0 < lo <= hi < {TRACK_HALF_LENGTH_M:g} (the track's half"
+                                           " length), m", _valid_range),
     "transition_distance_m": number_in(-50, 50, "m", lo_open=True, hi_open=True),
     "transition_order": one_of("solid_to_granular", "granular_to_solid"),
     "alpha": number_in(0, 1e8, "N/m^3 (glass beads: 3.5e5)", lo_open=True),
@@ -74,7 +93,7 @@ ENV_SCHEMA: dict[str, Setting] = {
     "cpg_frequency_Hz": number_in(*_CPG_FREQUENCY_HZ, "Hz", lo_open=True, optional="the gait's"),
     "cpg_frequency_range": number_in(0, 1, hi_open=True),
     "cpg_duty_factor": Setting((int, float, type(None)), "None (the gait's) or a number in (0, 1)",
-                               lambda v: v is None or (math.isfinite(v) and 0 < v < 1)),
+                               lambda v: v is None or (is_finite_number(v) and 0 < v < 1)),
     "residual_scale": number_in(0, 10, "x each joint's half range", lo_open=True),
     "reward_mode": one_of(*R.REWARD_MODES),
     "forward_reward_weight": _WEIGHT,
@@ -94,7 +113,7 @@ ENV_SCHEMA: dict[str, Setting] = {
     "init_forward_speed_m_per_s": number_in(0, 5, "m/s (the animal's top speed is about 5 m/s)"),
     "reset_noise_scale": number_in(0, 1, "rad (and rad/s)"),
     "flip_cos_threshold": Setting((int, float), "a number in [-1, 1)",
-                                  lambda v: math.isfinite(v) and -1 <= v < 1),
+                                  lambda v: is_finite_number(v) and -1 <= v < 1),
     "max_joint_speed_rad_per_s": number_in(0, 1e6, "rad/s", lo_open=True),
     "render_mode": Setting((str, type(None)), "None, 'rgb_array' or 'depth_array'",
                            lambda v: v in (None, "rgb_array", "depth_array")),
@@ -106,9 +125,57 @@ RESET_OPTIONS: frozenset[str] = frozenset()    # reset(options=...) keys LizardE
 
 
 def _short(value, n: int = 120) -> str:
-    """One-line repr of ``value``, at most ``n`` characters (for error messages)."""
-    text = " ".join(repr(value).split())
-    return text if len(text) <= n else text[: n - 3] + "..."
+    """One-line repr of ``value``, at most about ``n`` characters (for error messages)."""
+    return short_repr(value, n)
+
+
+def check_control_rate(timestep_s: float, frame_skip: int, frequency_Hz: float, frequency_range: float,
+                       where: str = "LizardEnv", from_gait: bool = False) -> None:
+    """The control rate gives the oscillator at its fastest at least MIN_CONTROL_STEPS_PER_CYCLE
+    control steps per cycle, or a ConfigError naming the keys, their values and what is allowed
+    (``from_gait``: the frequency is the ``cpg_gait``'s own, not ``cpg_frequency_Hz``)."""
+    dt = timestep_s * frame_skip
+    fastest = frequency_Hz * (1.0 + frequency_range)
+    steps = 1.0 / (dt * fastest)
+    if steps < MIN_CONTROL_STEPS_PER_CYCLE:
+        max_skip = int(1.0 / (MIN_CONTROL_STEPS_PER_CYCLE * fastest * timestep_s))
+        raise ConfigError(
+            f"{where}: keys 'timestep_s' {timestep_s:g} s x 'frame_skip' {frame_skip} give a {1.0 / dt:.4g} Hz"
+            f" control rate, {steps:.3g} control steps per cycle of the oscillator at its fastest ("
+            + (f"the 'cpg_gait' frequency_Hz {frequency_Hz:g}" if from_gait else f"'cpg_frequency_Hz' {frequency_Hz:g}")
+            + f" Hz x (1 + 'cpg_frequency_range' {frequency_range:g}) = {fastest:.4g} Hz); allowed:"
+            f" at least {MIN_CONTROL_STEPS_PER_CYCLE} steps per cycle (a control rate >="
+            f" {MIN_CONTROL_STEPS_PER_CYCLE * fastest:.4g} Hz: "
+            + (f"frame_skip <= {max_skip} at this timestep_s" if max_skip >= 1 else "a smaller timestep_s")
+            + ", or a lower cpg_frequency_Hz / cpg_frequency_range)")
+
+
+def _check_fixed_morphology(morphology, randomize_morphology, where: str) -> None:
+    if morphology is not None and randomize_morphology:
+        raise ConfigError(f"{where}: key 'morphology' has value {short_repr(morphology, 80)} with"
+                          " 'randomize_morphology' True, which draws a new individual at every reset (the"
+                          " morphology would be ignored); allowed: one of them (randomize_morphology=False"
+                          " to run this body)")
+
+
+def check_joint_settings(kwargs: dict, where: str = "LizardEnv") -> None:
+    """Settings each in range whose combination is impossible (``kwargs``: the keywords the env is
+    built with, e.g. ``task_kwargs(env_id, overrides)``; the rest are LizardEnv's defaults):
+    the control rate against the oscillator's fastest frequency (cpg_residual mode), and a fixed
+    ``morphology`` with ``randomize_morphology`` (each reset would draw another individual)."""
+    import inspect
+
+    defaults = {k: p.default for k, p in inspect.signature(LizardEnv.__init__).parameters.items()
+                if p.default is not inspect.Parameter.empty}
+    kw = {**defaults, **kwargs}
+    _check_fixed_morphology(kw["morphology"], kw["randomize_morphology"], where)
+    if kw["action_mode"] == "cpg_residual":
+        f = kw["cpg_frequency_Hz"]
+        if f is None:
+            gait = cpg.load_gait(kw["cpg_gait"])
+            f = _HANDSET_GAIT[0] if gait is None else gait["frequency_Hz"]
+        check_control_rate(kw["timestep_s"], kw["frame_skip"], f, kw["cpg_frequency_range"], where,
+                           from_gait=kw["cpg_frequency_Hz"] is None)
 
 
 class LizardEnv(gym.Env, EzPickle):
@@ -225,6 +292,12 @@ class LizardEnv(gym.Env, EzPickle):
     observation or reward, a MuJoCo bad-qpos/qvel/qacc warning, or a joint faster than
     ``max_joint_speed_rad_per_s``; ``info["sim_unstable"]`` True and ``info["unstable_cause"]``
     saying which, None on other steps; reward 0 and the observation is then the last finite one).
+    A terminated episode is over: ``step()`` after it raises ``gymnasium.error.ResetNeeded`` (naming
+    why it terminated) until ``reset()``, as ``step()`` before the first ``reset()`` does; without
+    it the lizard would go on from its flipped or diverged state and be charged the fall penalty
+    again. SB3's and Gymnasium's vector envs reset a terminated env themselves, so training is
+    unaffected. Truncation is the ``TimeLimit`` wrapper's, which the env does not see: after a
+    truncation the env itself may be stepped on (``max_episode_steps=None`` runs without one).
     Registered ids truncate after 1000 steps (5 s at 200 Hz).
 
     ## Starting state
@@ -238,8 +311,8 @@ class LizardEnv(gym.Env, EzPickle):
     ``morphology_sd_scale`` > 1 (default 1: Table 1) widens the spread before the clip, a training
     curriculum that draws the extreme individuals within the clip more often.
     ``reset(options=...)``: LizardEnv takes no options (``RESET_OPTIONS`` is empty); any key
-    raises ``ValueError``. ``step()`` before the first ``reset()`` (or after ``close()``) raises
-    ``gymnasium.error.ResetNeeded``.
+    raises ``ValueError``. ``step()`` before the first ``reset()`` (or after ``close()``, or after a
+    step that returned ``terminated=True``) raises ``gymnasium.error.ResetNeeded``.
 
     ## Info
     Per control step: CoM position and velocity, muscle work (positive, negative, per actuator, J),
@@ -257,12 +330,19 @@ class LizardEnv(gym.Env, EzPickle):
     2.75-27.2 g) unless it sets ``allow_unphysical=True`` (``{"hind_foot_area_m2": 1e-3,
     "allow_unphysical": True}``); a body MuJoCo cannot compile is a ``ConfigError``. Headless
     rendering: set ``MUJOCO_GL=egl`` (or ``osmesa``) and ``render_mode="rgb_array"``.
+    Keywords each in range are also checked together (``check_joint_settings``): in
+    ``cpg_residual`` mode the control rate ``1 / (timestep_s * frame_skip)`` must give the
+    oscillator at its fastest, ``cpg_frequency_Hz * (1 + cpg_frequency_range)``, at least
+    ``MIN_CONTROL_STEPS_PER_CYCLE`` (5) control steps per cycle (the registered ids have 17), and a
+    fixed ``morphology`` cannot be combined with ``randomize_morphology=True``. Every error is a
+    ``ConfigError`` of one line naming the key, its value (at most 200 characters of it) and what
+    is allowed.
 
     ``env.unwrapped.model`` / ``.data`` are the current ``mujoco.MjModel`` / ``MjData``, as in
     Gymnasium's MuJoCo envs (``env.unwrapped.sim`` holds the rest of the simulation state).
     Pickling / ``copy.deepcopy`` (EzPickle) rebuild the env from its keywords: allowed before
-    ``reset()`` and after ``close()``; mid-episode it raises ``TypeError`` rather than return a
-    copy that silently lost the state.
+    ``reset()``, after a terminated episode and after ``close()``; mid-episode it raises
+    ``TypeError`` rather than return a copy that silently lost the state.
 
     ## Version history
     * v5: the observation gains the ground-force vectors of all four feet (horizontal components
@@ -369,9 +449,9 @@ class LizardEnv(gym.Env, EzPickle):
         self.action_mode = action_mode
         try:
             self._gait = cpg.load_gait(cpg_gait)
-        except ValueError as err:
+        except (ValueError, TypeError) as err:
             raise ConfigError(f"LizardEnv: key 'cpg_gait': {err}") from err
-        gait_f, gait_df = ((7.5, 0.45) if self._gait is None
+        gait_f, gait_df = (_HANDSET_GAIT if self._gait is None
                            else (self._gait["frequency_Hz"], self._gait["duty_factor"]))
         self.cpg_frequency_Hz = float(gait_f if cpg_frequency_Hz is None else cpg_frequency_Hz)
         lo, hi = _CPG_FREQUENCY_HZ
@@ -379,6 +459,10 @@ class LizardEnv(gym.Env, EzPickle):
             raise ConfigError(f"LizardEnv: key 'cpg_gait' has frequency_Hz {self.cpg_frequency_Hz!r};"
                               f" allowed: a finite number in ({lo:g}, {hi:g}] Hz")
         self.cpg_frequency_range = float(cpg_frequency_range)
+        _check_fixed_morphology(morphology, randomize_morphology, "LizardEnv")
+        if action_mode == "cpg_residual":
+            check_control_rate(self.timestep_s, self.frame_skip, self.cpg_frequency_Hz, self.cpg_frequency_range,
+                               from_gait=cpg_frequency_Hz is None)
         self.cpg_duty_factor = float(gait_df if cpg_duty_factor is None else cpg_duty_factor)
         self.residual_scale = float(residual_scale)
         self.reward_mode = reward_mode
@@ -401,6 +485,7 @@ class LizardEnv(gym.Env, EzPickle):
         self.substep_hook = None    # optional callable(env) run after every physics substep (recording)
         self.sim: LizardSim | None = None
         self._needs_reset = True    # no episode yet: step() raises ResetNeeded, pickling is allowed
+        self._terminated_by = None  # why the last episode terminated (step() then raises ResetNeeded)
         try:
             self._build(self.base_morphology)
         except ConfigError:
@@ -503,7 +588,7 @@ class LizardEnv(gym.Env, EzPickle):
                                  f" {sorted(RESET_OPTIONS)} (LizardEnv takes no reset options)")
             unknown = sorted(map(str, set(options) - RESET_OPTIONS))
             if unknown:
-                raise ValueError(f"LizardEnv.reset: unknown option key(s) {unknown} with value(s)"
+                raise ValueError(f"LizardEnv.reset: unknown option key(s) {_short(unknown)} with value(s)"
                                  f" {_short([options[k] for k in options if str(k) in unknown])}; allowed keys:"
                                  f" {sorted(RESET_OPTIONS)} (LizardEnv takes no reset options; set env"
                                  " keywords in gymnasium.make)")
@@ -534,6 +619,7 @@ class LizardEnv(gym.Env, EzPickle):
         obs = self._get_obs()
         self._last_obs = obs
         self._needs_reset = False
+        self._terminated_by = None
         return obs, b.base_info(self, b.info.copy())
 
     def _check_action(self, action) -> np.ndarray:
@@ -554,6 +640,11 @@ class LizardEnv(gym.Env, EzPickle):
 
     def step(self, action):
         if self._needs_reset:
+            if self._terminated_by is not None:
+                raise gym.error.ResetNeeded(
+                    f"LizardEnv.step() called after the episode terminated ({self._terminated_by}) without"
+                    " reset(): call reset() first (terminated=True ends the episode; stepping on would"
+                    " simulate a fallen or diverged lizard; SB3's and Gymnasium's vector envs reset for you)")
             raise gym.error.ResetNeeded(
                 "LizardEnv.step() called before reset(): call reset() first (a new env, an unpickled"
                 " or deep-copied one, or one after close() has no episode)")
@@ -581,7 +672,14 @@ class LizardEnv(gym.Env, EzPickle):
         obs = self._get_obs()
         reward, reward_info = self._get_rew()
         self._last_obs = obs
+        if flipped:
+            self._end_episode("the trunk flipped")
         return obs, reward, flipped, False, self._get_info(reward_info, flipped)
+
+    def _end_episode(self, why: str) -> None:
+        """terminated=True: the next step() raises ResetNeeded until reset()."""
+        self._needs_reset = True
+        self._terminated_by = why
 
     def _simulate(self) -> None:
         """The control step's physics: one compiled call for all substeps, the final refresh and
@@ -638,6 +736,7 @@ class LizardEnv(gym.Env, EzPickle):
                      b.out[b.lay[SK.L_FOOT]:b.lay[SK.L_FOOT] + 2], b.info)
         info = b.base_info(self, b.info.copy())
         info.update(dict.fromkeys(REWARD_TERMS, 0.0), sim_unstable=True, unstable_cause=cause, flipped=False)
+        self._end_episode(f"the simulation became unstable: {cause}")
         return self._last_obs.copy(), 0.0, True, False, info
 
     # ------------------------------------------------------------------ rendering
@@ -661,6 +760,7 @@ class LizardEnv(gym.Env, EzPickle):
 
     def close(self):
         self._needs_reset = True      # the episode is over: step() needs reset(), pickling is allowed
+        self._terminated_by = None
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None

@@ -52,8 +52,12 @@ ENTRY_POINT = "terrainrun.envs.registration:make_lizard_env"
 
 def task_kwargs(env_id: str, overrides: dict | None = None) -> dict:
     """The keywords ``gym.make(env_id, **overrides)`` builds the env with (a new dict)."""
-    if env_id not in TASK_KWARGS:
-        raise KeyError(f"unknown env id {env_id!r}; allowed: {', '.join(TASK_KWARGS)}")
+    if not isinstance(env_id, str) or env_id not in TASK_KWARGS:
+        raise KeyError(f"unknown env id {repr(env_id)[:80]}; allowed: {', '.join(TASK_KWARGS)}")
+    if overrides is not None and not (isinstance(overrides, dict) and all(isinstance(k, str) for k in overrides)):
+        from terrainrun.config import ConfigError, short_repr
+        raise ConfigError(f"env keyword overrides for {env_id} have value {short_repr(overrides)}; allowed: a mapping"
+                          " of keyword (text) -> value")
     return {**copy.deepcopy(TASK_KWARGS[env_id]), **(overrides or {})}
 
 

@@ -33,7 +33,8 @@ import math
 import time
 from pathlib import Path
 
-from terrainrun.config import ConfigError
+from terrainrun.common import is_finite_number
+from terrainrun.config import ConfigError, short_repr
 from terrainrun.envs.registration import PURE_TERRAIN_ENV_ID
 
 SWEEP_KEYS = {"kind", "agent", "terrains", "individuals", "individual_seed", "seeds", "morphology",
@@ -42,6 +43,11 @@ MAX_INDIVIDUAL = 999            # individuals are indices into sample_individual
 MAX_SEED = 2**31 - 1
 MAX_SECONDS = 3600.0            # simulated seconds per evaluation job
 MAX_JOBS = 100_000
+MAX_N_TIMESTEPS = 10**9         # train: PPO steps per job
+MAX_FACTOR = 100.0              # morphology factors: (0, 100] x the individual's value
+MAX_PATH_CHARS = 4096
+# keys that only one kind reads: given with the other kind, they would be ignored silently
+KIND_KEYS = {"evaluate": ("agent", "seconds"), "train": ("n_timesteps", "config")}
 
 
 def load_sweep(path: str | Path) -> dict:
@@ -57,37 +63,41 @@ def _is_int(v) -> bool:
 
 
 def _is_number(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+    return is_finite_number(v)         # not a bool, not text, not an integer too large for a float
+
+
+def _is_path(v) -> bool:
+    return isinstance(v, str) and 0 < len(v) <= MAX_PATH_CHARS and "\0" not in v
 
 
 def _bad(where: str, key: str, value, allowed: str) -> ConfigError:
-    return ConfigError(f"{where}: key {key!r} has value {value!r}; allowed: {allowed}")
+    return ConfigError(f"{where}: key {key!r} has value {short_repr(value)}; allowed: {allowed}")
 
 
 def _check_int_list(cfg: dict, key: str, hi: int, where: str) -> None:
     vals = cfg[key]
-    if not isinstance(vals, list) or not vals or not all(_is_int(v) and 0 <= v <= hi for v in vals) \
-            or len(set(vals)) != len(vals):
-        raise _bad(where, key, vals, f"a non-empty list of distinct integers in [0, {hi}]")
+    if not isinstance(vals, list) or not vals or len(vals) > MAX_JOBS \
+            or not all(_is_int(v) and 0 <= v <= hi for v in vals) or len(set(vals)) != len(vals):
+        raise _bad(where, key, vals, f"a non-empty list of distinct integers in [0, {hi}] (at most {MAX_JOBS})")
 
 
 def _check_scalars(cfg: dict, where: str) -> None:
-    if cfg["kind"] not in ("evaluate", "train"):
+    if not isinstance(cfg["kind"], str) or cfg["kind"] not in ("evaluate", "train"):
         raise _bad(where, "kind", cfg["kind"], "'evaluate', 'train'")
-    if cfg["kind"] == "evaluate" and not (isinstance(cfg.get("agent"), str) and cfg["agent"]):
-        raise ConfigError(f"{where}: key 'agent' is required for kind 'evaluate' (an agent directory),"
-                          f" got {cfg.get('agent')!r}")
+    if cfg["kind"] == "evaluate" and not _is_path(cfg.get("agent")):
+        raise ConfigError(f"{where}: key 'agent' is required for kind 'evaluate' (an agent directory: a path of at"
+                          f" most {MAX_PATH_CHARS} characters), got {short_repr(cfg.get('agent'))}")
     if not (_is_int(cfg["individual_seed"]) and 0 <= cfg["individual_seed"] <= MAX_SEED):
         raise _bad(where, "individual_seed", cfg["individual_seed"], f"an integer in [0, {MAX_SEED}]")
     if not (_is_number(cfg["seconds"]) and 0 < cfg["seconds"] <= MAX_SECONDS):
         raise _bad(where, "seconds", cfg["seconds"], f"a finite number in (0, {MAX_SECONDS:g}] (simulated s)")
-    if not (_is_int(cfg["n_timesteps"]) and 1 <= cfg["n_timesteps"] <= 10**9):
+    if not (_is_int(cfg["n_timesteps"]) and 1 <= cfg["n_timesteps"] <= MAX_N_TIMESTEPS):
         raise _bad(where, "n_timesteps", cfg["n_timesteps"], "an integer in [1, 1e9]")
     if not (_is_number(cfg["num_cpus_per_job"]) and 0 < cfg["num_cpus_per_job"] <= 1024):
         raise _bad(where, "num_cpus_per_job", cfg["num_cpus_per_job"],
                    "a finite number in (0, 1024] (Ray CPUs per job)")
-    if not (isinstance(cfg["config"], str) and cfg["config"]):
-        raise _bad(where, "config", cfg["config"], "a path to a training YAML")
+    if not _is_path(cfg["config"]):
+        raise _bad(where, "config", cfg["config"], f"a path to a training YAML (at most {MAX_PATH_CHARS} characters)")
     if not isinstance(cfg["allow_unphysical"], bool):
         raise _bad(where, "allow_unphysical", cfg["allow_unphysical"],
                    "true or false (true lets the scaled bodies leave Morphology's animal ranges)")
@@ -95,11 +105,12 @@ def _check_scalars(cfg: dict, where: str) -> None:
 
 def _check_lists(cfg: dict, where: str) -> None:
     terrains = cfg["terrains"]
-    if not isinstance(terrains, list) or not terrains or len(set(map(str, terrains))) != len(terrains):
+    if not isinstance(terrains, list) or not terrains or len(terrains) > len(PURE_TERRAIN_ENV_ID) \
+            or len(set(map(short_repr, terrains))) != len(terrains):
         raise _bad(where, "terrains", terrains,
                    f"a non-empty list of distinct terrains from {list(PURE_TERRAIN_ENV_ID)}")
     for t in terrains:
-        if t not in PURE_TERRAIN_ENV_ID:
+        if not isinstance(t, str) or t not in PURE_TERRAIN_ENV_ID:
             raise _bad(where, "terrains", t, f"one of {list(PURE_TERRAIN_ENV_ID)}")
     _check_int_list(cfg, "individuals", MAX_INDIVIDUAL, where)
     _check_int_list(cfg, "seeds", MAX_SEED, where)
@@ -113,11 +124,14 @@ def _check_morphology_fields(cfg: dict, where: str) -> None:
         raise _bad(where, "morphology", grid, "a mapping of Morphology field -> list of factors ({} for none)")
     fields = set(MORPHOLOGY_FIELDS)
     for name, factors in grid.items():
-        if name not in fields:
-            raise ConfigError(f"{where}: morphology key {name!r} is not a Morphology field; allowed: {sorted(fields)}")
-        if not isinstance(factors, list) or not factors or not all(_is_number(f) and f > 0 for f in factors):
-            raise ConfigError(f"{where}: morphology[{name!r}] has value {factors!r}; allowed: a non-empty list of"
-                              " finite numbers > 0 (factors of the individual's value)")
+        if not isinstance(name, str) or name not in fields:
+            raise ConfigError(f"{where}: morphology key {short_repr(name, 80)} is not a Morphology field; allowed:"
+                              f" {sorted(fields)}")
+        if not isinstance(factors, list) or not factors or len(factors) > MAX_JOBS \
+                or not all(_is_number(f) and 0 < f <= MAX_FACTOR for f in factors):
+            raise ConfigError(f"{where}: morphology[{name!r}] has value {short_repr(factors)}; allowed: a non-empty"
+                              f" list of numbers in (0, {MAX_FACTOR:g}] (factors of the individual's value; not"
+                              " true/false or text)")
 
 
 def _check_morphology_grid(cfg: dict, where: str) -> None:
@@ -144,10 +158,17 @@ def _n_jobs(cfg: dict) -> int:
 def validate_sweep(raw: dict, where: str = "sweep") -> dict:
     """The sweep config merged over the defaults, every value checked (no file is read here)."""
     if not isinstance(raw, dict):
-        raise ConfigError(f"{where}: expected a mapping of sweep keys, got {type(raw).__name__} {raw!r:.80}")
-    unknown = set(raw) - SWEEP_KEYS
+        raise ConfigError(f"{where}: expected a mapping of sweep keys, got {type(raw).__name__} {short_repr(raw, 80)}")
+    unknown = [k for k in raw if not isinstance(k, str) or k not in SWEEP_KEYS]
     if unknown:
-        raise ConfigError(f"{where}: unknown key(s) {sorted(map(str, unknown))}; allowed: {sorted(SWEEP_KEYS)}")
+        raise ConfigError(f"{where}: unknown key(s) {', '.join(short_repr(k, 60) for k in unknown[:5])}; allowed:"
+                          f" {sorted(SWEEP_KEYS)}")
+    kind = raw.get("kind", "evaluate")
+    for other, keys in KIND_KEYS.items():
+        for key in keys:
+            if key in raw and isinstance(kind, str) and kind in KIND_KEYS and kind != other:
+                raise ConfigError(f"{where}: key {key!r} has value {short_repr(raw[key])} with kind {kind!r}, which"
+                                  f" does not read it (only kind {other!r} does); allowed: remove it, or kind: {other}")
     cfg = {"kind": "evaluate", "terrains": ["solid", "granular"], "individuals": [0], "individual_seed": 0,
            "seeds": [0], "morphology": {}, "allow_unphysical": False, "seconds": 2.0, "n_timesteps": 20000,
            "config": "configs/ppo/lizard.yaml", "num_cpus_per_job": 1, **raw}

@@ -23,6 +23,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from terrainrun.common import is_finite_number
 from terrainrun.reference import load_li2012
 
 _CM = 1e-2
@@ -68,6 +69,7 @@ MAX_SD_SCALE = 3.0              # sampled individuals: spread at most this many 
 # trunk (a head a third shorter than the mean animal's) on mean-length legs. r = 0.8 is an
 # assumption (docs/physics.md says what it changes, measured).
 SIZE_CORRELATION = 0.8
+MAX_INDIVIDUALS = 100_000       # sample_individuals: the commands draw at most 1000
 _UNITS = {"_N_per_m": "N/m", "_m2": "m^2", "_m": "m", "_kg": "kg", "_rad": "rad"}
 
 
@@ -103,16 +105,18 @@ class Morphology:
     allow_unphysical: bool = dataclasses.field(default=False, compare=False)
 
     def __post_init__(self) -> None:
+        from terrainrun.config import short_repr
         if not isinstance(self.allow_unphysical, bool):
-            raise MorphologyError(f"morphology key 'allow_unphysical' has value {self.allow_unphysical!r};"
+            raise MorphologyError(f"morphology key 'allow_unphysical' has value {short_repr(self.allow_unphysical)};"
                                   " allowed: true or false")
         for f in fields(self):
             if f.name == "allow_unphysical":
                 continue
             value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            if not is_finite_number(value):
                 raise MorphologyError(
-                    f"morphology key {f.name!r} has value {value!r}; allowed: a finite number")
+                    f"morphology key {f.name!r} has value {short_repr(value)}; allowed: a finite number (not"
+                    " true/false or text)")
             if value <= 0:
                 raise MorphologyError(
                     f"morphology key {f.name!r} has value {value!r}; allowed: a positive number")
@@ -150,17 +154,26 @@ class Morphology:
                 "mp": self.mp_radius_m, "pp": self.pp_radius_m}
 
     def replace(self, **changes) -> "Morphology":
-        unknown = set(changes) - {f.name for f in fields(self)}
+        from terrainrun.config import short_repr
+        names = {f.name for f in fields(self)}
+        unknown = [k for k in changes if k not in names]
         if unknown:
             raise MorphologyError(
-                f"unknown morphology key(s) {sorted(unknown)}; allowed: {sorted(f.name for f in fields(self))}")
+                f"unknown morphology key(s) {[short_repr(k, 60) for k in unknown[:5]]}; allowed:"
+                f" {sorted(names)}")
         return dataclasses.replace(self, **changes)
 
     @classmethod
     def from_dict(cls, values: dict) -> "Morphology":
-        """Build from a mapping (e.g. YAML); unknown keys are an error, never ignored."""
+        """Build from a mapping (e.g. YAML); unknown keys are an error, never ignored, and so are
+        keys that are not text."""
+        from terrainrun.config import short_repr
         if not isinstance(values, dict):
-            raise MorphologyError(f"morphology must be a mapping of field -> value, got {values!r}")
+            raise MorphologyError(f"morphology must be a mapping of field -> value, got {short_repr(values)}")
+        for key in values:
+            if not isinstance(key, str):
+                raise MorphologyError(f"morphology key {short_repr(key, 60)} of type {type(key).__name__} is not"
+                                      f" text; allowed keys: {sorted(f.name for f in fields(cls))}")
         return cls().replace(**values)
 
     def to_dict(self) -> dict:
@@ -213,8 +226,9 @@ def animal_ranges() -> dict[str, tuple[float, float, str]]:
 
 def _require_number(name: str, value, ok, allowed: str) -> None:
     """``value`` is a finite number (not a bool) for which ``ok(value)`` holds, else MorphologyError."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and ok(value)):
-        raise MorphologyError(f"{name} has value {value!r}; allowed: a finite number in {allowed}")
+    if not (is_finite_number(value) and ok(value)):
+        from terrainrun.config import short_repr
+        raise MorphologyError(f"{name} has value {short_repr(value)}; allowed: a finite number in {allowed}")
 
 
 def _check_sampling(clip_sd, size_correlation, sd_scale=1.0) -> None:
@@ -260,8 +274,11 @@ def sample_individuals(n: int, seed: int, clip_sd: float = 2.0,
                        size_correlation: float = SIZE_CORRELATION) -> list[Morphology]:
     """``n`` individuals sampled reproducibly from Table 1 (same seed -> same animals;
     ``sample_morphology``)."""
-    if not isinstance(n, int) or n < 1:
-        raise MorphologyError(f"number of individuals has value {n!r}; allowed: an integer >= 1")
+    if not isinstance(n, int) or isinstance(n, bool) or not 1 <= n <= MAX_INDIVIDUALS:
+        raise MorphologyError(f"number of individuals has value {n!r:.60}; allowed: an integer in"
+                              f" [1, {MAX_INDIVIDUALS}]")
+    if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or not 0 <= seed < 2**63:
+        raise MorphologyError(f"individual seed has value {seed!r:.60}; allowed: an integer in [0, 2**63)")
     rng = np.random.default_rng(seed)
     return [sample_morphology(rng, clip_sd, size_correlation) for _ in range(n)]
 
