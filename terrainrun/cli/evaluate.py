@@ -3,8 +3,11 @@
 5 deterministic episodes of 2 s (default) on different individuals: mean forward CoM speed,
 falls, lateral drift, heading change, stride frequency, and the diagonal-gait check (right hind
 and left fore in stance together, phase lag of the left hind about half a stride).
-``--ship RUN_DIR --out agents/`` copies a run's best (or final) model with its VecNormalize
-statistics and config into the agents layout first. The console output ends with a legend and
+``--ship RUN_DIR --out agents/`` ships a run's best (or final, or a checkpoint's) model with its
+VecNormalize statistics and config as one transaction: the candidate is built beside the agent it
+replaces, its files checked against the sha256 the run recorded and read as data only, evaluated
+(and its card written) there, and only then swapped in with its SHA256SUMS lines; a failure
+leaves the old agent and the manifest as they were. The console output ends with a legend and
 one verdict line (the shipping bar on the agent's own courses); ``--write-readme`` writes the
 agent's card, whose training command names only committed files and the current id (for an
 agent made in stages: its ``configs/stages/<EnvName>.sh``).
@@ -12,6 +15,7 @@ agent made in stages: its ``configs/stages/<EnvName>.sh``).
 from __future__ import annotations
 
 import json
+import os
 import re
 import shutil
 import sys
@@ -39,7 +43,9 @@ def add_parser(sub) -> None:
     p.add_argument("--size-correlation", type=float, default=None, metavar="R",
                    help="correlation of any two Table 1 dimensions of the individuals (default:"
                         " model.morphology.SIZE_CORRELATION; 0: independent draws)")
-    p.add_argument("--ship", metavar="RUN_DIR", help="copy RUN_DIR's model into --out/<EnvName>/ first")
+    p.add_argument("--ship", metavar="RUN_DIR",
+                   help="ship RUN_DIR's model as --out/<EnvName>/: checked and evaluated first, then it replaces"
+                        " the old agent directory (card, GIFs, SHA256SUMS lines) at once; a failure changes nothing")
     p.add_argument("--which", default="best", help="model of RUN_DIR to ship: best, final or checkpoint_<timesteps> "
                                                    "(a file of RUN_DIR/checkpoints/; default best)")
     p.add_argument("--out", default="agents", help="where --ship puts the agent (<out>/<EnvName>/)")
@@ -245,10 +251,14 @@ def training_lines(agent_dir: Path, env_id: str) -> list[str]:
                   f"* wall clock{last}: {status.get('wall_clock_s')} s on the 2-core CPU machine with"
                   f" {_n_envs(cfg)} environment process(es)"]
     lines += [f"* files: `model.zip` ({model_text}), `vecnormalize.pkl` (its observation statistics),"
-              " `config.yaml` (the resolved training block; env kwargs used for evaluation), `training_*.{json,csv}`",
-              "* `model.zip` and `vecnormalize.pkl` are pickles, which can run code when loaded (as stable-baselines3"
-              " documents for `load`); `load_agent` checks them against `../SHA256SUMS` first and prints a notice"
-              " for agents it does not list (docs/reliability.md)", ""]
+              " `normalization.json` (the same statistics as plain numbers), `config.yaml` (the resolved training"
+              " block; env kwargs used for evaluation), `training_*.{json,csv}`",
+              "* `model.zip` and `vecnormalize.pkl` are pickles, which can run code when loaded with plain"
+              " stable-baselines3 (as it documents for `load`); `load_agent` checks the files against"
+              " `../SHA256SUMS` first (a notice for agents it does not list), then reads them without running code"
+              " from them: the weights with `torch.load(weights_only=True)`, the statistics from"
+              " `normalization.json`, the zip's other fields with an unpickler that allows only data types"
+              " (docs/reliability.md)", ""]
     return lines
 
 
@@ -265,15 +275,17 @@ def rewrite_training_section(agent_dir: Path) -> Path:
     return path
 
 
-def write_agent_readme(agent_dir: Path, res: dict) -> Path:
-    """README for a shipped agent from its training files and an evaluation result."""
+def write_agent_readme(agent_dir: Path, res: dict, shown_as: Path | None = None) -> Path:
+    """README for a shipped agent from its training files and an evaluation result (``shown_as``:
+    the directory the card names, where ``agent_dir`` is a ship in progress)."""
     from terrainrun.versions import package_versions
 
-    agent_dir = Path(agent_dir)
-    meta = _read_json(agent_dir / "training_meta.json")
-    cfg = yaml.safe_load((agent_dir / "config.yaml").read_text())
+    files_dir = Path(agent_dir)
+    agent_dir = Path(shown_as) if shown_as is not None else files_dir
+    meta = _read_json(files_dir / "training_meta.json")
+    cfg = yaml.safe_load((files_dir / "config.yaml").read_text())
     env_id = res["env_id"]
-    lines = training_lines(agent_dir, env_id)
+    lines = training_lines(files_dir, env_id)
     lines += [f"## Evaluation (`terrainrun evaluate {agent_dir} --episodes {res['episodes']}"
               f" --seconds {res['seconds']:g} --seed {res.get('seed', 1000)}`:"
               f" {res['episodes']} deterministic episodes of "
@@ -320,7 +332,7 @@ def write_agent_readme(agent_dir: Path, res: dict) -> Path:
     if meta.get("versions"):
         lines += ["Trained with: " + ", ".join(f"{k} {v}" for k, v in meta["versions"].items()
                                                if k not in ("platform", "machine")) + ".", ""]
-    path = agent_dir / "README.md"
+    path = files_dir / "README.md"
     path.write_text("\n".join(lines))
     return path
 
@@ -335,10 +347,21 @@ def shipped_files(run_dir: Path, which: str) -> tuple[Path, Path | None]:
     """(model, VecNormalize statistics or None) of ``which`` in ``run_dir``: its best model, its
     final one or one of its checkpoints (``checkpoint_<timesteps>``, as
     ``training.checkpoints.checkpoint_candidates`` finds them)."""
+    return _shipped(run_dir, which)[:2]
+
+
+def _shipped(run_dir: Path, which: str) -> tuple[Path, Path | None, Path, dict | None]:
+    """``shipped_files`` and the JSON record the run wrote beside them with their sha256 (best.json,
+    status.json or the checkpoint's metadata), and those hashes (None where it records none)."""
+    from terrainrun.training.checkpoints import checkpoint_record
+
     if which == "best":
-        return run_dir / "best" / "best_model.zip", run_dir / "best" / "best_vecnormalize.pkl"
+        record = run_dir / "best" / "best.json"
+        return run_dir / "best" / "best_model.zip", run_dir / "best" / "best_vecnormalize.pkl", record, \
+            _read_hashes(record)
     if which == "final":
-        return run_dir / "model.zip", run_dir / "vecnormalize.pkl"
+        record = run_dir / "status.json"
+        return run_dir / "model.zip", run_dir / "vecnormalize.pkl", record, _read_hashes(record)
     check_which(which)
     candidates, _ = checkpoint_candidates(run_dir / "checkpoints")
     found = [c for c in candidates if Path(c["model"]).name == f"{which}.zip"]
@@ -346,33 +369,136 @@ def shipped_files(run_dir: Path, which: str) -> tuple[Path, Path | None]:
         have = [Path(c["model"]).stem for c in sorted(candidates, key=lambda c: c["num_timesteps"])]
         raise FileNotFoundError(f"--which has value {which!r}: {str(run_dir / 'checkpoints' / which)!r}.zip does "
                                 "not exist; the run's checkpoints: " + (", ".join(have) or "none"))
-    return Path(found[0]["model"]), (Path(found[0]["vecnormalize"]) if found[0]["vecnormalize"] else None)
+    meta = found[0]
+    hashes = meta.get("sha256")
+    return Path(meta["model"]), (Path(meta["vecnormalize"]) if meta["vecnormalize"] else None), \
+        checkpoint_record(meta), (hashes if isinstance(hashes, dict) else None)
 
 
-def ship(run_dir: Path, out: Path, which: str) -> Path:
-    run_dir = Path(run_dir)
+def _read_hashes(record: Path) -> dict | None:
+    """``sha256`` of a JSON record of the run ({file name: hex}), or None if it has none."""
+    try:
+        hashes = json.loads(record.read_text()).get("sha256")
+    except (OSError, ValueError, AttributeError):
+        return None
+    return hashes if isinstance(hashes, dict) else None
+
+
+CARRIED = ("meta.json", "evaluations.csv", "status.json", "distill.json")   # -> training_<name>
+
+
+def _stage(run_dir: Path, staged: Path, which: str, model: Path, vn: Path | None, normalize: bool) -> None:
+    """The candidate agent's files in ``staged``: model, statistics (the run's pickle and its
+    normalization.json), config and the training records. Nothing from the old agent (its card,
+    its GIFs) is carried over."""
+    from terrainrun.training.safeload import write_normalization
+
+    staged.mkdir()
+    shutil.copyfile(model, staged / "model.zip")
+    if normalize:
+        shutil.copyfile(vn, staged / "vecnormalize.pkl")
+    shutil.copyfile(run_dir / "config.yaml", staged / "config.yaml")
+    for extra in CARRIED:
+        if (run_dir / extra).is_file():
+            shutil.copyfile(run_dir / extra, staged / f"training_{extra}")
+    (staged / "shipped.json").write_text(json.dumps({"run_dir": str(run_dir), "which": which,
+                                                     "model": str(model)}, indent=2) + "\n")
+    if normalize:
+        write_normalization(staged)        # by the restricted unpickler: no code from the pickle runs
+
+
+def _swap_in(staged: Path, dest: Path) -> None:
+    """Replace ``dest`` (if any) by ``staged`` and update ``<dest.parent>/SHA256SUMS`` with it: the
+    old directory is renamed aside, the new one renamed in, the manifest rewritten (write-then-
+    rename) and only then the old directory deleted; a failure on the way puts the old directory
+    and manifest back."""
+    from terrainrun.training.checkpoints import atomic_write_bytes
+    from terrainrun.training.manifest import MANIFEST, manifest_text
+
+    manifest = dest.parent / MANIFEST
+    text = manifest_text(dest.parent, {dest.name: staged})       # before anything moves: a bad manifest fails here
+    backup = dest.with_name(f".{dest.name}.old-{os.getpid()}")
+    had_old = dest.exists()
+    if had_old:
+        if backup.exists():
+            shutil.rmtree(backup)
+        os.rename(dest, backup)
+    try:
+        os.rename(staged, dest)
+        try:
+            atomic_write_bytes(manifest, text)
+        except BaseException:
+            os.rename(dest, staged)
+            raise
+    except BaseException:
+        if had_old:
+            os.rename(backup, dest)
+        raise
+    if had_old:
+        shutil.rmtree(backup, ignore_errors=True)
+
+
+def ship(run_dir: Path, out: Path, which: str, check=None, log=None) -> Path:
+    """Ship ``which`` of ``run_dir`` as ``<out>/<EnvName>/``, as one transaction: the candidate is
+    built in a hidden directory beside the destination, its files checked against the sha256 the
+    run recorded (a mismatch is an error; a run that recorded none gets a notice) and read without
+    running code from them (``training.safeload``), loaded as an agent, and passed to
+    ``check(staged_dir, agent, dest)`` (the CLI's evaluation, which may write the card there); only then
+    does it replace the old agent directory, with every file beside it (card, GIFs) and its
+    SHA256SUMS entries, at once. On any failure the old agent and the manifest are unchanged."""
+    from terrainrun.training.agents import load_agent, version_notice
+    from terrainrun.training.checkpoints import (
+        IntegrityError,
+        file_hashes,
+        load_vecnormalize_stats,
+        no_hash_notice,
+        sha256_file,
+        verify_recorded,
+    )
+    from terrainrun.training.safeload import check_sb3_zip, load_state_dict
     from terrainrun.training.train import read_run_config
 
+    run_dir = Path(run_dir)
     env_id, cfg, _ = read_run_config(run_dir)
-    model, vn = shipped_files(run_dir, which)
+    model, vn, record, hashes = _shipped(run_dir, which)
     if cfg["normalize"] and vn is None:
         raise FileNotFoundError(f"{str(model)!r} has no VecNormalize statistics beside it, but the run normalizes")
-    for src in (model, vn) if cfg["normalize"] else (model,):
+    sources = (model, vn) if cfg["normalize"] else (model,)
+    for src in sources:
         if not src.is_file():
             raise FileNotFoundError(f"{str(src)!r} does not exist (is the run finished? try --which)")
     dest = Path(out) / env_id.split("/")[-1]
-    dest.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(model, dest / "model.zip")
+    if dest.exists() and not dest.is_dir():
+        raise FileExistsError(f"{str(dest)!r} exists and is not a directory; allowed: an agent directory to replace")
+    if not verify_recorded(sources, hashes, record):       # before anything is copied or unpickled
+        no_hash_notice(record, log)
+    checked = file_hashes(*sources)
+    check_sb3_zip(model)                                   # read as data only: errors name the run's file
+    load_state_dict(model)
     if cfg["normalize"]:
-        shutil.copyfile(vn, dest / "vecnormalize.pkl")
-    shutil.copyfile(run_dir / "config.yaml", dest / "config.yaml")
-    for extra in ("meta.json", "evaluations.csv", "status.json", "distill.json"):
-        if (run_dir / extra).is_file():
-            shutil.copyfile(run_dir / extra, dest / f"training_{extra}")
-    (dest / "shipped.json").write_text(json.dumps({"run_dir": str(run_dir), "which": which,
-                                                   "model": str(model)}, indent=2) + "\n")
-    from terrainrun.training.manifest import write_manifest
-    write_manifest(dest.parent, only=[dest.name])      # load_agent checks the shipped files against it
+        load_vecnormalize_stats(vn)
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    staged = dest.with_name(f".{dest.name}.ship-{os.getpid()}")
+    if staged.exists():
+        shutil.rmtree(staged)
+    try:
+        _stage(run_dir, staged, which, model, vn, bool(cfg["normalize"]))
+        for src, copy in zip(sources, ("model.zip", "vecnormalize.pkl")):   # the copies are the files checked
+            if sha256_file(staged / copy) != checked[src.name]:
+                raise IntegrityError(f"{str(src)!r} changed while it was shipped; nothing was shipped (try again"
+                                     " once the run has stopped writing it)")
+        agent = load_agent(staged, log=log, check_manifest=False)
+        if check is not None:
+            check(staged, agent, dest)
+        _swap_in(staged, dest)
+    except BaseException:
+        (log or (lambda s: print(s, file=sys.stderr)))(
+            f"terrainrun evaluate: not shipped: {dest} and {dest.parent / 'SHA256SUMS'} are unchanged")
+        raise
+    finally:
+        if staged.exists():
+            shutil.rmtree(staged, ignore_errors=True)
+    version_notice(dest, log)
     return dest
 
 
@@ -444,16 +570,17 @@ def _episode(agent, env, seed: int, seconds: float) -> dict:
 
 
 def evaluate_agent(agent_dir: str | Path, episodes: int, seconds: float, seed: int,
-                   size_correlation: float | None = None) -> dict:
+                   size_correlation: float | None = None, agent=None) -> dict:
     """Deterministic episodes on every course of ``agent_courses``: one individual (Table 1) and
-    seed ``seed + k`` per episode k, the same individuals on every course."""
+    seed ``seed + k`` per episode k, the same individuals on every course (``agent``: the agent
+    of ``agent_dir`` already loaded)."""
     from terrainrun.analysis.recording import RolloutRecorder  # noqa: F401  (same env stack)
     from terrainrun.model.morphology import SIZE_CORRELATION, sample_individuals
     from terrainrun.training.agents import load_agent
 
     corr = SIZE_CORRELATION if size_correlation is None else size_correlation
     individuals = sample_individuals(episodes, seed, size_correlation=corr)
-    agent = load_agent(agent_dir)
+    agent = agent if agent is not None else load_agent(agent_dir)
     courses, own = agent_courses(agent.env_id)
     out = {"agent": str(agent_dir), "env_id": agent.env_id, "episodes": episodes, "seconds": seconds, "seed": seed,
            "size_correlation": corr, "courses": list(courses), "own_courses": list(own)}
@@ -493,17 +620,30 @@ def run(args) -> int:
                           "size_correlation": ("number", 0, 1, {"hi_open": True})})
     check_which(args.which)
     agent_dir = args.agent
-    if args.ship:
+    if args.ship:                  # evaluated (and its card written) before it replaces the old agent
         check_output_dir(args.out, "--out")
-        agent_dir = ship(Path(args.ship), Path(args.out), args.which)
-        print(f"shipped {args.ship} ({args.which}) -> {agent_dir}", file=sys.stderr if args.json else sys.stdout)
-    if agent_dir is None:
+        done = {}
+
+        def check(staged: Path, agent, dest: Path) -> None:
+            res = evaluate_agent(staged, args.episodes, args.seconds, args.seed, args.size_correlation, agent=agent)
+            done["res"] = {**res, "agent": str(dest)}
+            if args.write_readme:
+                write_agent_readme(staged, done["res"], shown_as=dest)
+
+        agent_dir = ship(Path(args.ship), Path(args.out), args.which, check=check)
+        print(f"shipped {args.ship} ({args.which}) -> {agent_dir} (evaluated before it replaced the agent there)",
+              file=sys.stderr if args.json else sys.stdout)
+        res = done["res"]
+        if args.write_readme:
+            print(f"wrote {Path(agent_dir) / 'README.md'}", file=sys.stderr if args.json else sys.stdout)
+    elif agent_dir is None:
         raise ValueError("give an agent directory or --ship RUN_DIR")
-    if args.write_readme:
-        check_output_dir(agent_dir, "agent directory (--write-readme)")
-    res = evaluate_agent(agent_dir, args.episodes, args.seconds, args.seed, args.size_correlation)
-    if args.write_readme:
-        print(f"wrote {write_agent_readme(Path(agent_dir), res)}")
+    else:
+        if args.write_readme:
+            check_output_dir(agent_dir, "agent directory (--write-readme)")
+        res = evaluate_agent(agent_dir, args.episodes, args.seconds, args.seed, args.size_correlation)
+        if args.write_readme:
+            print(f"wrote {write_agent_readme(Path(agent_dir), res)}")
     if args.json:                  # with the CPU and versions that produced it (they change the numbers)
         from terrainrun.versions import package_versions
         print(json.dumps({**res, "versions": package_versions()}, indent=2))

@@ -1,8 +1,8 @@
 """``terrainrun manifest [AGENTS_DIR]``: write (or ``--check``) the sha256 manifest of shipped agents.
 
-``AGENTS_DIR/SHA256SUMS`` lists the sha256 of each agent's config.yaml, model.zip and
-vecnormalize.pkl (``sha256sum -c`` format); ``load_agent`` checks it before unpickling anything
-(see ``terrainrun.training.manifest``).
+``AGENTS_DIR/SHA256SUMS`` lists the sha256 of each agent's config.yaml, model.zip,
+vecnormalize.pkl and normalization.json (``sha256sum -c`` format); ``load_agent`` checks it before
+it reads anything else (see ``terrainrun.training.manifest``).
 """
 from __future__ import annotations
 

@@ -1,4 +1,8 @@
-"""Load a trained agent (model.zip + vecnormalize.pkl + config.yaml) with clear errors, and roll it out."""
+"""Load a trained agent (model.zip + vecnormalize.pkl or normalization.json + config.yaml) with clear
+errors, and roll it out. Nothing from the agent's files runs as code: the policy is built from the
+zip's saved spaces and keywords and its weights read with ``torch.load(weights_only=True)``, the
+observation statistics come from ``normalization.json`` (or vecnormalize.pkl by the restricted
+unpickler), as ``training.safeload`` describes."""
 from __future__ import annotations
 
 import sys
@@ -17,8 +21,8 @@ from terrainrun.training.checkpoints import CheckpointError, check_model_file, l
 class Agent:
     env_id: str
     env_kwargs: dict
-    model: object
-    obs_rms: object | None      # RunningMeanStd of observations, or None
+    model: object               # a safeload.SafeModel (policy, spaces, predict) or an SB3 model
+    obs_rms: object | None      # observation statistics (.mean, .var), or None
     clip_obs: float
     epsilon: float
     path: Path
@@ -36,7 +40,7 @@ class Agent:
 
 @dataclass
 class AgentFiles:
-    """An agent directory's files, checked before anything in them is unpickled."""
+    """An agent directory's files, checked (manifest, then read as data only) before use."""
     directory: Path
     env_id: str
     block: dict
@@ -44,10 +48,16 @@ class AgentFiles:
     vecnormalize: Path | None      # None when the agent did not normalize observations
     normalized: bool
     manifest_checked: bool
+    normalization: Path | None = None   # normalization.json (read instead of vecnormalize.pkl), if there
 
 
 def _agent_block(d: Path) -> tuple[str, dict]:
-    from terrainrun.training.config import DEFAULTS, load_yaml_mapping
+    """(env id, block) of an agent's config.yaml, checked as training checks it: one env id block
+    (``validate_block``: unknown keys, wrong types, e.g. ``normalize: "no"``, and out-of-range
+    values refused) and at most a ``seed`` (an integer) beside it; nothing else."""
+    from terrainrun.cli.checks import MAX_SEED
+    from terrainrun.config import ConfigError, short_repr
+    from terrainrun.training.config import DEFAULTS, MAX_TIMESTEPS, load_yaml_mapping, validate_block
 
     cfg_path = d / "config.yaml"
     if not cfg_path.is_file():
@@ -56,21 +66,36 @@ def _agent_block(d: Path) -> tuple[str, dict]:
     env_ids = [k for k in raw if k in ENV_IDS]
     if len(env_ids) != 1:
         raise CheckpointError(f"{cfg_path}: expected exactly one env id block among {list(ENV_IDS)},"
-                              f" got keys {[str(k) for k in raw]}")
+                              f" got keys {[short_repr(k, 60) for k in list(raw)[:8]]}")
+    for key in raw:
+        if key not in (env_ids[0], "seed"):
+            raise ConfigError(f"{cfg_path}: unknown key {short_repr(key, 80)} with value {short_repr(raw[key])};"
+                              f" allowed: the env id block {env_ids[0]!r} and 'seed'")
+    seed = raw.get("seed", 0)
+    if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed <= MAX_SEED:
+        raise ConfigError(f"{cfg_path}: key 'seed' has value {short_repr(seed)}; allowed: an integer in"
+                          f" [0, {MAX_SEED}] (the seed the agent was trained with)")
     block = raw[env_ids[0]]
     if not isinstance(block, dict):
-        raise CheckpointError(f"{cfg_path}: block {env_ids[0]!r} has value {block!r:.80}; allowed: a mapping")
+        raise CheckpointError(f"{cfg_path}: block {env_ids[0]!r} has value {short_repr(block, 80)}; allowed: a mapping")
     env_kwargs = block.get("env_kwargs", {})
     if not isinstance(env_kwargs, dict):
-        raise CheckpointError(f"{cfg_path}: key 'env_kwargs' has value {env_kwargs!r:.80}; allowed: a mapping")
+        raise CheckpointError(f"{cfg_path}: key 'env_kwargs' has value {short_repr(env_kwargs, 80)};"
+                              " allowed: a mapping")
+    # what the agent runs with is checked; its training length is only a record, which an agent
+    # (e.g. one relabeled by migrate) may lack: the largest allowed stands in for it
+    validate_block(env_ids[0], {"n_timesteps": MAX_TIMESTEPS, **block}, str(cfg_path))
     return env_ids[0], {**block, "env_kwargs": env_kwargs, "normalize": block.get("normalize", DEFAULTS["normalize"])}
 
 
-def inspect_agent(directory: str | Path, log=None) -> AgentFiles:
+def inspect_agent(directory: str | Path, log=None, check_manifest: bool = True) -> AgentFiles:
     """Check an agent directory (config.yaml, model.zip, and vecnormalize.pkl when the config
     says the agent normalized observations) and its sha256 manifest; print the pickle notice when
     no manifest covers it, and the version notice when the installed mujoco, torch or
-    stable-baselines3 is not what its training recorded. Nothing is unpickled here."""
+    stable-baselines3 is not what its training recorded. The model's fields and the statistics are
+    read as data only (``_check_as_data``: no code from them runs; one that names code is an
+    IntegrityError). ``check_manifest=False``: a directory no manifest can cover yet (a ship in progress, whose
+    files were checked against its run's hashes)."""
     from terrainrun.training.manifest import pickle_notice, verify_agent
 
     d = Path(directory)
@@ -86,11 +111,30 @@ def inspect_agent(directory: str | Path, log=None) -> AgentFiles:
                               + f": {d / 'config.yaml'} says the agent was trained with normalize:"
                               f" {block['normalize']!r}, and without its observation statistics the policy"
                               " sees raw observations (copy the run's vecnormalize.pkl beside model.zip)")
-    checked = verify_agent(d)
-    if not checked:
-        pickle_notice(d, log)
-    version_notice(d, log)
-    return AgentFiles(d, env_id, block, d / "model.zip", vn if normalized else None, normalized, checked)
+    checked = verify_agent(d) if check_manifest else False
+    if check_manifest:                       # a ship in progress: ship says both for the agent it made
+        if not checked:
+            pickle_notice(d, log)
+        version_notice(d, log)
+    norm = d / "normalization.json"
+    files = AgentFiles(d, env_id, block, d / "model.zip", vn if normalized else None, normalized, checked,
+                       norm if normalized and norm.is_file() else None)
+    _check_as_data(files)
+    return files
+
+
+def _check_as_data(files: AgentFiles) -> None:
+    """Read the agent's model fields and statistics as data (``training.safeload``): a file that
+    names code is an IntegrityError here, before a caller (fine-tuning, distill, a sweep) does any
+    work or ``PPO.load`` reads the zip."""
+    from terrainrun.training.safeload import check_sb3_zip, load_state_dict, read_normalization
+
+    check_sb3_zip(files.model)
+    load_state_dict(files.model)             # torch.load(weights_only=True): tensors only
+    if files.normalization is not None:
+        read_normalization(files.normalization, files.vecnormalize)
+    elif files.vecnormalize is not None:
+        load_vecnormalize_stats(files.vecnormalize)
 
 
 # the packages whose version changes what a loaded agent does: the simulator (a mujoco minor
@@ -165,12 +209,12 @@ def version_notice(directory: Path, log=None, installed: dict | None = None) -> 
 
 
 def load_model(path: Path):
-    from stable_baselines3 import PPO
+    """The policy of a PPO zip without running code from it (``safeload.load_sb3_model``: every
+    field of the zip is checked, so a ``PPO.load`` of the same file afterwards loads checked
+    bytes); CheckpointError for a broken file, IntegrityError for one naming code."""
+    from terrainrun.training.safeload import load_sb3_model
 
-    try:
-        return PPO.load(path, device="cpu")
-    except Exception as err:  # noqa: BLE001  junk 'data', wrong pickles, another algorithm's zip
-        raise CheckpointError(f"model file {str(path)!r} could not be loaded: {type(err).__name__}: {err}") from err
+    return load_sb3_model(path)
 
 
 def _check_spaces(files: AgentFiles, model) -> None:
@@ -193,21 +237,28 @@ def _check_spaces(files: AgentFiles, model) -> None:
                               f" {files.env_id} takes {act_shape}")
 
 
-def load_agent(directory: str | Path, log=None) -> Agent:
+def load_agent(directory: str | Path, log=None, check_manifest: bool = True) -> Agent:
     """``directory`` holds model.zip, config.yaml (``{env_id: block}``) and, when the block says
-    ``normalize``, vecnormalize.pkl (required then). Checked against ``<parent>/SHA256SUMS`` first;
+    ``normalize``, vecnormalize.pkl (required then; its statistics are read from
+    normalization.json when that is there). Checked against ``<parent>/SHA256SUMS`` first;
     one line says when the installed mujoco, torch or stable-baselines3 is not the version its
-    training recorded (``version_notice``)."""
-    files = inspect_agent(directory, log)
+    training recorded (``version_notice``). No code from the files runs (``training.safeload``)."""
+    files = inspect_agent(directory, log, check_manifest)
     model = load_model(files.model)
     _check_spaces(files, model)
     obs_rms, clip_obs, eps = None, 10.0, 1e-8
-    if files.vecnormalize is not None:
+    if files.normalization is not None:
+        from terrainrun.training.safeload import read_normalization
+
+        stats = read_normalization(files.normalization, files.vecnormalize)
+        where, shape = files.normalization, stats.mean.shape
+        obs_rms, clip_obs, eps = (stats if stats.norm_obs else None), stats.clip_obs, stats.epsilon
+    elif files.vecnormalize is not None:
         vn = load_vecnormalize_stats(files.vecnormalize)
-        if vn.obs_rms.mean.shape != model.observation_space.shape:
-            raise CheckpointError(f"{files.vecnormalize}: statistics of shape {vn.obs_rms.mean.shape}"
-                                  " do not match the model")
+        where, shape = files.vecnormalize, getattr(vn.obs_rms, "mean", np.zeros(0)).shape
         obs_rms, clip_obs, eps = (vn.obs_rms if vn.norm_obs else None), vn.clip_obs, vn.epsilon
+    if files.vecnormalize is not None and shape != model.observation_space.shape:
+        raise CheckpointError(f"{where}: statistics of shape {shape} do not match the model")
     return Agent(files.env_id, agent_env_kwargs(files), model, obs_rms, clip_obs, eps, files.directory)
 
 

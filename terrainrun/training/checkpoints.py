@@ -5,13 +5,22 @@ observations are normalized) and ``<tag>.json`` (timesteps, wall clock, file nam
 to a temp file and renamed; ``latest_checkpoint.json`` then points at the newest one. Resuming uses
 the newest checkpoint whose files are complete, so a broken newest checkpoint falls back to an
 older valid one instead of failing.
+
+Each checkpoint's metadata records the sha256 of its model and statistics files (``sha256``),
+written by the run that made them. Before anything in a checkpoint is unpickled, ``check_checkpoint``
+checks the files' structure (a truncated or corrupt checkpoint is skipped, as above), reads them
+with the restricted unpickler of ``training.safeload`` and compares their hashes: a complete file
+whose hash differs, or a pickle naming code (``__reduce__``), is an ``IntegrityError`` that stops
+the resume with one line naming the file; it is not skipped.
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import pickle
 import re
+import sys
 import zipfile
 from pathlib import Path
 
@@ -22,6 +31,63 @@ TEMP = re.compile(r"^\..+\.tmp\d+(\.zip|\.npz)?$")      # what _atomic_write_* l
 
 class CheckpointError(RuntimeError):
     """A checkpoint is missing, truncated or corrupt."""
+
+
+class IntegrityError(RuntimeError):
+    """A complete file differs from the sha256 its run recorded, or a pickle in it names code:
+    never skipped or loaded (not a CheckpointError, which resume skips)."""
+
+
+def sha256_file(path: str | Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def file_hashes(*paths) -> dict[str, str]:
+    """``{file name: sha256}`` of the given files (None entries skipped)."""
+    return {Path(p).name: sha256_file(p) for p in paths if p is not None}
+
+
+def verify_recorded(paths, recorded, record: Path) -> bool:
+    """Compare each file of ``paths`` with its sha256 in ``recorded`` (``{file name: sha256}``,
+    the ``sha256`` of ``record``, a JSON file its run wrote). True if every file is listed and
+    matches; False if ``recorded`` is not a mapping (written before runs recorded hashes);
+    IntegrityError naming the file if one differs or is not listed."""
+    if not isinstance(recorded, dict):
+        return False
+    for p in paths:
+        if p is None:
+            continue
+        p = Path(p)
+        expected = recorded.get(p.name)
+        if not isinstance(expected, str):
+            raise IntegrityError(f"{str(p)!r} is not listed in the sha256 of {record} (it lists"
+                                 f" {sorted(map(str, recorded))}): the file was not written with it; restore the"
+                                 " run's files or use another checkpoint")
+        actual = sha256_file(p)
+        if actual != expected:
+            raise IntegrityError(f"{str(p)!r} has sha256 {actual[:16]}..., {record} (written by the run) records"
+                                 f" {expected[:16]}...: the file was changed after the run wrote it; nothing in it"
+                                 " was loaded (restore the file, or use another checkpoint: ship --which another,"
+                                 " or delete this one's files to resume from an older one)")
+    return True
+
+
+_hash_noticed: set[str] = set()
+
+
+def no_hash_notice(record: Path, log=None) -> None:
+    """One line, once per record and process, for run files written before hashes were recorded."""
+    key = str(Path(record).resolve())
+    if key in _hash_noticed:
+        return
+    _hash_noticed.add(key)
+    (log or (lambda s: print(s, file=sys.stderr)))(
+        f"terrainrun: notice: {record} records no sha256 of its files (written before runs recorded them): they"
+        " are read as data only (no code in them runs), not checked for changes")
 
 
 def _tmp_name(path: Path, suffix: str = "") -> Path:
@@ -68,20 +134,30 @@ def remove_stale_temp_files(directory: Path) -> list[Path]:
     return stale
 
 
+def save_model_and_stats(model, vecnorm, model_path: Path, vn_path: Path | None) -> dict[str, str]:
+    """``model.save`` to ``model_path`` and the pickled ``vecnorm`` (when not None) to ``vn_path``,
+    each write-then-rename; returns ``{file name: sha256}`` of what was written, for the JSON
+    record the run writes beside them (``sha256``: checkpoint metadata, best.json, status.json)."""
+    atomic_save_model(model, model_path)
+    hashes = {Path(model_path).name: sha256_file(model_path)}
+    if vecnorm is not None:
+        data = pickle.dumps(vecnorm)
+        atomic_write_bytes(vn_path, data)
+        hashes[Path(vn_path).name] = hashlib.sha256(data).hexdigest()
+    return hashes
+
+
 def save_checkpoint(model, vecnorm, directory: Path, tag: str, extra: dict | None = None) -> Path:
     """Write ``<tag>.zip``, ``<tag>_vecnormalize.pkl`` and ``<tag>.json`` (each write-then-rename),
     then point ``latest_checkpoint.json`` at them. A crash at any moment leaves the previous
-    checkpoint valid. ``extra`` (e.g. ``wall_clock_s``) is recorded in the metadata."""
+    checkpoint valid. The metadata records the files' sha256 and ``extra`` (e.g. ``wall_clock_s``)."""
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     zip_path = directory / f"{tag}.zip"
-    atomic_save_model(model, zip_path)
-    vn_path = None
-    if vecnorm is not None:
-        vn_path = directory / f"{tag}_vecnormalize.pkl"
-        atomic_write_bytes(vn_path, pickle.dumps(vecnorm))
+    vn_path = directory / f"{tag}_vecnormalize.pkl" if vecnorm is not None else None
+    hashes = save_model_and_stats(model, vecnorm, zip_path, vn_path)
     meta = {"model": zip_path.name, "vecnormalize": vn_path.name if vn_path else None,
-            "num_timesteps": int(model.num_timesteps), **(extra or {})}
+            "num_timesteps": int(model.num_timesteps), "sha256": hashes, **(extra or {})}
     atomic_write_json(directory / f"{tag}.json", meta)
     atomic_write_json(directory / LATEST, meta)
     return zip_path
@@ -146,14 +222,28 @@ def checkpoint_candidates(directory: Path) -> tuple[list[dict], list[str]]:
     return out, problems
 
 
-def check_checkpoint(meta: dict, need_vecnormalize: bool) -> None:
-    """Raise CheckpointError unless the checkpoint's files are complete."""
-    check_model_file(meta["model"])
+def checkpoint_record(meta: dict) -> Path:
+    """The JSON file that records a checkpoint's hashes: its ``<tag>.json``."""
+    return Path(meta["model"]).with_suffix(".json")
+
+
+def check_checkpoint(meta: dict, need_vecnormalize: bool, log=None) -> None:
+    """Raise CheckpointError unless the checkpoint's files are complete (resume skips it then), and
+    IntegrityError if a complete file differs from the sha256 its metadata records or a pickle in
+    it names code (resume stops then). The files are read only by the restricted unpickler here,
+    so a resume that goes on to ``PPO.load`` them loads checked bytes."""
+    from terrainrun.training.safeload import check_sb3_zip
+
+    check_sb3_zip(meta["model"])
+    files = [meta["model"]]
     if need_vecnormalize:
         if not meta.get("vecnormalize"):
             raise CheckpointError(f"checkpoint {meta['model']!r} has no VecNormalize statistics"
                                   " but the run normalizes observations")
         load_vecnormalize_stats(meta["vecnormalize"])
+        files.append(meta["vecnormalize"])
+    if not verify_recorded(files, meta.get("sha256"), checkpoint_record(meta)):
+        no_hash_notice(checkpoint_record(meta), log)
 
 
 def check_model_file(path: str | Path) -> None:
@@ -175,21 +265,9 @@ def check_model_file(path: str | Path) -> None:
 
 
 def load_vecnormalize_stats(path: str | Path):
-    """Unpickle a VecNormalize object (this runs code from the file: load trusted files only)."""
-    from stable_baselines3.common.vec_env import VecNormalize
+    """A VecNormalize object from ``path``, unpickled by the restricted unpickler of
+    ``training.safeload`` (no code from the file runs: a pickle naming anything but the data
+    types such a file holds is an IntegrityError; a truncated or corrupt one a CheckpointError)."""
+    from terrainrun.training.safeload import load_vecnormalize
 
-    path = Path(path)
-    if path.is_dir():
-        raise CheckpointError(f"VecNormalize statistics {str(path)!r} is a directory, not a file")
-    try:
-        with open(path, "rb") as fh:
-            obj = pickle.load(fh)
-    except FileNotFoundError as err:
-        raise CheckpointError(f"VecNormalize statistics {str(path)!r} do not exist") from err
-    except Exception as err:  # noqa: BLE001  any unpickling failure is a corrupt file
-        raise CheckpointError(f"VecNormalize statistics {str(path)!r} are truncated or corrupt:"
-                              f" {type(err).__name__}: {err}") from err
-    if not isinstance(obj, VecNormalize):
-        raise CheckpointError(f"VecNormalize statistics {str(path)!r} hold a {type(obj).__name__},"
-                              " not a stable_baselines3 VecNormalize")
-    return obj
+    return load_vecnormalize(path)

@@ -1,38 +1,33 @@
 """sha256 manifest of shipped agents (``agents/SHA256SUMS``, the ``sha256sum`` format).
 
-Agent files are pickles: ``model.zip`` holds cloudpickled fields that stable-baselines3 unpickles
-on load, and ``vecnormalize.pkl`` is a pickle, so loading an agent can run code from its files
-(as SB3 documents for ``load``). The manifest lists the sha256 of each shipped agent's files.
-``load_agent`` checks an agent against the manifest in its parent directory before it unpickles
-anything: a listed file whose hash differs is an error (corrupted, or changed after shipping);
-an agent the manifest does not cover loads with a one-line notice. The manifest detects changed
-files; it is not a signature: whoever can write the agent directory can write its manifest too.
+SB3's agent files are pickles: ``model.zip`` holds cloudpickled fields that stable-baselines3
+unpickles on load, and ``vecnormalize.pkl`` is a pickle, so loading an agent with plain SB3 can run
+code from its files (as SB3 documents for ``load``). terrainrun reads them without running code
+(``training.safeload``: the policy weights with ``torch.load(weights_only=True)``, the statistics
+from ``normalization.json``, any pickle by an unpickler that allows only data types). The
+manifest lists the sha256 of each shipped agent's files. ``load_agent`` checks an agent against
+the manifest in its parent directory before it reads anything else: a listed file whose hash
+differs is an error (corrupted, or changed after shipping); an agent the manifest does not cover
+loads with a one-line notice. The manifest detects changed files; it is not a signature:
+whoever can write the agent directory can write its manifest too.
 
 ``terrainrun manifest agents/`` (or ``write_manifest``) regenerates it; ``evaluate --ship``
-updates the shipped agent's entries.
+replaces the shipped agent's entries together with its directory.
 """
 from __future__ import annotations
 
-import hashlib
 import re
 import sys
 from pathlib import Path
 
-from terrainrun.training.checkpoints import CheckpointError, atomic_write_bytes
+from terrainrun.training.checkpoints import CheckpointError, atomic_write_bytes, sha256_file  # noqa: F401
 
 MANIFEST = "SHA256SUMS"
-COVERED = ("config.yaml", "model.zip", "vecnormalize.pkl")   # what load_agent reads
+NORMALIZATION = "normalization.json"
+COVERED = ("config.yaml", "model.zip", "vecnormalize.pkl", NORMALIZATION)   # what load_agent reads
 PICKLES = ("model.zip", "vecnormalize.pkl")
 _LINE = re.compile(r"^([0-9a-f]{64}) [ *](\S.*)$")
 _noticed: set[str] = set()
-
-
-def sha256_file(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def read_manifest(path: Path) -> dict[str, str]:
@@ -48,29 +43,40 @@ def read_manifest(path: Path) -> dict[str, str]:
     return out
 
 
-def _agent_entries(agent_dir: Path) -> dict[str, str]:
-    return {f"{agent_dir.name}/{f}": sha256_file(agent_dir / f) for f in COVERED if (agent_dir / f).is_file()}
+def _agent_entries(agent_dir: Path, name: str | None = None) -> dict[str, str]:
+    """``{"<name>/<file>": sha256}`` of the covered files of ``agent_dir`` (``name``: its name in
+    the manifest, by default its own)."""
+    name = name or agent_dir.name
+    return {f"{name}/{f}": sha256_file(agent_dir / f) for f in COVERED if (agent_dir / f).is_file()}
+
+
+def manifest_text(agents_dir: Path, replace: dict[str, Path], only: bool = True) -> bytes:
+    """The manifest of ``agents_dir`` with the entries of each agent ``name`` of ``replace`` taken
+    from the directory it maps to (the other agents' lines kept when ``only``)."""
+    path = Path(agents_dir) / MANIFEST
+    entries = read_manifest(path) if (only and path.is_file()) else {}
+    for name, directory in replace.items():
+        entries = {k: v for k, v in entries.items() if not k.startswith(f"{name}/")}
+        entries.update(_agent_entries(Path(directory), name))
+    return "".join(f"{h}  {rel}\n" for rel, h in sorted(entries.items())).encode()
 
 
 def write_manifest(agents_dir: str | Path, only: list[str] | None = None) -> Path:
-    """(Re)write ``<agents_dir>/SHA256SUMS`` for every agent subdirectory (one holding model.zip),
-    or, with ``only``, update those agents' entries and keep the others; returns its path."""
+    """(Re)write ``<agents_dir>/SHA256SUMS`` for every agent subdirectory (one holding model.zip;
+    not hidden ones, such as a ship in progress), or, with ``only``, update those agents' entries
+    and keep the others; returns its path."""
     agents_dir = Path(agents_dir)
     if not agents_dir.is_dir():
         raise FileNotFoundError(f"agents directory {str(agents_dir)!r} does not exist")
     path = agents_dir / MANIFEST
-    entries = read_manifest(path) if (only and path.is_file()) else {}
-    names = only or sorted(p.name for p in agents_dir.iterdir() if (p / "model.zip").is_file())
-    for name in names:
-        entries = {k: v for k, v in entries.items() if not k.startswith(f"{name}/")}
-        entries.update(_agent_entries(agents_dir / name))
-    text = "".join(f"{h}  {rel}\n" for rel, h in sorted(entries.items()))
-    atomic_write_bytes(path, text.encode())
+    names = only or sorted(p.name for p in agents_dir.iterdir()
+                           if not p.name.startswith(".") and (p / "model.zip").is_file())
+    atomic_write_bytes(path, manifest_text(agents_dir, {n: agents_dir / n for n in names}, only=bool(only)))
     return path
 
 
 def verify_agent(agent_dir: Path) -> bool:
-    """True if the manifest beside ``agent_dir`` covers its pickle files and every listed file
+    """True if the manifest beside ``agent_dir`` covers its model, statistics and every listed file
     matches; False if no manifest covers it; CheckpointError if a listed file differs or is missing."""
     agent_dir = Path(agent_dir).resolve()
     path = agent_dir.parent / MANIFEST
@@ -86,7 +92,7 @@ def verify_agent(agent_dir: Path) -> bool:
             raise CheckpointError(f"{str(f)!r} has sha256 {actual[:16]}..., {path} lists {expected[:16]}...: the file"
                                   " was corrupted or changed after shipping (re-ship the agent, or run"
                                   f" 'terrainrun manifest {agent_dir.parent}' if the change is intended)")
-    return all(p in listed for p in PICKLES if (agent_dir / p).is_file())
+    return all(p in listed for p in (*PICKLES, NORMALIZATION) if (agent_dir / p).is_file())
 
 
 def pickle_notice(agent_dir: Path, log=None) -> None:
@@ -96,5 +102,7 @@ def pickle_notice(agent_dir: Path, log=None) -> None:
         return
     _noticed.add(key)
     (log or (lambda s: print(s, file=sys.stderr)))(
-        f"terrainrun: notice: {agent_dir} is not covered by a {MANIFEST} manifest; its model.zip and"
-        " vecnormalize.pkl are pickles that can run code when loaded: load only agents you trust")
+        f"terrainrun: notice: {agent_dir} is not covered by a {MANIFEST} manifest, so its files are not checked"
+        " for changes; terrainrun reads them without running code from them, but its model.zip and"
+        " vecnormalize.pkl are pickles that can run code when loaded with plain stable-baselines3: load only"
+        " agents you trust")

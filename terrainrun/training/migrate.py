@@ -119,12 +119,14 @@ def migrate_agent(agent_dir: str | Path, out: str | Path, steps: int = 4000, see
     from terrainrun.envs.registration import task_kwargs
     from terrainrun.training.agents import Agent
     from terrainrun.training.manifest import pickle_notice, verify_agent
+    from terrainrun.training.safeload import check_sb3_zip, write_normalization
 
     src, out = Path(agent_dir), Path(out)
     old_id, block, raw = _old_block(src)
     env_id, n_old = new_env_id(old_id)
     if not verify_agent(src):            # the pickles are checked against SHA256SUMS before loading
         pickle_notice(src)
+    check_sb3_zip(src / "model.zip")     # every field read by the restricted unpickler before PPO.load
     model = PPO.load(src / "model.zip", device="cpu")
     if model.observation_space.shape != (n_old,):
         raise CheckpointError(f"{src / 'model.zip'}: observations of shape {model.observation_space.shape},"
@@ -150,6 +152,7 @@ def migrate_agent(agent_dir: str | Path, out: str | Path, steps: int = 4000, see
     model.save(out / "model.zip")
     vn.class_attributes, vn.returns = {}, None      # what VecNormalize's pickling drops (no venv here)
     (out / "vecnormalize.pkl").write_bytes(pickle.dumps(vn))
+    write_normalization(out, vn)          # the statistics as data, which terrainrun reads
     (out / "config.yaml").write_text(yaml.safe_dump({env_id: block, **{k: v for k, v in raw.items() if k != old_id}},
                                                     sort_keys=False))
     for name in _CARRIED:
