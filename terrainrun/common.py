@@ -5,6 +5,7 @@ and the analysis agree on g and write the same strict JSON.
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -77,3 +78,17 @@ def save_figure(fig, path: Path, dpi: int = 110) -> Path:
     fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path
+
+
+_NOTICED: set[tuple[str, str]] = set()
+
+
+def notice_once(kind: str, path, line: str, log=None) -> bool:
+    """Say ``line`` (to stderr, or through ``log``) once per (``kind``, resolved ``path``) and
+    process; True when it was said now."""
+    key = (kind, str(Path(path).resolve()))
+    if key in _NOTICED:
+        return False
+    _NOTICED.add(key)
+    (log or (lambda s: print(s, file=sys.stderr)))(line)
+    return True

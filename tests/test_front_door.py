@@ -232,7 +232,9 @@ def test_loading_an_agent_says_in_one_line_when_its_versions_differ(monkeypatch)
 
     recorded = _recorded()
     same = {name: recorded[name] for name in agents.VERSION_CHECKED}
-    monkeypatch.setattr(agents, "_version_noticed", set())
+    from terrainrun import common
+
+    monkeypatch.setattr(common, "_NOTICED", set())
     monkeypatch.setattr(agents, "installed_versions", lambda packages=agents.VERSION_CHECKED: dict(same))
     said = []
     agents.load_agent(ROOT / "agents/LizardSolid-v5", log=said.append)

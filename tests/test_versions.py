@@ -3,20 +3,11 @@ import tomllib
 from pathlib import Path
 
 from packaging.requirements import Requirement
+from test_front_door import _pins  # constraints.txt as {name: version}
 
 from terrainrun.versions import NUMERICAL_PACKAGES, cpu_description
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _pins() -> dict:
-    pins = {}
-    for line in (ROOT / "constraints.txt").read_text().splitlines():
-        line = line.split("#")[0].strip()
-        if line:
-            name, version = line.split("==")
-            pins[name.lower().replace("_", "-")] = version
-    return pins
 
 
 def _requirements() -> dict:

@@ -5,7 +5,6 @@ observation statistics come from ``normalization.json`` (or vecnormalize.pkl by 
 unpickler), as ``training.safeload`` describes."""
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -140,7 +139,6 @@ def _check_as_data(files: AgentFiles) -> None:
 # the packages whose version changes what a loaded agent does: the simulator (a mujoco minor
 # version changes the dynamics), the policy's arithmetic and its loading
 VERSION_CHECKED = ("mujoco", "torch", "stable-baselines3")
-_version_noticed: set[str] = set()
 
 
 def recorded_versions(directory: Path) -> dict:
@@ -199,13 +197,12 @@ def version_notice(directory: Path, log=None, installed: dict | None = None) -> 
     stable-baselines3 differs from the version the agent's training recorded; nothing when they
     match or nothing was recorded. Returns the line, or None."""
     diffs = version_differences(recorded_versions(directory), installed or installed_versions())
-    key = str(Path(directory).resolve())
-    if not diffs or key in _version_noticed:
+    from terrainrun.common import notice_once
+
+    if not diffs:
         return None
-    _version_noticed.add(key)
     line = version_line(directory, diffs)
-    (log or (lambda s: print(s, file=sys.stderr)))(line)
-    return line
+    return line if notice_once("versions", directory, line, log) else None
 
 
 def load_model(path: Path):

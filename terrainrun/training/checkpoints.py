@@ -20,7 +20,6 @@ import json
 import os
 import pickle
 import re
-import sys
 import zipfile
 from pathlib import Path
 
@@ -76,18 +75,13 @@ def verify_recorded(paths, recorded, record: Path) -> bool:
     return True
 
 
-_hash_noticed: set[str] = set()
-
-
 def no_hash_notice(record: Path, log=None) -> None:
     """One line, once per record and process, for run files written before hashes were recorded."""
-    key = str(Path(record).resolve())
-    if key in _hash_noticed:
-        return
-    _hash_noticed.add(key)
-    (log or (lambda s: print(s, file=sys.stderr)))(
+    from terrainrun.common import notice_once
+
+    notice_once("no-hash", record,
         f"terrainrun: notice: {record} records no sha256 of its files (written before runs recorded them): they"
-        " are read as data only (no code in them runs), not checked for changes")
+        " are read as data only (no code in them runs), not checked for changes", log)
 
 
 def _tmp_name(path: Path, suffix: str = "") -> Path:

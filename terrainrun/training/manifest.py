@@ -17,9 +17,9 @@ replaces the shipped agent's entries together with its directory.
 from __future__ import annotations
 
 import re
-import sys
 from pathlib import Path
 
+from terrainrun.common import notice_once
 from terrainrun.training.checkpoints import CheckpointError, atomic_write_bytes, sha256_file  # noqa: F401
 
 MANIFEST = "SHA256SUMS"
@@ -27,7 +27,6 @@ NORMALIZATION = "normalization.json"
 COVERED = ("config.yaml", "model.zip", "vecnormalize.pkl", NORMALIZATION)   # what load_agent reads
 PICKLES = ("model.zip", "vecnormalize.pkl")
 _LINE = re.compile(r"^([0-9a-f]{64}) [ *](\S.*)$")
-_noticed: set[str] = set()
 
 
 def read_manifest(path: Path) -> dict[str, str]:
@@ -97,12 +96,8 @@ def verify_agent(agent_dir: Path) -> bool:
 
 def pickle_notice(agent_dir: Path, log=None) -> None:
     """One line, once per agent directory and process, for agents no manifest covers."""
-    key = str(Path(agent_dir).resolve())
-    if key in _noticed:
-        return
-    _noticed.add(key)
-    (log or (lambda s: print(s, file=sys.stderr)))(
+    notice_once("no-manifest", agent_dir,
         f"terrainrun: notice: {agent_dir} is not covered by a {MANIFEST} manifest, so its files are not checked"
         " for changes; terrainrun reads them without running code from them, but its model.zip and"
         " vecnormalize.pkl are pickles that can run code when loaded with plain stable-baselines3: load only"
-        " agents you trust")
+        " agents you trust", log)
