@@ -274,9 +274,12 @@ def _leftovers(agents: Path) -> list[str]:
     ("best", "best/best_vecnormalize.pkl", False),
     ("best", "best/best_vecnormalize.pkl", True),           # best.json with the run's hashes (the run records them)
     ("best", "best/best_model.zip", False),
+    ("best", "best/best_model.zip", True),
     ("checkpoint_256", "checkpoints/checkpoint_256_vecnormalize.pkl", True),
     ("final", "vecnormalize.pkl", False),
+    ("final", "vecnormalize.pkl", True),
     ("final", "model.zip:policy.pth", False),
+    ("final", "model.zip:policy.pth", True),
 ])
 def test_ship_of_a_planted_run_file_never_runs_it_and_keeps_the_old_agent(run, agents, marker, which, planted,
                                                                           recorded, capsys):
@@ -285,10 +288,15 @@ def test_ship_of_a_planted_run_file_never_runs_it_and_keeps_the_old_agent(run, a
 
     planted, _, member = planted.partition(":")
     path = run / planted
-    if recorded and which == "best":
-        best = json.loads((run / "best" / "best.json").read_text())
-        best["sha256"] = file_hashes(run / "best" / "best_model.zip", run / "best" / "best_vecnormalize.pkl")
-        (run / "best" / "best.json").write_text(json.dumps(best))
+    record = {"best": run / "best" / "best.json", "final": run / "status.json"}.get(which)
+    if record is not None:
+        doc = json.loads(record.read_text())
+        if recorded:                                      # the hashes the run records
+            assert doc["sha256"] == file_hashes(*sorted(p for p in record.parent.iterdir()
+                                                        if p.name in doc["sha256"]))
+        else:                                             # a run made before runs recorded them
+            doc.pop("sha256")
+        record.write_text(json.dumps(doc))
     if member:
         _plant_in_policy_pth(path, marker)
     elif path.suffix == ".zip":

@@ -111,7 +111,7 @@ def test_nan_action_error_names_the_source():
 
 # ---------------------------------------------------------------- training
 OWN_KEYS = ("eval_freq", "n_eval_episodes", "eval_episode_steps", "checkpoint_freq")
-TINY = {"n_timesteps": 6000, "n_envs": 2, "normalize": {"gamma": 0.98},
+TINY = {"n_timesteps": 1024, "n_envs": 2, "normalize": {"gamma": 0.98},
         "policy_kwargs": {"net_arch": {"pi": [16], "vf": [16]}},
         "ppo": {"n_steps": 128, "batch_size": 64, "n_epochs": 1},
         "eval_freq": 100000, "n_eval_episodes": 1, "eval_episode_steps": 20, "checkpoint_freq": 256}
@@ -119,24 +119,30 @@ TINY = {"n_timesteps": 6000, "n_envs": 2, "normalize": {"gamma": 0.98},
 
 @pytest.mark.integration
 def test_sigterm_saves_checkpoint_and_resume_completes(tmp_path):
+    import os
+
     cfg = tmp_path / "tiny.yaml"
     zoo = {k: v for k, v in TINY.items() if k != "ppo" and k not in OWN_KEYS} | TINY["ppo"]
     own = {k: v for k, v in TINY.items() if k in OWN_KEYS}     # the file format: RL Zoo's block + terrainrun:
     cfg.write_text(yaml.safe_dump({"terrainrun/LizardSolid-v5": zoo, "terrainrun": {"terrainrun/LizardSolid-v5": own}}))
     out = tmp_path / "runs"
     cmd = [sys.executable, "-m", "terrainrun.cli.main", "train", "--config", str(cfg), "--out", str(out)]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # its own process group, signalled as a whole (the subprocess env workers too), as kill -TERM -PGID does
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGTERM, signal.SIG_DFL))
     run = out / "ppo" / "LizardSolid-v5_1"
     deadline = time.time() + 180
     while time.time() < deadline and not (run / "checkpoints" / "latest_checkpoint.json").exists():
-        time.sleep(0.5)
+        time.sleep(0.05)
         assert proc.poll() is None, proc.communicate()
-    proc.send_signal(signal.SIGTERM)
+    os.killpg(proc.pid, signal.SIGTERM)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err                 # interrupted: non-zero, and says how to resume
+    assert "Traceback" not in err, err
     assert f"interrupted, resume with: terrainrun train --resume {run}" in err
     status = json.loads((run / "status.json").read_text())
     assert status["interrupted_by_signal"] == signal.SIGTERM
+    assert status["resume_command"] == f"terrainrun train --resume {run}"
     meta = latest_checkpoint(run / "checkpoints")
     assert 0 < meta["num_timesteps"] < TINY["n_timesteps"]
     check_model_file(meta["model"])

@@ -165,6 +165,122 @@ def test_cli_refuses_new_run_options_with_resume(run, capsys):
     assert "--n-timesteps has value inf" in capsys.readouterr().err
 
 
+# ---------------------------------------------------------------- resume cannot become another run
+def _edit_config(run, edit):
+    raw = yaml.safe_load((run / "config.yaml").read_text())
+    edit(raw)
+    (run / "config.yaml").write_text(yaml.safe_dump(raw, sort_keys=False))
+
+
+def _set(*path, value):
+    """An edit of config.yaml: the block's key at ``path`` (the file's top level for ``seed``) set to ``value``."""
+    def edit(raw):
+        d = raw if path == ("seed",) else raw[ENV_ID]
+        for k in path[:-1]:
+            d = d.setdefault(k, {})
+        d[path[-1]] = value
+    return edit
+
+
+@pytest.mark.parametrize("edit, key, old, new", [
+    # the normalization
+    (_set("normalize", value=False), "normalize", "{'gamma': 0.98}", "False"),
+    (_set("normalize", value=True), "normalize.gamma", "0.98", "not set (the default, 0.99)"),
+    (_set("normalize", "norm_reward", value=False), "normalize.norm_reward", "not set (the default, True)", "False"),
+    (_set("normalize", "clip_obs", value=5.0), "normalize.clip_obs", "not set (the default, 10.0)", "5.0"),
+    # the model
+    (_set("policy_kwargs", "net_arch", value={"pi": [32], "vf": [16]}), "policy_kwargs.net_arch.pi", "[16]", "[32]"),
+    (_set("policy_kwargs", "net_arch", value=[16]), "policy_kwargs.net_arch", "{'pi': [16], 'vf': [16]}", "[16]"),
+    (_set("policy_kwargs", "log_std_init", value=-1.0), "policy_kwargs.log_std_init", "not set", "-1.0"),
+    (_set("policy_kwargs", "activation_fn", value="relu"), "policy_kwargs.activation_fn", "not set", "'relu'"),
+    (_set("policy_kwargs", "ortho_init", value=False), "policy_kwargs.ortho_init", "not set", "False"),
+    # PPO's hyperparameters (PPO.load restores the checkpoint's: an edit would not be applied)
+    (_set("ppo", "learning_rate", value=1e-3), "ppo.learning_rate", "not set (the default, 0.0003)", "0.001"),
+    (_set("ppo", "n_epochs", value=2), "ppo.n_epochs", "1", "2"),
+    (_set("ppo", "n_steps", value=64), "ppo.n_steps", "128", "64"),
+    (_set("ppo", "gamma", value=0.9), "ppo.gamma", "not set (the default, 0.99)", "0.9"),
+    (_set("ppo", "ent_coef", value=0.01), "ppo.ent_coef", "not set (the default, 0.0)", "0.01"),
+    (_set("ppo", "clip_range", value=0.1), "ppo.clip_range", "not set (the default, 0.2)", "0.1"),
+    # the task
+    (_set("env_kwargs", "terrain", value="granular"), "env_kwargs.terrain", "not set (the default, 'solid')",
+     "'granular'"),
+    (_set("env_kwargs", "fall_penalty", value=5.0), "env_kwargs.fall_penalty", "not set (the default, 10.0)", "5.0"),
+    (_set("env_kwargs", "randomize_morphology", value=True), "env_kwargs.randomize_morphology", "not set", "True"),
+    (_set("episode_steps", value=50), "episode_steps", "None", "50"),
+    (_set("critic_warmup_timesteps", value=100), "critic_warmup_timesteps", "0", "100"),
+    # the env count and the seed
+    (_set("n_envs", value=2), "n_envs", "1", "2"),
+    (_set("seed", value=1), "seed", "0", "1"),
+    # how it is evaluated (best/ compares scores across segments)
+    (_set("eval_episode_steps", value=10), "eval_episode_steps", "5", "10"),
+    (_set("n_eval_episodes", value=2), "n_eval_episodes", "1", "2"),
+    (_set("eval_freq", value=128), "eval_freq", "256", "128"),
+])
+def test_resume_refuses_a_config_that_changes_the_run(run, edit, key, old, new):
+    _edit_config(run, edit)
+    before = {p.name: p.stat().st_mtime_ns for p in run.rglob("*") if p.is_file()}
+    with pytest.raises(ConfigError) as err:
+        resume(run, n_timesteps=768, log=lambda s: None)
+    msg = str(err.value)
+    assert f"key {key!r} was {old} and is now {new}" in msg, msg
+    assert "allowed: a resume changes only n_timesteps, checkpoint_freq, torch_threads, vec_env" in msg
+    assert "\n" not in msg and len(msg) < 1000
+    assert {p.name: p.stat().st_mtime_ns for p in run.rglob("*") if p.is_file()} == before   # nothing written
+
+
+def test_resume_refuses_another_env_id_and_names_every_change(run):
+    other = [e for e in ENV_IDS if e != ENV_ID][0]
+    raw = yaml.safe_load((run / "config.yaml").read_text())
+    block = raw.pop(ENV_ID)
+    block["n_envs"] = 2
+    block["ppo"]["n_epochs"] = 3
+    (run / "config.yaml").write_text(yaml.safe_dump({other: block, "seed": raw["seed"]}))
+    with pytest.raises(ConfigError, match=rf"key 'env id' was '{ENV_ID}' and is now '{other}'.*key 'n_envs'"
+                                          r".*key 'ppo.n_epochs'"):
+        resume(run, log=lambda s: None)
+
+
+def test_resume_allows_the_total_and_settings_that_do_not_change_the_run(run):
+    def edit(raw):
+        b = raw[ENV_ID]
+        b.update(n_timesteps=768, checkpoint_freq=512, torch_threads=2, vec_env="subproc")
+        b["normalize"]["norm_obs"] = True                 # an explicit default is no change
+        b["ppo"]["learning_rate"] = 3e-4
+        b["env_kwargs"]["terrain"] = "solid"
+    _edit_config(run, edit)
+    resume(run, log=lambda s: None)
+    assert read_status(run)["num_timesteps"] == 768
+
+
+def test_resume_of_a_run_without_the_record_checks_meta_and_records(run):
+    (run / "trained_config.json").unlink()              # a run made before the record existed
+    _edit_config(run, _set("env_kwargs", "terrain", value="granular"))
+    with pytest.raises(ConfigError, match=r"\(meta.json\): key 'env_kwargs.terrain' was not set .* is now 'granular'"):
+        resume(run, log=lambda s: None)
+    _edit_config(run, lambda raw: raw[ENV_ID]["env_kwargs"].pop("terrain"))
+    msgs = []
+    resume(run, n_timesteps=768, log=msgs.append)
+    assert any("has no trained_config.json" in m for m in msgs)
+    assert json.loads((run / "trained_config.json").read_text())["block"]["n_timesteps"] == 768
+    _edit_config(run, _set("n_envs", value=2))
+    with pytest.raises(ConfigError, match="key 'n_envs' was 1 and is now 2"):
+        resume(run, n_timesteps=1024, log=lambda s: None)
+
+
+def test_unreadable_record_is_a_clear_error(run):
+    (run / "trained_config.json").write_text("{half")
+    with pytest.raises(ConfigError, match="trained_config.json is unreadable"):
+        resume(run, log=lambda s: None)
+
+
+def test_cli_refuses_a_changed_config_with_exit_2(run, capsys):
+    from terrainrun.cli.main import main
+    _edit_config(run, _set("normalize", value=False))
+    assert main(["train", "--resume", str(run), "--n-timesteps", "1024"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("terrainrun train: error: ") and "key 'normalize' was" in err and "\n" not in err
+
+
 # ---------------------------------------------------------------- agent loading
 @pytest.fixture
 def agents(finished_run, tmp_path):

@@ -1,12 +1,13 @@
 """``terrainrun train`` / ``terrainrun train --resume RUN_DIR [--n-timesteps TOTAL]``.
 
-Exit status: 0 when the run reached its total, 130 when a signal (Ctrl-C, SIGTERM) stopped it
-(a checkpoint is written; the message says how to resume), 2 for a bad input (nothing written).
+Exit status: 0 when the run reached its total, 130 when a signal stopped it (Ctrl-C, also to the
+whole process group, SIGTERM, SIGHUP: a checkpoint and status.json are written, and the message,
+also in status.json and the run's train.log, says how to resume), 2 for a bad input (nothing
+written) or a resume whose config.yaml changed what the run trains.
 """
 from __future__ import annotations
 
 import math
-import signal
 import sys
 from pathlib import Path
 
@@ -43,18 +44,32 @@ def _check_numbers(args) -> None:
 
 
 def _ended(path: Path, status: dict) -> int:
-    sig = status.get("interrupted_by_signal")
-    done = f"{status.get('num_timesteps')} of {status.get('total_timesteps')} timesteps"
-    if sig:
-        name = signal.Signals(sig).name if sig in signal.Signals._value2member_map_ else f"signal {sig}"
-        print(f"terrainrun train: interrupted, resume with: terrainrun train --resume {path}"
-              f"  ({name} at {done}; checkpoint written)", file=sys.stderr)
+    """Print the run's end line (a terminal that has gone is no error) and give the exit status."""
+    from terrainrun.training.signals import say
+    from terrainrun.training.train import end_message
+
+    line = end_message(path, status)
+    if status.get("interrupted_by_signal") is not None:
+        say(line)
         return EXIT_INTERRUPTED
-    print(f"run finished: {path} ({done})")
+    say(line, sys.stdout)
     return 0
 
 
 def run(args) -> int:
+    # the stop signals are taken before anything else (torch's import takes seconds): a signal
+    # from here on stops the command at a safe point, with a checkpoint once the run directory exists
+    from terrainrun.training.signals import SignalStop, TrainingInterrupted, say
+
+    with SignalStop() as signals:
+        try:
+            return _run(args, signals)
+        except TrainingInterrupted as err:
+            say(err.message)
+            return EXIT_INTERRUPTED
+
+
+def _run(args, signals) -> int:
     from terrainrun.training.config import load_config, parse_env_kwargs, validate_block
     from terrainrun.training.train import read_status, resume, train
 
@@ -64,7 +79,7 @@ def run(args) -> int:
         if given:
             raise ValueError(f"{', '.join(given)} cannot be combined with --resume (the run keeps its own"
                              " config.yaml; only --n-timesteps TOTAL may be given, to extend it)")
-        path = resume(Path(args.resume), n_timesteps=args.n_timesteps, command=sys.argv)
+        path = resume(Path(args.resume), n_timesteps=args.n_timesteps, command=sys.argv, signals=signals)
         return _ended(path, read_status(path))
     env_id = args.env or DEFAULTS["env"]
     cfg = load_config(args.config or DEFAULTS["config"], env_id)
@@ -76,5 +91,5 @@ def run(args) -> int:
     cfg = validate_block(env_id, cfg, "train")
     seed = DEFAULTS["seed"] if args.seed is None else args.seed
     path = train(env_id, cfg, seed, Path(args.out or DEFAULTS["out"]), command=sys.argv,
-                 init_from=Path(args.init_from) if args.init_from else None)
+                 init_from=Path(args.init_from) if args.init_from else None, signals=signals)
     return _ended(path, read_status(path))

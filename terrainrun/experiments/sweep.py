@@ -241,11 +241,15 @@ def _train_job(job: dict) -> dict:
     import pandas as pd
 
     from terrainrun.training.config import load_config
-    from terrainrun.training.train import train
+    from terrainrun.training.train import read_status, train
     env_id = PURE_TERRAIN_ENV_ID[job["terrain"]]
     block = _train_block(load_config(job["config"], env_id), job)
     with tempfile.TemporaryDirectory() as tmp:
         run_dir = train(env_id, block, job["seed"], Path(tmp), command=["terrainrun", "sweep"])
+        status = read_status(run_dir)
+        if status.get("interrupted_by_signal") or status.get("error"):     # a partial run is no result
+            raise RuntimeError(f"training stopped early ({status.get('interrupted_by_signal') or status['error']}) "
+                               f"at {status.get('num_timesteps')} timesteps: the job has no result")
         ev = pd.read_csv(run_dir / "evaluations.csv")
     return {"final_eval_speed_m_per_s": float(ev["mean_forward_speed_m_per_s"].iloc[-1]),
             "final_eval_falls": int(ev["falls"].iloc[-1])}

@@ -11,14 +11,14 @@ from __future__ import annotations
 import csv
 import json
 import os
-import signal
 import time
 from pathlib import Path
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
-from terrainrun.training.checkpoints import atomic_save_model, atomic_write_bytes, atomic_write_json, save_checkpoint
+from terrainrun.training.checkpoints import atomic_write_json, save_checkpoint
+from terrainrun.training.signals import SignalStop
 
 EVAL_FIELDS = ("timesteps", "wall_clock_s", "mean_reward", "std_reward", "mean_forward_speed_m_per_s",
                "muscle_positive_power_W", "muscle_work_per_distance_J_per_m", "mean_episode_length",
@@ -151,15 +151,14 @@ class LizardEvalCallback(EvalCallback):
         self.logger.record("eval/forward_speed_m_per_s", speed)
 
     def _save_best(self) -> None:
-        import pickle
+        from terrainrun.training.checkpoints import save_model_and_stats
 
         self.best_dir.mkdir(parents=True, exist_ok=True)
-        atomic_save_model(self.model, self.best_dir / "best_model.zip")
         vn = self.model.get_vec_normalize_env()
-        if vn is not None:
-            atomic_write_bytes(self.best_dir / "best_vecnormalize.pkl", pickle.dumps(vn))
+        hashes = save_model_and_stats(self.model, vn, self.best_dir / "best_model.zip",
+                                      self.best_dir / "best_vecnormalize.pkl" if vn is not None else None)
         atomic_write_json(self.best_dir / BEST_JSON, {"mean_reward": self.best_mean_reward,
-                                                      "num_timesteps": int(self.num_timesteps)})
+                                                      "num_timesteps": int(self.num_timesteps), "sha256": hashes})
 
 
 class CheckpointEvery(BaseCallback):
@@ -186,26 +185,33 @@ class CheckpointEvery(BaseCallback):
 
 
 class StopOnSignal(BaseCallback):
-    """SIGINT / SIGTERM stop training cleanly at the next step (the caller then checkpoints)."""
+    """Stop training at the next environment step once ``signals`` (a ``SignalStop``) has
+    received a signal; the caller then checkpoints. Without ``signals`` it takes the signals
+    itself for the duration of the training. ``stopped``: it cut the training short."""
 
-    def __init__(self):
+    def __init__(self, signals: SignalStop | None = None):
         super().__init__()
-        self.received: int | None = None
-        self._old = {}
+        self.signals = signals if signals is not None else SignalStop()
+        self._own = signals is None
+        self.stopped = False
+
+    @property
+    def received(self) -> int | None:
+        return self.signals.received
 
     def _on_training_start(self) -> None:
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            self._old[sig] = signal.signal(sig, self._handle)
-
-    def _handle(self, signum, frame):
-        self.received = signum
+        if self._own:
+            self.signals.__enter__()
 
     def _on_step(self) -> bool:
-        return self.received is None
+        if self.signals.received is not None:
+            self.stopped = True
+            return False
+        return True
 
     def _on_training_end(self) -> None:
-        for sig, old in self._old.items():
-            signal.signal(sig, old)
+        if self._own:
+            self.signals.__exit__(None, None, None)
 
 
 class CriticWarmup(BaseCallback):
@@ -244,7 +250,9 @@ class CriticWarmup(BaseCallback):
 
 
 class ProgressBar(BaseCallback):
-    """A tqdm bar over timesteps showing the latest evaluation speed."""
+    """A tqdm bar over timesteps showing the latest evaluation speed. A terminal that has gone
+    (SIGHUP, a dropped ssh connection: writes fail with EIO or EPIPE) turns the bar off; the
+    training goes on."""
 
     def __init__(self, total: int, eval_cb: LizardEvalCallback | None):
         super().__init__()
@@ -252,20 +260,39 @@ class ProgressBar(BaseCallback):
         self.eval_cb = eval_cb
         self.bar = None
 
+    def _safely(self, action) -> None:
+        if self.bar is None:
+            return
+        try:
+            action(self.bar)
+        except (OSError, ValueError):       # EIO / EPIPE, or a closed stream
+            self.bar.disable = True
+            self.bar = None
+
     def _on_training_start(self) -> None:
         from tqdm.auto import tqdm
-        self.bar = tqdm(total=self.total, initial=self.model.num_timesteps, unit="step", dynamic_ncols=True)
+        try:
+            self.bar = tqdm(total=self.total, initial=self.model.num_timesteps, unit="step", dynamic_ncols=True)
+        except (OSError, ValueError):
+            self.bar = None
 
     def _on_step(self) -> bool:
+        if self.bar is None:
+            return True
         self.bar.n = self.num_timesteps
         if self.n_calls % 50 == 0:
             speed = self.eval_cb.last_speed if self.eval_cb else float("nan")
             text = "no evaluation yet" if speed != speed else f"eval speed {speed:.2f} m/s"
-            self.bar.set_postfix_str(text, refresh=False)
-            self.bar.refresh()
+
+            def show(bar):
+                bar.set_postfix_str(text, refresh=False)
+                bar.refresh()
+            self._safely(show)
         return True
 
     def _on_training_end(self) -> None:
-        if self.bar is not None:
-            self.bar.n = self.num_timesteps
-            self.bar.close()
+        def close(bar):
+            bar.n = self.num_timesteps
+            bar.close()
+        self._safely(close)
+        self.bar = None
