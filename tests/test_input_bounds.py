@@ -475,3 +475,13 @@ def test_the_docstring_says_so():
     doc = LizardEnv.__doc__
     assert "A terminated episode is over: ``step()`` after it raises ``gymnasium.error.ResetNeeded``" in doc
     assert "MIN_CONTROL_STEPS_PER_CYCLE" in doc and math.isclose(MIN_CONTROL_STEPS_PER_CYCLE, 5)
+
+
+def test_env_kwargs_given_in_two_flags_are_one_list_and_a_repeated_key_is_refused(capsys, tmp_path):
+    from terrainrun.cli.main import main
+
+    argv = ["train", "--env", "terrainrun/LizardSolid-v5", "--n-timesteps", "10", "--out", str(tmp_path / "r"),
+            "--env-kwargs", "alpha=3e5", "--env-kwargs", "fall_penalty=5", "alpha=4e5"]
+    assert main(argv) == 2
+    assert "--env-kwargs key 'alpha' is given twice" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()

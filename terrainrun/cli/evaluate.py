@@ -27,6 +27,7 @@ import yaml
 from terrainrun.analysis.gait_check import gait_check, step_log
 from terrainrun.envs.registration import ENV_IDS, PURE_TERRAIN_ENV_ID
 from terrainrun.training.checkpoints import checkpoint_candidates
+from terrainrun.training.config import load_yaml_mapping
 
 
 def _n_envs(cfg: dict):
@@ -175,7 +176,7 @@ def training_lines(agent_dir: Path, env_id: str) -> list[str]:
     agent_dir = Path(agent_dir)
     meta, status = _read_json(agent_dir / "training_meta.json"), _read_json(agent_dir / "training_status.json")
     shipped, distilled = _read_json(agent_dir / "shipped.json"), _read_json(agent_dir / "training_distill.json")
-    cfg = yaml.safe_load((agent_dir / "config.yaml").read_text())
+    cfg = load_yaml_mapping(agent_dir / "config.yaml", "agent config")
     which = shipped.get("which")
     model_text = {"best": "the EvalCallback's best model",
                   "final": "the model at the end of " + ("the distillation" if distilled else "training")}.get(
@@ -270,7 +271,7 @@ def rewrite_training_section(agent_dir: Path) -> Path:
     text = path.read_text()
     if "\n## Evaluation" not in text:
         raise ValueError(f"{path} has no '## Evaluation' section to keep")
-    env_id = next(k for k in yaml.safe_load((agent_dir / "config.yaml").read_text()) if k in ENV_IDS)
+    env_id = next(k for k in load_yaml_mapping(agent_dir / "config.yaml", "agent config") if k in ENV_IDS)
     path.write_text("\n".join(training_lines(agent_dir, env_id)) + "\n" + text[text.index("\n## Evaluation") + 1:])
     return path
 
@@ -283,7 +284,7 @@ def write_agent_readme(agent_dir: Path, res: dict, shown_as: Path | None = None)
     files_dir = Path(agent_dir)
     agent_dir = Path(shown_as) if shown_as is not None else files_dir
     meta = _read_json(files_dir / "training_meta.json")
-    cfg = yaml.safe_load((files_dir / "config.yaml").read_text())
+    cfg = load_yaml_mapping(files_dir / "config.yaml", "agent config")
     env_id = res["env_id"]
     lines = training_lines(files_dir, env_id)
     lines += [f"## Evaluation (`terrainrun evaluate {agent_dir} --episodes {res['episodes']}"

@@ -27,7 +27,8 @@ def add_parser(sub) -> None:
     p.add_argument("--n-timesteps", type=float,
                    help="total timesteps (overrides the config; with --resume: a new total >= the run's, extends it)")
     p.add_argument("--n-envs", type=int, help="override n_envs")
-    p.add_argument("--env-kwargs", nargs="*", metavar="KEY=VALUE", help="override env kwargs")
+    p.add_argument("--env-kwargs", nargs="*", action="extend", metavar="KEY=VALUE",
+                   help="override env kwargs (repeatable; each key once)")
     p.add_argument("--out", help="output root (default runs/: runs/ppo/<Env>_<n>/)")
     p.add_argument("--resume", metavar="RUN_DIR", help="continue a run from its newest valid checkpoint")
     p.add_argument("--init-from", metavar="AGENT_DIR", help="fine-tune an existing agent (e.g. the other terrain's)")
