@@ -395,6 +395,8 @@ def test_the_shipped_agents_configs_pass():
     ({"agent": "a", "seconds": 10**400}, "'seconds' has value <an integer"),
     ({"agent": "a", "terrains": [["solid"]]}, "'terrains' has value \\['solid'\\]; allowed: one of"),
     ({"agent": "x" * 10_000}, "'agent' is required .* got 'xxxx.*\\(10000 chars\\)"),
+    ({"agent": "a", "morphology": {"mass_kg": [1, 1.0]}}, "has value \\[1, 1.0\\]; allowed: a non-empty list of"
+                                                         " distinct numbers"),
 ])
 def test_sweep_values(raw, fragment):
     from terrainrun.experiments.sweep import validate_sweep
@@ -485,3 +487,13 @@ def test_env_kwargs_given_in_two_flags_are_one_list_and_a_repeated_key_is_refuse
     assert main(argv) == 2
     assert "--env-kwargs key 'alpha' is given twice" in capsys.readouterr().err
     assert not (tmp_path / "r").exists()
+
+
+def test_numeric_text_gets_the_hint_that_fits_it(tmp_path):
+    """'1e5' is YAML 1.1's text for an exponent without a point; ' 5 ' (quoted) is just text."""
+    from terrainrun.training.config import load_config
+    head = f"{SOLID}:\n  n_timesteps: 256\n"
+    msg = _refused(load_config, _file(tmp_path, head + "  gamma: ' 0.9 '\n"), SOLID, match="key 'gamma'")
+    assert "text, not a number" in msg and "exponent" not in msg
+    msg = _refused(load_config, _file(tmp_path, head + "  gamma: 9e-1\n"), SOLID, match="key 'gamma'")
+    assert "exponent without a decimal point" in msg

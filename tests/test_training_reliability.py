@@ -166,6 +166,18 @@ def test_cli_refuses_new_run_options_with_resume(run, capsys):
 
 
 # ---------------------------------------------------------------- resume cannot become another run
+def test_a_config_total_below_an_unfinished_runs_checkpoint_is_a_clear_error(run):
+    """An interrupted run (at 512 of 512, model.zip gone) whose config.yaml lowers n_timesteps
+    below its checkpoint would end at "512 of 300": refused, naming the file's key."""
+    (run / "model.zip").unlink()
+    (run / "status.json").write_text(json.dumps({**read_status(run), "interrupted_by_signal": 15}))
+    _edit_config(run, _set("n_timesteps", value=300))
+    with pytest.raises(ConfigError, match=r"config.yaml: key 'n_timesteps' has value 300, less than the 512.*"
+                                          r"allowed: a total >= 512"):
+        resume(run, log=lambda s: None)
+    assert not (run / "model.zip").exists()
+
+
 def _edit_config(run, edit):
     raw = yaml.safe_load((run / "config.yaml").read_text())
     edit(raw)
@@ -190,10 +202,15 @@ def _set(*path, value):
     (_set("normalize", "clip_obs", value=5.0), "normalize.clip_obs", "not set (the default, 10.0)", "5.0"),
     # the model
     (_set("policy_kwargs", "net_arch", value={"pi": [32], "vf": [16]}), "policy_kwargs.net_arch.pi", "[16]", "[32]"),
-    (_set("policy_kwargs", "net_arch", value=[16]), "policy_kwargs.net_arch", "{'pi': [16], 'vf': [16]}", "[16]"),
-    (_set("policy_kwargs", "log_std_init", value=-1.0), "policy_kwargs.log_std_init", "not set", "-1.0"),
-    (_set("policy_kwargs", "activation_fn", value="relu"), "policy_kwargs.activation_fn", "not set", "'relu'"),
-    (_set("policy_kwargs", "ortho_init", value=False), "policy_kwargs.ortho_init", "not set", "False"),
+    (_set("policy_kwargs", "net_arch", value=[32]), "policy_kwargs.net_arch.pi", "[16]", "[32]"),
+    (_set("policy_kwargs", "net_arch", value={"pi": [16]}), "policy_kwargs.net_arch.vf", "[16]",
+     "not set (the default, [])"),
+    (_set("policy_kwargs", "log_std_init", value=-1.0), "policy_kwargs.log_std_init", "not set (the default, 0.0)",
+     "-1.0"),
+    (_set("policy_kwargs", "activation_fn", value="relu"), "policy_kwargs.activation_fn",
+     "not set (the default, 'tanh')", "'relu'"),
+    (_set("policy_kwargs", "ortho_init", value=False), "policy_kwargs.ortho_init", "not set (the default, True)",
+     "False"),
     # PPO's hyperparameters (PPO.load restores the checkpoint's: an edit would not be applied)
     (_set("ppo", "learning_rate", value=1e-3), "ppo.learning_rate", "not set (the default, 0.0003)", "0.001"),
     (_set("ppo", "n_epochs", value=2), "ppo.n_epochs", "1", "2"),
@@ -205,7 +222,11 @@ def _set(*path, value):
     (_set("env_kwargs", "terrain", value="granular"), "env_kwargs.terrain", "not set (the default, 'solid')",
      "'granular'"),
     (_set("env_kwargs", "fall_penalty", value=5.0), "env_kwargs.fall_penalty", "not set (the default, 10.0)", "5.0"),
-    (_set("env_kwargs", "randomize_morphology", value=True), "env_kwargs.randomize_morphology", "not set", "True"),
+    (_set("env_kwargs", "randomize_morphology", value=True), "env_kwargs.randomize_morphology",
+     "not set (the default, False)", "True"),
+    (_set("env_kwargs", "alpha", value=2e5), "env_kwargs.alpha", "not set (the default, 350000.0)", "200000.0"),
+    (_set("env_kwargs", "transition_distance_range_m", value=[0.3, 2.0]), "env_kwargs.transition_distance_range_m",
+     "not set (the default, [0.3, 1.0])", "[0.3, 2.0]"),
     (_set("episode_steps", value=50), "episode_steps", "None", "50"),
     (_set("critic_warmup_timesteps", value=100), "critic_warmup_timesteps", "0", "100"),
     # the env count and the seed
@@ -247,6 +268,9 @@ def test_resume_allows_the_total_and_settings_that_do_not_change_the_run(run):
         b["normalize"]["norm_obs"] = True                 # an explicit default is no change
         b["ppo"]["learning_rate"] = 3e-4
         b["env_kwargs"]["terrain"] = "solid"
+        # explicit defaults of the policy and the env, and the same layers written as one list, change nothing
+        b["policy_kwargs"] = {"net_arch": [16], "activation_fn": "tanh", "ortho_init": True, "log_std_init": 0.0}
+        b["env_kwargs"].update(alpha=3.5e5, randomize_morphology=False, transition_distance_range_m=[0.3, 1.0])
     _edit_config(run, edit)
     resume(run, log=lambda s: None)
     assert read_status(run)["num_timesteps"] == 768

@@ -128,10 +128,11 @@ def _check_morphology_fields(cfg: dict, where: str) -> None:
             raise ConfigError(f"{where}: morphology key {short_repr(name, 80)} is not a Morphology field; allowed:"
                               f" {sorted(fields)}")
         if not isinstance(factors, list) or not factors or len(factors) > MAX_JOBS \
-                or not all(_is_number(f) and 0 < f <= MAX_FACTOR for f in factors):
+                or not all(_is_number(f) and 0 < f <= MAX_FACTOR for f in factors) \
+                or len({float(f) for f in factors}) != len(factors):
             raise ConfigError(f"{where}: morphology[{name!r}] has value {short_repr(factors)}; allowed: a non-empty"
-                              f" list of numbers in (0, {MAX_FACTOR:g}] (factors of the individual's value; not"
-                              " true/false or text)")
+                              f" list of distinct numbers in (0, {MAX_FACTOR:g}] (factors of the individual's value;"
+                              " not true/false or text; a factor given twice would repeat its jobs)")
 
 
 def _check_morphology_grid(cfg: dict, where: str) -> None:

@@ -58,6 +58,7 @@ from __future__ import annotations
 
 import ast
 import copy
+import re
 from pathlib import Path
 
 import yaml
@@ -334,6 +335,9 @@ def load_yaml_mapping(path: str | Path, what: str = "config file") -> dict:
 
 
 # ---------------------------------------------------------------- checks
+_EXPONENT_WITHOUT_POINT = re.compile(r"[-+]?[0-9]+[eE][-+]?[0-9]+")      # 1e-3: a string to YAML 1.1
+
+
 def _check(values: dict, schema: dict, where: str) -> None:
     """check_settings, plus a hint for numbers YAML read as text (``1e-3`` needs ``1.0e-3``)."""
     for key, value in values.items():
@@ -343,8 +347,9 @@ def _check(values: dict, schema: dict, where: str) -> None:
                 float(value)
             except ValueError:
                 continue
-            raise ConfigError(f"{where}: key {key!r} has value {short_repr(value)} (text: YAML reads an exponent"
-                              f" without a decimal point as a string, write e.g. 1.0e-3); allowed: {s.allowed}")
+            hint = ("text: YAML reads an exponent without a decimal point as a string, write e.g. 1.0e-3"
+                    if _EXPONENT_WITHOUT_POINT.fullmatch(value) else "text, not a number: write the number unquoted")
+            raise ConfigError(f"{where}: key {key!r} has value {short_repr(value)} ({hint}); allowed: {s.allowed}")
     check_settings(values, schema, where)
 
 

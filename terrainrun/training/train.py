@@ -432,11 +432,17 @@ def _signature_defaults(cls, keys) -> dict:
     return {k: params[k].default for k in keys if k in params and params[k].default is not inspect.Parameter.empty}
 
 
+# MlpPolicy's own defaults (ActorCriticPolicy; net_arch None is 64-64 for both networks), so that
+# an explicit default is no change on resume
+POLICY_DEFAULTS = {"net_arch": {"pi": [64, 64], "vf": [64, 64]}, "activation_fn": "tanh", "ortho_init": True,
+                   "log_std_init": 0.0, "squash_output": False}
+
+
 def _effective(env_id: str, block: dict, seed) -> dict:
     """A resolved block as what it trains: with the env id and seed, without RESUME_MAY_CHANGE,
-    the PPO keywords and VecNormalize keywords over their defaults (``normalize: true`` is
-    ``normalize: {}``; an explicit default is no change) and the env keywords over the id's
-    registered task keywords."""
+    the PPO, policy and VecNormalize keywords over their defaults (``normalize: true`` is
+    ``normalize: {}``; ``net_arch: [16]`` is ``{pi: [16], vf: [16]}``; an explicit default is no
+    change) and the env keywords over the id's registered task keywords and LizardEnv's defaults."""
     from terrainrun.envs.registration import TASK_KWARGS, task_kwargs
     from terrainrun.training.config import NORMALIZE_SCHEMA, PPO_SCHEMA
 
@@ -445,12 +451,25 @@ def _effective(env_id: str, block: dict, seed) -> dict:
     ppo = out.get("ppo")
     if isinstance(ppo, dict):
         out["ppo"] = {**_signature_defaults(PPO, PPO_SCHEMA), **ppo}
+    pk = out.get("policy_kwargs")
+    if isinstance(pk, dict):
+        pk = {**POLICY_DEFAULTS, **pk}
+        arch = pk["net_arch"]
+        if isinstance(arch, list):                     # SB3: a list is the same layers for pi and vf
+            pk["net_arch"] = {"pi": arch, "vf": arch}
+        elif isinstance(arch, dict):                   # and a network a mapping leaves out has none
+            pk["net_arch"] = {"pi": arch.get("pi", []), "vf": arch.get("vf", []),
+                              **{k: v for k, v in arch.items() if k not in ("pi", "vf")}}
+        out["policy_kwargs"] = pk
     norm = out.get("normalize")
     if norm is True or isinstance(norm, dict):
         out["normalize"] = {**_signature_defaults(VecNormalize, NORMALIZE_SCHEMA), **(norm if norm is not True else {})}
     kwargs = out.get("env_kwargs")
     if isinstance(kwargs, dict) and env_id in TASK_KWARGS:
-        out["env_kwargs"] = json.loads(json.dumps(to_jsonable(task_kwargs(env_id, kwargs))))
+        from terrainrun.envs.lizard import ENV_SCHEMA, LizardEnv
+
+        env_defaults = _signature_defaults(LizardEnv, ENV_SCHEMA)
+        out["env_kwargs"] = json.loads(json.dumps(to_jsonable({**env_defaults, **task_kwargs(env_id, kwargs)})))
     return {"env id": env_id, "seed": seed, **out}
 
 
@@ -485,8 +504,11 @@ def _lookup(tree, path):
 
 def _shown(raw, effective, path) -> str:
     value = _lookup(raw, path)
+    parent = _lookup(raw, path[:-1])
     if value is not _MISSING:
         text = repr(value)
+    elif isinstance(parent, list):             # net_arch: [16] is {pi: [16], vf: [16]}
+        text = repr(_lookup(effective, path))
     else:
         value = _lookup(effective, path)
         text = "not set" if value is _MISSING else f"not set (the default, {value!r})"
@@ -561,6 +583,16 @@ def _check_new_total(run: Path, n_timesteps, have: int) -> int:
         raise ConfigError(f"--n-timesteps has value {n_timesteps!r}, less than the {have} timesteps run"
                           f" {str(run)!r} already has; allowed: a new total >= {have} (it is the total,"
                           " not an increment)")
+    return total
+
+
+def _check_config_total(run: Path, total: int, have: int) -> int:
+    """config.yaml's n_timesteps on resume: below the checkpoint's timesteps only for a finished
+    run (which may overshoot its total by part of a rollout); an unfinished one would end at
+    "have of total"."""
+    if total < have and not _finished(run):
+        raise ConfigError(f"{run / 'config.yaml'}: key 'n_timesteps' has value {total}, less than the {have}"
+                          f" timesteps the run's newest checkpoint has; allowed: a total >= {have}")
     return total
 
 
@@ -714,7 +746,7 @@ def resume(run: Path, n_timesteps: float | None = None, command: list[str] | Non
             return _restart(run, env_id, cfg, seed, n_timesteps, command, log, signals, has_record, problems)
         model, venv, eval_env, meta = _latest_valid(run, env_id, cfg, seed, log, candidates, problems)
         try:
-            total = (cfg["n_timesteps"] if n_timesteps is None
+            total = (_check_config_total(run, cfg["n_timesteps"], model.num_timesteps) if n_timesteps is None
                      else _check_new_total(run, n_timesteps, model.num_timesteps))
             if model.num_timesteps >= total and _finished(run):
                 log(f"terrainrun train: {run} already has {model.num_timesteps} of {total} timesteps; nothing to do"
