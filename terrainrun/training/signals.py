@@ -53,7 +53,8 @@ class SignalStop:
     Later signals change nothing (SIGKILL is the hard stop; so is SIGQUIT, Ctrl-\\, left at its
     default on purpose: an immediate exit with a core dump, keeping only the periodic
     checkpoints). A signal this process was started ignoring stays ignored (``nohup`` ignores
-    SIGHUP, so a closed terminal does not stop such a run). Outside the main thread, where Python cannot set handlers, it takes no signals.
+    SIGHUP, so a closed terminal does not stop such a run). Outside the main thread, where
+    Python cannot set handlers, it takes no signals.
     Entering an instance that is already entered is a no-op, so one instance can span the
     command and the training it runs."""
 
