@@ -408,35 +408,81 @@ def _stage(run_dir: Path, staged: Path, which: str, model: Path, vn: Path | None
         write_normalization(staged)        # by the restricted unpickler: no code from the pickle runs
 
 
+class _DeferredSignals:
+    """SIGINT, SIGTERM and SIGHUP held back while the agent directories and the manifest are
+    swapped (in the main thread), then delivered: an interrupt cannot land between two renames."""
+    SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP")
+
+    def __enter__(self):
+        import signal
+        import threading
+
+        self.caught, self.saved = [], {}
+        if threading.current_thread() is threading.main_thread():
+            for name in self.SIGNALS:
+                if hasattr(signal, name):
+                    num = getattr(signal, name)
+                    self.saved[num] = signal.signal(num, lambda n, frame: self.caught.append(n))
+        return self
+
+    def __exit__(self, *exc):
+        import signal
+
+        for num, handler in self.saved.items():
+            signal.signal(num, handler)
+        for num in dict.fromkeys(self.caught):
+            signal.raise_signal(num)          # what it would have done during the swap, now
+        return False
+
+
 def _swap_in(staged: Path, dest: Path) -> None:
     """Replace ``dest`` (if any) by ``staged`` and update ``<dest.parent>/SHA256SUMS`` with it: the
     old directory is renamed aside, the new one renamed in, the manifest rewritten (write-then-
-    rename) and only then the old directory deleted; a failure on the way puts the old directory
-    and manifest back."""
+    rename) and only then the old directory deleted (a symlinked agent directory: the link, not
+    what it points at). A failure on the way puts the old directory and manifest back, deciding
+    from what is on disk what to undo (run it inside ``_DeferredSignals``: no signal lands in it)."""
     from terrainrun.training.checkpoints import atomic_write_bytes
     from terrainrun.training.manifest import MANIFEST, manifest_text
 
     manifest = dest.parent / MANIFEST
     text = manifest_text(dest.parent, {dest.name: staged})       # before anything moves: a bad manifest fails here
+    old_text = manifest.read_bytes() if manifest.is_file() else None
     backup = dest.with_name(f".{dest.name}.old-{os.getpid()}")
-    had_old = dest.exists()
-    if had_old:
-        if backup.exists():
-            shutil.rmtree(backup)
-        os.rename(dest, backup)
+    had_old = os.path.lexists(dest)
+    if had_old and os.path.lexists(backup):
+        _remove(backup)
     try:
-        os.rename(staged, dest)
-        try:
-            atomic_write_bytes(manifest, text)
-        except BaseException:
-            os.rename(dest, staged)
-            raise
-    except BaseException:
         if had_old:
+            os.rename(dest, backup)
+        os.rename(staged, dest)
+        atomic_write_bytes(manifest, text)
+    except BaseException:
+        if not os.path.lexists(staged) and os.path.lexists(dest):      # the new agent was moved in
+            os.rename(dest, staged)
+        if had_old and os.path.lexists(backup) and not os.path.lexists(dest):
             os.rename(backup, dest)
+        if (manifest.read_bytes() if manifest.is_file() else None) != old_text:
+            if old_text is None:
+                manifest.unlink()
+            else:
+                atomic_write_bytes(manifest, old_text)
         raise
     if had_old:
-        shutil.rmtree(backup, ignore_errors=True)
+        _remove(backup, dest.parent)
+
+
+def _remove(path: Path, agents_dir: Path | None = None) -> None:
+    """Delete the old agent ``path`` (a link: the link only); one line if it cannot be deleted."""
+    try:
+        if os.path.islink(path):
+            os.unlink(path)
+        else:
+            shutil.rmtree(path)
+    except OSError as err:
+        if agents_dir is None:
+            raise
+        print(f"terrainrun evaluate: notice: shipped, but the replaced agent could not be deleted ({err}):"
+              f" remove {str(path)!r} (a hidden directory in {agents_dir})", file=sys.stderr)
 
 
 def ship(run_dir: Path, out: Path, which: str, check=None, log=None) -> Path:
@@ -480,6 +526,7 @@ def ship(run_dir: Path, out: Path, which: str, check=None, log=None) -> Path:
         load_vecnormalize_stats(vn)
     dest.parent.mkdir(parents=True, exist_ok=True)
     staged = dest.with_name(f".{dest.name}.ship-{os.getpid()}")
+    swapped = False
     if staged.exists():
         shutil.rmtree(staged)
     try:
@@ -491,8 +538,12 @@ def ship(run_dir: Path, out: Path, which: str, check=None, log=None) -> Path:
         agent = load_agent(staged, log=log, check_manifest=False)
         if check is not None:
             check(staged, agent, dest)
-        _swap_in(staged, dest)
+        with _DeferredSignals():               # a signal now is delivered once the swap is done
+            _swap_in(staged, dest)
+            swapped = True
     except BaseException:
+        if swapped:                            # a signal held back during the swap, delivered now
+            raise
         (log or (lambda s: print(s, file=sys.stderr)))(
             f"terrainrun evaluate: not shipped: {dest} and {dest.parent / 'SHA256SUMS'} are unchanged")
         raise

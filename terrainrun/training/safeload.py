@@ -11,14 +11,19 @@ name any importable function and call it, so loading a changed file can run anyt
   files hold (policy class, schedules, buffers, activations); any other name (``os.system``,
   ``builtins.eval``, ...) is refused before it is imported;
 * only the data constructors of ``CALLABLE`` may be called; the classes are created without
-  running their ``__init__`` (``__new__``, then their state set), and a pickle cannot set
-  attributes of a class;
+  running their ``__init__`` (``__new__``, then their state set; ``copyreg._reconstructor`` only
+  with a data constructor or ``object`` as its base), and a pickle cannot set attributes of a
+  class or of any other global it names (a function's ``__defaults__``, ...);
+* protocol 0-2 pickles name Python 2 modules (``copy_reg``, ``__builtin__``): they are mapped to
+  Python 3's as ``pickle`` maps them (``_compat_pickle``) before the check, so the check sees the
+  object any unpickler would load;
 * ``policy.pth`` is read with ``torch.load(weights_only=True)`` (tensors only).
 
 ``load_sb3_model`` builds the policy as ``PPO.load`` does (the saved spaces and policy keywords,
 the saved weights) and acts through the same ``policy.predict``; ``check_sb3_zip`` checks every
-field of a zip this way before ``PPO.load`` reads it where a full model is needed (resume,
-fine-tuning). Normalization statistics are also written as JSON (``normalization.json`` beside
+field of a zip this way (and every ``.pth`` member with ``weights_only``) before ``PPO.load``
+reads it where a full model is needed (resume, fine-tuning). Normalization statistics are also
+written as JSON (``normalization.json`` beside
 an agent's vecnormalize.pkl, ``write_normalization``), which terrainrun reads in preference.
 """
 from __future__ import annotations
@@ -57,7 +62,8 @@ _NUMPY = [("numpy", "dtype"), ("numpy", "ndarray"),
           ("numpy.random.bit_generator", "__pyx_unpickle_SeedSequence")]
 _CLASSES = [("collections", "deque"), ("collections", "OrderedDict"),
             ("builtins", "set"), ("builtins", "frozenset"), ("builtins", "complex"), ("builtins", "bytearray"),
-            ("builtins", "object"), ("copyreg", "_reconstructor"),
+            ("builtins", "object"), ("builtins", "bytes"), ("copyreg", "_reconstructor"),
+            ("_codecs", "encode"),              # bytes in a protocol 0-2 pickle: encode(text, 'latin1')
             *[(f"gymnasium.spaces.{m}", n) for m, n in (("box", "Box"), ("discrete", "Discrete"),
                                                          ("multi_discrete", "MultiDiscrete"),
                                                          ("multi_binary", "MultiBinary"), ("dict", "Dict"),
@@ -81,7 +87,7 @@ CALLABLE = frozenset([("numpy", "dtype"), *[(m, n) for m, n in _NUMPY if n in ("
                       ("numpy.random.bit_generator", "__pyx_unpickle_SeedSequence"),
                       ("collections", "deque"), ("collections", "OrderedDict"), ("builtins", "set"),
                       ("builtins", "frozenset"), ("builtins", "complex"), ("builtins", "bytearray"),
-                      ("copyreg", "_reconstructor")])
+                      ("builtins", "bytes"), ("copyreg", "_reconstructor"), ("_codecs", "encode")])
 _resolved: dict[tuple[str, str], object] = {}
 _MISSING = object()
 
@@ -116,20 +122,43 @@ class _Refused(Exception):
 class _RestrictedUnpickler(pickle._Unpickler):        # the Python implementation: its opcodes can be checked
     dispatch = dict(pickle._Unpickler.dispatch)
 
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._globals: set[int] = set()          # ids of what find_class returned: never BUILD targets
+
     def find_class(self, module, name):
+        if self.proto < 3 and self.fix_imports:  # Python 2 names, mapped as pickle's unpicklers map them
+            import _compat_pickle
+            if (module, name) in _compat_pickle.NAME_MAPPING:
+                module, name = _compat_pickle.NAME_MAPPING[(module, name)]
+            elif module in _compat_pickle.IMPORT_MAPPING:
+                module = _compat_pickle.IMPORT_MAPPING[module]
         if (module, name) not in ALLOWED:
             raise _Refused(f"it names {module}.{name}")
         obj = _resolve(module, name)
         if obj is _MISSING:
             raise pickle.UnpicklingError(f"{module}.{name} does not exist in the installed packages")
+        self._globals.add(id(obj))
         return obj
 
     def persistent_load(self, pid):
         raise _Refused("it holds a persistent reference")
 
     def load_reduce(self):
-        if not _is_callable_allowed(self.stack[-2]):
-            raise _Refused(f"it calls {getattr(self.stack[-2], '__qualname__', type(self.stack[-2]).__name__)}")
+        func, args = self.stack[-2], self.stack[-1]
+        if not _is_callable_allowed(func):
+            raise _Refused(f"it calls {getattr(func, '__qualname__', type(func).__name__)}")
+        if func is _resolve("copyreg", "_reconstructor") and not (
+                isinstance(args, tuple) and len(args) == 3
+                and (args[1] is object or _is_callable_allowed(args[1]))):
+            # _reconstructor(cls, base, state) runs base.__init__(obj, state): a data constructor's only
+            base = args[1] if isinstance(args, tuple) and len(args) > 1 else None
+            raise _Refused("it runs the __init__ of a class (copyreg._reconstructor with base"
+                           f" {getattr(base, '__qualname__', '?')})")
+        if func is _resolve("_codecs", "encode") and not (
+                isinstance(args, tuple) and 1 <= len(args) <= 2 and isinstance(args[0], str)
+                and args[1:] in ((), ("latin1",), ("latin-1",))):
+            raise _Refused("it calls _codecs.encode with other than (text, 'latin1')")
         pickle._Unpickler.load_reduce(self)
 
     def load_newobj(self):
@@ -150,6 +179,8 @@ class _RestrictedUnpickler(pickle._Unpickler):        # the Python implementatio
     def load_build(self):
         if isinstance(self.stack[-2], type):
             raise _Refused("it sets attributes of a class")
+        if id(self.stack[-2]) in self._globals:
+            raise _Refused(f"it sets attributes of {getattr(self.stack[-2], '__qualname__', 'a global')}")
         pickle._Unpickler.load_build(self)
 
     dispatch[pickle.REDUCE[0]] = load_reduce
@@ -197,6 +228,7 @@ def check_sb3_zip(path: str | Path) -> dict:
     try:
         with zipfile.ZipFile(path) as zf:
             raw = _zip_member(zf, "data", path, MAX_DATA_BYTES)
+            tensors = [n for n in zf.namelist() if n.endswith(".pth")]
         fields = json.loads(raw)
     except (OSError, zipfile.BadZipFile, UnicodeDecodeError, ValueError, RecursionError) as err:
         raise CheckpointError(f"model file {str(path)!r} could not be loaded: its 'data' entry is not JSON"
@@ -217,6 +249,8 @@ def check_sb3_zip(path: str | Path) -> dict:
             out[key] = restricted_loads(blob, f"model file {str(path)!r} (field {key!r})")
         else:
             out[key] = value
+    for member in tensors:        # every .pth PPO.load reads (policy, optimizer, pytorch_variables): tensors only
+        load_state_dict(path, member)
     return out
 
 
@@ -297,6 +331,9 @@ def load_sb3_model(path: str | Path) -> SafeModel:
     if seed is not None and (not isinstance(seed, int) or isinstance(seed, bool)):
         raise CheckpointError(f"{where} could not be loaded: its seed is {seed!r}, not an integer")
     state = load_state_dict(path)
+    # read before the policy is built: an IntegrityError here stays one (not a build failure)
+    optimizer_state = (load_state_dict(path, "policy.optimizer.pth")
+                       if _has_member(path, "policy.optimizer.pth") else None)
     try:
         if seed is not None:
             set_random_seed(seed)
@@ -304,8 +341,8 @@ def load_sb3_model(path: str | Path) -> SafeModel:
         policy = policy_class(obs_space, act_space, lambda _: 0.0, use_sde=bool(data.get("use_sde", False)),
                               **kwargs)
         policy.load_state_dict(state)
-        if _has_member(path, "policy.optimizer.pth"):    # PPO.load restores the optimizer's moments too
-            policy.optimizer.load_state_dict(load_state_dict(path, "policy.optimizer.pth"))
+        if optimizer_state is not None:                  # PPO.load restores the optimizer's moments too
+            policy.optimizer.load_state_dict(optimizer_state)
     except (TypeError, ValueError, RuntimeError, KeyError) as err:
         raise CheckpointError(f"{where} could not be loaded: {type(err).__name__}: {str(err)[:300]}") from err
     policy.set_training_mode(False)
