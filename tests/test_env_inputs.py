@@ -310,3 +310,26 @@ def test_model_and_data_properties_are_the_current_mujoco_objects():
 def test_morphology_flag_is_not_a_dimension():
     assert "allow_unphysical" not in MORPHOLOGY_FIELDS
     assert "allow_unphysical" in {f.name for f in dataclasses.fields(Morphology)}
+
+
+@pytest.mark.parametrize("key, value", [("course_weights", {"solid": 1.0, "granular": 2.0}),
+                                        ("transition_distance_range_m", (0.4, 0.9))])
+@pytest.mark.parametrize("terrain", ["solid", "granular", "transition"])
+def test_multi_course_keys_on_another_terrain_are_refused_not_ignored(terrain, key, value):
+    from terrainrun.config import ConfigError
+    from terrainrun.envs.lizard import LizardEnv
+
+    with pytest.raises(ConfigError, match=rf"key '{key}' has value .* with terrain '{terrain}', which runs no"):
+        LizardEnv(terrain=terrain, **{key: value})
+
+
+def test_course_kwargs_drops_the_course_keys_of_an_agent_run_on_another_terrain():
+    from terrainrun.envs.lizard import LizardEnv
+    from terrainrun.envs.registration import TASK_KWARGS, course_kwargs
+
+    multi = dict(TASK_KWARGS["terrainrun/LizardMultiTerrain-v5"], transition_distance_range_m=[0.3, 0.6])
+    on_solid = course_kwargs(multi, "solid")
+    assert on_solid["terrain"] == "solid" and "course_weights" not in on_solid
+    assert "transition_distance_range_m" not in on_solid and "course_weights" in multi     # a new dict
+    LizardEnv(**on_solid).close()
+    assert course_kwargs(multi, "multi")["course_weights"] == multi["course_weights"]

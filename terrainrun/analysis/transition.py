@@ -142,9 +142,9 @@ def run_transition(agent, individuals, seconds: float, seed: int = 0, steady_sec
 
     from terrainrun.analysis.metrics import analyse_individual
     from terrainrun.analysis.recording import record_policy
-    from terrainrun.envs.registration import TERRAIN_ENV_ID
+    from terrainrun.envs.registration import TERRAIN_ENV_ID, course_kwargs
 
-    kw = dict(agent.env_kwargs, terrain="transition")
+    kw = course_kwargs(agent.env_kwargs, "transition")
     order = kw.get("transition_order", "solid_to_granular")
     new_terrain = new_terrain_of(order)
     if steady_rows is not None and len(steady_rows) != len(individuals):

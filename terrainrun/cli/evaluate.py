@@ -588,7 +588,7 @@ def agent_courses(env_id: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
 def _course_env(agent, course: str, individual):
     import gymnasium as gym
 
-    from terrainrun.envs.registration import TERRAIN_ENV_ID
+    from terrainrun.envs.registration import TERRAIN_ENV_ID, course_kwargs
     kwargs = {a: b for a, b in agent.env_kwargs.items() if a != "morphology"}
     if course in TRANSITION_COURSES:
         kwargs.update(terrain="transition", transition_order=course, transition_distance_m=EVAL_TRANSITION_X_M)
@@ -596,6 +596,7 @@ def _course_env(agent, course: str, individual):
     else:
         kwargs.update(terrain=course)
         env_id = PURE_TERRAIN_ENV_ID[course]
+    kwargs = course_kwargs(kwargs, kwargs["terrain"])
     kwargs["randomize_morphology"] = False
     return gym.make(env_id, max_episode_steps=None, morphology=individual, **kwargs)
 

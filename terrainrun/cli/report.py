@@ -32,7 +32,7 @@ import tempfile
 import textwrap
 from pathlib import Path
 
-from terrainrun.envs.registration import PURE_TERRAIN_ENV_ID, TASK_KWARGS, TERRAIN_ENV_ID
+from terrainrun.envs.registration import PURE_TERRAIN_ENV_ID, TASK_KWARGS, TERRAIN_ENV_ID, course_kwargs
 
 AGENT_DIRS = {t: env_id.split("/")[-1] for t, env_id in PURE_TERRAIN_ENV_ID.items()}
 TRANSITION_DIR = TERRAIN_ENV_ID["transition"].split("/")[-1]
@@ -126,7 +126,7 @@ def load_source_agent(directory: Path):
 def on_course(agent, terrain: str, track: dict | None = None, granular_model: str | None = None):
     """``agent`` with its env keywords set for one course: ``terrain`` (and the track's keys for
     the transition), and ``granular_model`` where one is forced."""
-    kw = {**agent.env_kwargs, **(track or {}), "terrain": terrain}
+    kw = course_kwargs({**agent.env_kwargs, **(track or {})}, terrain)
     if granular_model:
         kw["granular_model"] = granular_model
     return dataclasses.replace(agent, env_kwargs=kw)
@@ -204,7 +204,7 @@ def record_agents(args, agents: dict, out: Path, individuals: list | None = None
     for terrain, k, ind in tqdm([(t, k, i) for t in agents for k, i in enumerate(individuals)],
                                 desc=f"recording {save_prefix.replace('_', ' ')}rollouts", unit="rollout"):
         agent = agents[terrain]
-        kwargs = dict(agent.env_kwargs, terrain=terrain, morphology=ind, randomize_morphology=False)
+        kwargs = dict(course_kwargs(agent.env_kwargs, terrain), morphology=ind, randomize_morphology=False)
         env = gym.make(TERRAIN_ENV_ID[terrain], max_episode_steps=None, **kwargs)
         try:
             arrays, meta = record_policy(env.unwrapped, agent.act, seconds, seed=args.seed + k)

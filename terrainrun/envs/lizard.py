@@ -158,6 +158,25 @@ def _check_fixed_morphology(morphology, randomize_morphology, where: str) -> Non
                           " to run this body)")
 
 
+MULTI_COURSE_KEYS = ("course_weights", "transition_distance_range_m")   # read only with terrain="multi"
+DEFAULT_TRANSITION_RANGE_M = (0.3, 1.0)     # LizardEnv's transition_distance_range_m default, m
+
+
+def _check_course_keys(terrain, course_weights, transition_distance_range_m, where: str) -> None:
+    """The multi-terrain course keys set on another terrain would be ignored: refused."""
+    if terrain == "multi":
+        return
+    values = {"course_weights": course_weights, "transition_distance_range_m": transition_distance_range_m}
+    given = {"course_weights": course_weights is not None,
+             "transition_distance_range_m": tuple(transition_distance_range_m) != DEFAULT_TRANSITION_RANGE_M}
+    for key, value in values.items():
+        if given[key]:
+            raise ConfigError(f"{where}: key {key!r} has value {short_repr(value, 80)} with terrain {terrain!r}, which"
+                              " runs no multi-terrain course (the value would be ignored); allowed: the default on"
+                              " this terrain, or terrain='multi' (terrainrun.envs.registration.course_kwargs drops"
+                              " the course keys of an agent's keywords for another terrain)")
+
+
 def check_joint_settings(kwargs: dict, where: str = "LizardEnv") -> None:
     """Settings each in range whose combination is impossible (``kwargs``: the keywords the env is
     built with, e.g. ``task_kwargs(env_id, overrides)``; the rest are LizardEnv's defaults):
@@ -169,6 +188,7 @@ def check_joint_settings(kwargs: dict, where: str = "LizardEnv") -> None:
                 if p.default is not inspect.Parameter.empty}
     kw = {**defaults, **kwargs}
     _check_fixed_morphology(kw["morphology"], kw["randomize_morphology"], where)
+    _check_course_keys(kw["terrain"], kw["course_weights"], kw["transition_distance_range_m"], where)
     if kw["action_mode"] == "cpg_residual":
         f = kw["cpg_frequency_Hz"]
         if f is None:
@@ -399,7 +419,7 @@ class LizardEnv(gym.Env, EzPickle):
                  granular_model: str = "paper",
                  transition_distance_m: float = 0.5, transition_order: str = "solid_to_granular",
                  course_weights: dict | None = None,
-                 transition_distance_range_m: tuple[float, float] = (0.3, 1.0),
+                 transition_distance_range_m: tuple[float, float] = DEFAULT_TRANSITION_RANGE_M,
                  morphology: Morphology | dict | None = None, randomize_morphology: bool = False,
                  morphology_clip_sd: float = 2.0, morphology_size_correlation: float = SIZE_CORRELATION,
                  morphology_sd_scale: float = 1.0,
@@ -460,6 +480,7 @@ class LizardEnv(gym.Env, EzPickle):
                               f" allowed: a finite number in ({lo:g}, {hi:g}] Hz")
         self.cpg_frequency_range = float(cpg_frequency_range)
         _check_fixed_morphology(morphology, randomize_morphology, "LizardEnv")
+        _check_course_keys(terrain, course_weights, transition_distance_range_m, "LizardEnv")
         if action_mode == "cpg_residual":
             check_control_rate(self.timestep_s, self.frame_skip, self.cpg_frequency_Hz, self.cpg_frequency_range,
                                from_gait=cpg_frequency_Hz is None)

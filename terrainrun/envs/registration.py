@@ -61,6 +61,19 @@ def task_kwargs(env_id: str, overrides: dict | None = None) -> dict:
     return {**copy.deepcopy(TASK_KWARGS[env_id]), **(overrides or {})}
 
 
+def course_kwargs(kwargs: dict, terrain: str) -> dict:
+    """``kwargs`` (e.g. an agent's env keywords) to run on ``terrain``: a new dict with ``terrain``
+    set and, on any terrain but ``"multi"``, the multi-terrain course keys dropped (the env
+    refuses them there, since it would ignore them)."""
+    from terrainrun.envs.lizard import MULTI_COURSE_KEYS
+
+    out = {**kwargs, "terrain": terrain}
+    if terrain != "multi":
+        for key in MULTI_COURSE_KEYS:
+            out.pop(key, None)
+    return out
+
+
 def make_lizard_env(**kwargs):
     """The registered entry point: ``LizardEnv(**kwargs)``, with a headless OpenGL backend chosen
     first when rendering is asked for (``terrainrun.rendering.ensure_gl_backend``)."""

@@ -42,11 +42,11 @@ def run_individual(agent, individual, seed: int, seconds: float):
 
     from terrainrun.analysis.metrics import analyse_individual
     from terrainrun.analysis.recording import record_policy
-    from terrainrun.envs.registration import PURE_TERRAIN_ENV_ID, TASK_REWARD_AND_PRIOR
+    from terrainrun.envs.registration import PURE_TERRAIN_ENV_ID, TASK_REWARD_AND_PRIOR, course_kwargs
 
     reward = {k: v for k, v in TASK_REWARD_AND_PRIOR.items() if k not in PRIOR_KEYS}
-    kw = dict(agent.env_kwargs, imitation_weight=0.0, **reward)
-    kw.update(terrain=TERRAIN, morphology=individual, randomize_morphology=False)
+    kw = dict(course_kwargs(agent.env_kwargs, TERRAIN), imitation_weight=0.0, **reward)
+    kw.update(morphology=individual, randomize_morphology=False)
     env = gym.make(PURE_TERRAIN_ENV_ID[TERRAIN], max_episode_steps=None, **kw)
     lizard = env.unwrapped
     limits = np.concatenate([lizard.model.actuator_forcerange[:, 1], [lizard.sim.strut_max_force_N] * 2])

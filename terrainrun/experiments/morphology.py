@@ -116,7 +116,7 @@ def agent_sweep(experiment: str, agent, factors, terrain: str, individuals: int 
     from terrainrun.model.morphology import sample_individuals
 
     factors = _check_factors("factors", factors)
-    from terrainrun.envs.registration import TERRAIN_ENV_ID
+    from terrainrun.envs.registration import TERRAIN_ENV_ID, course_kwargs
     env_id = TERRAIN_ENV_ID[terrain]
     inds = sample_individuals(individuals, seed=seed)
     rows = []
@@ -128,7 +128,7 @@ def agent_sweep(experiment: str, agent, factors, terrain: str, individuals: int 
         for k, ind in enumerate(inds):
             morph = scaled_morphology(experiment, f, ind)
             values.append(getattr(morph, swept_attr))
-            kwargs = dict(agent.env_kwargs, terrain=terrain, randomize_morphology=False, morphology=morph)
+            kwargs = dict(course_kwargs(agent.env_kwargs, terrain), randomize_morphology=False, morphology=morph)
             env = gym.make(env_id, max_episode_steps=None, **kwargs)
             try:
                 arrays, meta = record_policy(env.unwrapped, agent.act, seconds, seed=seed + k)

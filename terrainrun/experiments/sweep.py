@@ -35,7 +35,7 @@ from pathlib import Path
 
 from terrainrun.common import is_finite_number
 from terrainrun.config import ConfigError, short_repr
-from terrainrun.envs.registration import PURE_TERRAIN_ENV_ID
+from terrainrun.envs.registration import PURE_TERRAIN_ENV_ID, course_kwargs
 
 SWEEP_KEYS = {"kind", "agent", "terrains", "individuals", "individual_seed", "seeds", "morphology",
               "allow_unphysical", "seconds", "n_timesteps", "config", "num_cpus_per_job"}
@@ -261,7 +261,8 @@ def _evaluate_job(job: dict) -> dict:
 
     from terrainrun.training.agents import load_agent
     agent = load_agent(job["agent"], log=lambda s: None)     # the driver printed the notice once
-    kwargs = dict(agent.env_kwargs, terrain=job["terrain"], morphology=_morphology(job), randomize_morphology=False)
+    kwargs = dict(course_kwargs(agent.env_kwargs, job["terrain"]), morphology=_morphology(job),
+                  randomize_morphology=False)
     env = gym.make(PURE_TERRAIN_ENV_ID[job["terrain"]], max_episode_steps=None, **kwargs).unwrapped
     try:
         obs, _ = env.reset(seed=job["seed"])

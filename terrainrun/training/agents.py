@@ -294,8 +294,12 @@ def loading_snippet(agent_dir: str | Path, env_id: str) -> str:
 def run_episode(agent: Agent, seconds: float, seed: int, env_id: str | None = None,
                 env_overrides: dict | None = None, render: bool = False, on_step=None) -> dict:
     """One deterministic episode of ``seconds``; returns a summary (and frames if ``render``)."""
+    from terrainrun.envs.registration import course_kwargs
+
     kwargs = dict(agent.env_kwargs)
     kwargs.update(env_overrides or {})
+    if "terrain" in kwargs:
+        kwargs = course_kwargs(kwargs, kwargs["terrain"])
     if render:
         kwargs["render_mode"] = "rgb_array"
     env = gym.make(env_id or agent.env_id, max_episode_steps=None, **kwargs)
