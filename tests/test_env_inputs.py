@@ -312,18 +312,23 @@ def test_morphology_flag_is_not_a_dimension():
     assert "allow_unphysical" in {f.name for f in dataclasses.fields(Morphology)}
 
 
-@pytest.mark.parametrize("key, value", [("course_weights", {"solid": 1.0, "granular": 2.0}),
-                                        ("transition_distance_range_m", (0.4, 0.9))])
-@pytest.mark.parametrize("terrain", ["solid", "granular", "transition"])
-def test_multi_course_keys_on_another_terrain_are_refused_not_ignored(terrain, key, value):
+@pytest.mark.parametrize("key, value, reader", [("course_weights", {"solid": 1.0, "granular": 2.0}, "multi"),
+                                                ("transition_distance_range_m", (0.4, 0.9), "multi"),
+                                                ("transition_order", "granular_to_solid", "transition"),
+                                                ("transition_distance_m", 0.7, "transition")])
+@pytest.mark.parametrize("terrain", ["solid", "granular", "transition", "multi"])
+def test_a_keyword_the_terrain_does_not_read_is_refused_not_ignored(terrain, key, value, reader):
     from terrainrun.config import ConfigError
     from terrainrun.envs.lizard import LizardEnv
 
-    with pytest.raises(ConfigError, match=rf"key '{key}' has value .* with terrain '{terrain}', which runs no"):
+    if terrain == reader:
+        LizardEnv(terrain=terrain, **{key: value}).close()          # read there
+        return
+    with pytest.raises(ConfigError, match=rf"key '{key}' has value .* with terrain '{terrain}', which does not read"):
         LizardEnv(terrain=terrain, **{key: value})
 
 
-def test_course_kwargs_drops_the_course_keys_of_an_agent_run_on_another_terrain():
+def test_course_kwargs_drops_what_the_target_terrain_does_not_read():
     from terrainrun.envs.lizard import LizardEnv
     from terrainrun.envs.registration import TASK_KWARGS, course_kwargs
 
@@ -333,3 +338,8 @@ def test_course_kwargs_drops_the_course_keys_of_an_agent_run_on_another_terrain(
     assert "transition_distance_range_m" not in on_solid and "course_weights" in multi     # a new dict
     LizardEnv(**on_solid).close()
     assert course_kwargs(multi, "multi")["course_weights"] == multi["course_weights"]
+    track = dict(TASK_KWARGS["terrainrun/LizardTransition-v5"], transition_order="granular_to_solid")
+    assert course_kwargs(track, "transition")["transition_order"] == "granular_to_solid"
+    on_bed = course_kwargs(track, "granular")
+    assert "transition_order" not in on_bed and "transition_distance_m" not in on_bed
+    LizardEnv(**on_bed).close()

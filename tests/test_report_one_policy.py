@@ -58,7 +58,8 @@ def test_on_course_and_same_policy():
     on_track, on_sand = R.on_course(a, "transition", track), R.on_course(a, "granular")
     assert on_track.env_kwargs["terrain"] == "transition" and on_sand.env_kwargs["terrain"] == "granular"
     assert a.env_kwargs["terrain"] == "multi"                            # the agent itself is unchanged
-    assert on_track.env_kwargs["course_weights"] == a.env_kwargs["course_weights"]
+    assert "course_weights" not in on_track.env_kwargs                   # the track does not read it
+    assert on_track.env_kwargs["cpg_gait"] == a.env_kwargs["cpg_gait"]    # the policy's own task keywords stay
     assert R.same_policy(on_track, on_sand)
     assert not R.same_policy(on_track, R.on_course(a, "granular", granular_model="rft"))
     assert not R.same_policy(on_track, dataclasses.replace(on_sand, path=Path("agents/other")))

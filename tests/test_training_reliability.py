@@ -225,8 +225,8 @@ def _set(*path, value):
     (_set("env_kwargs", "randomize_morphology", value=True), "env_kwargs.randomize_morphology",
      "not set (the default, False)", "True"),
     (_set("env_kwargs", "alpha", value=2e5), "env_kwargs.alpha", "not set (the default, 350000.0)", "200000.0"),
-    (_set("env_kwargs", "transition_distance_range_m", value=[0.3, 2.0]), "env_kwargs.transition_distance_range_m",
-     "not set (the default, [0.3, 1.0])", "[0.3, 2.0]"),
+    (_set("env_kwargs", "work_baseline_cot", value=3.0), "env_kwargs.work_baseline_cot",
+     "not set (the default, 4.5)", "3.0"),
     (_set("episode_steps", value=50), "episode_steps", "None", "50"),
     (_set("critic_warmup_timesteps", value=100), "critic_warmup_timesteps", "0", "100"),
     # the env count and the seed

@@ -158,23 +158,28 @@ def _check_fixed_morphology(morphology, randomize_morphology, where: str) -> Non
                           " to run this body)")
 
 
-MULTI_COURSE_KEYS = ("course_weights", "transition_distance_range_m")   # read only with terrain="multi"
 DEFAULT_TRANSITION_RANGE_M = (0.3, 1.0)     # LizardEnv's transition_distance_range_m default, m
+# keywords only some terrains read, with their defaults: a course's draw on "multi", the track on
+# "transition" (on "multi" each episode draws its own order and distance)
+READ_ONLY_ON = {"course_weights": ("multi", None), "transition_distance_range_m": ("multi", DEFAULT_TRANSITION_RANGE_M),
+                "transition_order": ("transition", "solid_to_granular"), "transition_distance_m": ("transition", 0.5)}
+MULTI_COURSE_KEYS = tuple(k for k, (t, _) in READ_ONLY_ON.items() if t == "multi")
 
 
-def _check_course_keys(terrain, course_weights, transition_distance_range_m, where: str) -> None:
-    """The multi-terrain course keys set on another terrain would be ignored: refused."""
-    if terrain == "multi":
-        return
-    values = {"course_weights": course_weights, "transition_distance_range_m": transition_distance_range_m}
-    given = {"course_weights": course_weights is not None,
-             "transition_distance_range_m": tuple(transition_distance_range_m) != DEFAULT_TRANSITION_RANGE_M}
-    for key, value in values.items():
-        if given[key]:
-            raise ConfigError(f"{where}: key {key!r} has value {short_repr(value, 80)} with terrain {terrain!r}, which"
-                              " runs no multi-terrain course (the value would be ignored); allowed: the default on"
-                              " this terrain, or terrain='multi' (terrainrun.envs.registration.course_kwargs drops"
-                              " the course keys of an agent's keywords for another terrain)")
+def _same(value, default) -> bool:
+    if isinstance(default, tuple):
+        return isinstance(value, (tuple, list)) and tuple(value) == default
+    return value == default
+
+
+def _check_terrain_keys(terrain, kwargs: dict, where: str) -> None:
+    """A keyword the terrain does not read, set to other than its default, would be ignored: refused."""
+    for key, (reader, default) in READ_ONLY_ON.items():
+        if terrain != reader and key in kwargs and not _same(kwargs[key], default):
+            raise ConfigError(f"{where}: key {key!r} has value {short_repr(kwargs[key], 80)} with terrain {terrain!r},"
+                              f" which does not read it (only terrain={reader!r} does; the value would be ignored);"
+                              " allowed: the default on this terrain (terrainrun.envs.registration.course_kwargs drops"
+                              " such keys of an agent's keywords for another terrain)")
 
 
 def check_joint_settings(kwargs: dict, where: str = "LizardEnv") -> None:
@@ -188,7 +193,7 @@ def check_joint_settings(kwargs: dict, where: str = "LizardEnv") -> None:
                 if p.default is not inspect.Parameter.empty}
     kw = {**defaults, **kwargs}
     _check_fixed_morphology(kw["morphology"], kw["randomize_morphology"], where)
-    _check_course_keys(kw["terrain"], kw["course_weights"], kw["transition_distance_range_m"], where)
+    _check_terrain_keys(kw["terrain"], kw, where)
     if kw["action_mode"] == "cpg_residual":
         f = kw["cpg_frequency_Hz"]
         if f is None:
@@ -480,7 +485,9 @@ class LizardEnv(gym.Env, EzPickle):
                               f" allowed: a finite number in ({lo:g}, {hi:g}] Hz")
         self.cpg_frequency_range = float(cpg_frequency_range)
         _check_fixed_morphology(morphology, randomize_morphology, "LizardEnv")
-        _check_course_keys(terrain, course_weights, transition_distance_range_m, "LizardEnv")
+        _check_terrain_keys(terrain, {"course_weights": course_weights, "transition_order": transition_order,
+                                      "transition_distance_range_m": transition_distance_range_m,
+                                      "transition_distance_m": transition_distance_m}, "LizardEnv")
         if action_mode == "cpg_residual":
             check_control_rate(self.timestep_s, self.frame_skip, self.cpg_frequency_Hz, self.cpg_frequency_range,
                                from_gait=cpg_frequency_Hz is None)

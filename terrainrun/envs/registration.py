@@ -63,13 +63,14 @@ def task_kwargs(env_id: str, overrides: dict | None = None) -> dict:
 
 def course_kwargs(kwargs: dict, terrain: str) -> dict:
     """``kwargs`` (e.g. an agent's env keywords) to run on ``terrain``: a new dict with ``terrain``
-    set and, on any terrain but ``"multi"``, the multi-terrain course keys dropped (the env
-    refuses them there, since it would ignore them)."""
-    from terrainrun.envs.lizard import MULTI_COURSE_KEYS
+    set and the keywords only another terrain reads dropped (``lizard.READ_ONLY_ON``: the
+    multi-terrain course's draw, the transition track; the env refuses them elsewhere, since it
+    would ignore them)."""
+    from terrainrun.envs.lizard import READ_ONLY_ON
 
     out = {**kwargs, "terrain": terrain}
-    if terrain != "multi":
-        for key in MULTI_COURSE_KEYS:
+    for key, (reader, _) in READ_ONLY_ON.items():
+        if terrain != reader:
             out.pop(key, None)
     return out
 
