@@ -176,7 +176,8 @@ BLOCK = {"n_timesteps": 1024, "n_envs": 2, "vec_env": "subproc", "normalize": {"
 
 
 def _start(tmp_path, block, **popen):
-    """A `terrainrun train` process in its own session (its own process group), and its run dir."""
+    """A `terrainrun train` process leading its own process group (started with start_new_session), and
+    its run dir."""
     from terrainrun.training.config import zoo_hyperparameters
 
     cfg = tmp_path / "tiny.yaml"
@@ -228,8 +229,8 @@ def _resume_to_completion(run):
 
 @pytest.mark.integration
 def test_ctrl_c_to_the_process_group_with_subprocess_envs(tmp_path):
-    """The terminal's Ctrl-C reaches the workers too (previously: KeyboardInterrupt in each worker,
-    EOFError tracebacks in the main process, exit 1, no status.json)."""
+    """The terminal's Ctrl-C reaches the workers too: they ignore it, and the main process stops
+    with a checkpoint, status.json and exit 130, without KeyboardInterrupt or EOFError tracebacks."""
     proc, run = _start(tmp_path, BLOCK, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     _wait_for_training(proc, run)
     os.killpg(proc.pid, signal.SIGINT)
@@ -242,8 +243,8 @@ def test_ctrl_c_to_the_process_group_with_subprocess_envs(tmp_path):
 
 @pytest.mark.integration
 def test_sighup_with_the_terminal_gone(tmp_path):
-    """A closed terminal (previously: exit 129, no checkpoint, no status.json): the process's
-    terminal is a pty whose other end is closed before SIGHUP, so every write fails with EIO."""
+    """A closed terminal still gives exit 130, a checkpoint and status.json: the process's terminal
+    is a pty whose other end is closed before SIGHUP, so every write fails with EIO."""
     master, slave = pty.openpty()
     proc, run = _start(tmp_path, {**BLOCK, "n_envs": 1, "vec_env": "dummy"}, stdin=slave, stdout=slave, stderr=slave)
     os.close(slave)
