@@ -1,5 +1,5 @@
 # ruff: noqa: F811  (the fixtures of test_pickles, imported, are the tests' arguments)
-"""More of issue 31's pickle and ship cases, with files and failures test_pickles does not use:
+"""Pickle and ship cases beyond test_pickles' files and failures:
 protocol 0-5 pickles (payloads refused, plain data loaded), a pickle that sets attributes of a
 function it names or runs a class's __init__ through copyreg._reconstructor, payloads in the
 optimizer's and pytorch_variables' .pth, and a ship interrupted between its renames (an exception
@@ -13,6 +13,7 @@ import pickle
 import shutil
 import signal
 import struct
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -159,3 +160,18 @@ def test_an_old_agent_that_cannot_be_deleted_is_named(run, agents, monkeypatch, 
     ship(run, agents, "best", **QUIET)
     err = capsys.readouterr().err
     assert "shipped, but the replaced agent could not be deleted" in err and _leftovers(agents)[0] in err
+
+
+@pytest.mark.parametrize("key, value", [("clip_obs", 10**400), ("obs_count", True), ("epsilon", "1e-8")])
+def test_normalization_json_with_a_number_no_float_holds_is_a_clear_error(tmp_path, key, value):
+    """A 400-digit integer in normalization.json (math.isfinite raises OverflowError on it), a
+    boolean or text for a number: one CheckpointError naming the key, never a traceback."""
+    from terrainrun.training.checkpoints import CheckpointError
+    from terrainrun.training.safeload import read_normalization
+
+    src = json.loads((Path(__file__).resolve().parents[1] / "agents" / "LizardSolid-v5" /
+                      "normalization.json").read_text())
+    path = tmp_path / "normalization.json"
+    path.write_text(json.dumps({**src, key: value}))
+    with pytest.raises(CheckpointError, match=f"key '{key}' has value"):
+        read_normalization(path)

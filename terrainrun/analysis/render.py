@@ -276,7 +276,7 @@ def _agreement(doc: dict) -> list:
 
 def _findings(doc: dict) -> list:
     fs = doc["headline_findings"]
-    n = {s: sum(f["status"] == s for f in fs) for s in ("reproduced", "not reproduced", "not assessed")}
+    n = {s: sum(f["status"] == s for f in fs) for s in STATUSES}
     B = [("h2", "Headline findings: criteria and evidence"),
          ("p", f"{n['reproduced']} of {len(fs)} reproduced, {n['not reproduced']} not reproduced, "
                f"{n['not assessed']} not assessed. A finding is reproduced when every criterion is met.")]

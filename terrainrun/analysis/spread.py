@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import math
 
+from terrainrun.common import is_finite_number
+
 SET_SEED_STRIDE = 1000     # seeds of the sets: seed, seed + 1000, ... (individuals drawn independently)
 
 
@@ -22,7 +24,7 @@ def set_seeds(seed: int, n_sets: int) -> list[int]:
 
 def _range(values: list) -> dict:
     """``{"values", "min", "max"}`` over the finite values (None where there is none)."""
-    finite = [v for v in values if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)]
+    finite = [v for v in values if is_finite_number(v)]
     return {"values": values, "min": min(finite) if finite else None, "max": max(finite) if finite else None}
 
 

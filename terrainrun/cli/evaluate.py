@@ -344,16 +344,12 @@ def check_which(which: str) -> None:
         raise ValueError(f"--which has value {which!r}; allowed: best, final or checkpoint_<timesteps>")
 
 
-def shipped_files(run_dir: Path, which: str) -> tuple[Path, Path | None]:
-    """(model, VecNormalize statistics or None) of ``which`` in ``run_dir``: its best model, its
-    final one or one of its checkpoints (``checkpoint_<timesteps>``, as
-    ``training.checkpoints.checkpoint_candidates`` finds them)."""
-    return _shipped(run_dir, which)[:2]
-
-
 def _shipped(run_dir: Path, which: str) -> tuple[Path, Path | None, Path, dict | None]:
-    """``shipped_files`` and the JSON record the run wrote beside them with their sha256 (best.json,
-    status.json or the checkpoint's metadata), and those hashes (None where it records none)."""
+    """(model, VecNormalize statistics or None) of ``which`` in ``run_dir`` (its best model, its
+    final one or one of its checkpoints, ``checkpoint_<timesteps>``, as
+    ``training.checkpoints.checkpoint_candidates`` finds them), the JSON record the run wrote
+    beside them with their sha256 (best.json, status.json or the checkpoint's metadata), and those
+    hashes (None where it records none)."""
     from terrainrun.training.checkpoints import checkpoint_record
 
     if which == "best":
@@ -517,9 +513,11 @@ def ship(run_dir: Path, out: Path, which: str, check=None, log=None) -> Path:
     dest = Path(out) / env_id.split("/")[-1]
     if dest.exists() and not dest.is_dir():
         raise FileExistsError(f"{str(dest)!r} exists and is not a directory; allowed: an agent directory to replace")
-    if not verify_recorded(sources, hashes, record):       # before anything is copied or unpickled
+    if verify_recorded(sources, hashes, record):           # before anything is copied or unpickled
+        checked = {src.name: hashes[src.name] for src in sources}     # each file matched its recorded hash
+    else:
         no_hash_notice(record, log)
-    checked = file_hashes(*sources)
+        checked = file_hashes(*sources)
     check_sb3_zip(model)                                   # read as data only: errors name the run's file
     load_state_dict(model)
     if cfg["normalize"]:

@@ -345,12 +345,13 @@ def check_args(args) -> None:
     if args.sets is not None and args.sets > 1 and args.rollout:
         raise ConfigError(f"--sets has value {args.sets}; saved rollouts (--rollout) are one set: allowed with "
                           "--rollout: 1")
-    from terrainrun.analysis.spread import SET_SEED_STRIDE
-    last = args.seed + SET_SEED_STRIDE * ((args.sets or SETS) - 1)
+    from terrainrun.analysis.spread import set_seeds
+    n_sets = args.sets or SETS
+    last = set_seeds(args.seed, n_sets)[-1]
     if last > checks.MAX_SEED:
-        raise ConfigError(f"--seed has value {args.seed}; with --sets {args.sets or SETS} its last set's seed "
+        raise ConfigError(f"--seed has value {args.seed}; with --sets {n_sets} its last set's seed "
                           f"{last} exceeds {checks.MAX_SEED}: allowed: --seed <= "
-                          f"{checks.MAX_SEED - SET_SEED_STRIDE * ((args.sets or SETS) - 1)}")
+                          f"{checks.MAX_SEED - (last - args.seed)}")
     for f in args.foot_area_factors:
         checks.number("--foot-area-factors", f, 0, 100, lo_open=True)
 

@@ -479,15 +479,10 @@ class LizardEnv(gym.Env, EzPickle):
         gait_f, gait_df = (_HANDSET_GAIT if self._gait is None
                            else (self._gait["frequency_Hz"], self._gait["duty_factor"]))
         self.cpg_frequency_Hz = float(gait_f if cpg_frequency_Hz is None else cpg_frequency_Hz)
-        lo, hi = _CPG_FREQUENCY_HZ
-        if not lo < self.cpg_frequency_Hz <= hi:     # a gait mapping's own frequency_Hz
-            raise ConfigError(f"LizardEnv: key 'cpg_gait' has frequency_Hz {self.cpg_frequency_Hz!r};"
-                              f" allowed: a finite number in ({lo:g}, {hi:g}] Hz")
+        # (a gait mapping's own frequency_Hz is range-checked by cpg.load_gait, the keyword by ENV_SCHEMA)
         self.cpg_frequency_range = float(cpg_frequency_range)
         _check_fixed_morphology(morphology, randomize_morphology, "LizardEnv")
-        _check_terrain_keys(terrain, {"course_weights": course_weights, "transition_order": transition_order,
-                                      "transition_distance_range_m": transition_distance_range_m,
-                                      "transition_distance_m": transition_distance_m}, "LizardEnv")
+        _check_terrain_keys(terrain, kwargs, "LizardEnv")
         if action_mode == "cpg_residual":
             check_control_rate(self.timestep_s, self.frame_skip, self.cpg_frequency_Hz, self.cpg_frequency_range,
                                from_gait=cpg_frequency_Hz is None)

@@ -32,7 +32,6 @@ import base64
 import importlib
 import io
 import json
-import math
 import pickle
 import zipfile
 from dataclasses import dataclass
@@ -40,6 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
+from terrainrun.common import is_finite_number
 from terrainrun.training.checkpoints import CheckpointError, IntegrityError, sha256_file
 
 NORMALIZATION = "normalization.json"
@@ -452,18 +452,15 @@ def read_normalization(path: str | Path, pickle_path: Path | None = None) -> Nor
 
     if not isinstance(rec, dict) or rec.get("format") != NORMALIZATION_FORMAT:
         raise bad(f"expected a mapping with format {NORMALIZATION_FORMAT!r}")
-    def number(v) -> bool:
-        return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-
     if not isinstance(rec.get("norm_obs"), bool):
         raise bad(f"key 'norm_obs' has value {rec.get('norm_obs')!r:.40}; allowed: true or false")
     for key in ("clip_obs", "epsilon", "obs_count"):
-        if not number(rec.get(key)) or rec[key] <= 0:
+        if not is_finite_number(rec.get(key)) or rec[key] <= 0:
             raise bad(f"key {key!r} has value {rec.get(key)!r:.40}; allowed: a finite number > 0")
     vectors = {}
     for key in ("obs_mean", "obs_var"):
         v = rec.get(key)
-        if not isinstance(v, list) or not v or not all(number(x) for x in v):
+        if not isinstance(v, list) or not v or not all(is_finite_number(x) for x in v):
             raise bad(f"key {key!r} is not a non-empty list of finite numbers")
         vectors[key] = np.asarray(v, dtype=np.float64)
     if vectors["obs_mean"].shape != vectors["obs_var"].shape or (vectors["obs_var"] < 0).any():
