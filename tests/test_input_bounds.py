@@ -2,14 +2,17 @@
 env keywords, nested gait and morphology mappings, ``--env-kwargs KEY=VALUE``), settings that are
 impossible together, and stepping a terminated episode. Every refusal is one short line naming
 the key, the value and what is allowed, raised before any work."""
+import inspect
 import math
 import time
 import tracemalloc
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import pytest
 import yaml
+from test_training_config import GOOD  # a minimal valid training block
 
 from terrainrun.config import MAX_ECHO_CHARS, ConfigError, short_repr
 from terrainrun.envs import cpg
@@ -25,7 +28,6 @@ from terrainrun.training.config import (
 )
 
 SOLID = "terrainrun/LizardSolid-v5"
-GOOD = {"n_timesteps": 1000, "n_envs": 1, "ppo": {"n_steps": 128, "batch_size": 64}}
 MAX_LINE = 1200           # every message below is one line at most this long
 
 
@@ -73,8 +75,8 @@ def _bomb(depth: int, width: int = 10) -> str:
 
 @pytest.mark.parametrize("depth", [5, 6, 7, 30])
 def test_an_alias_bomb_is_refused_at_once_in_bounded_memory(tmp_path, depth):
-    """Measured before: depth 6 made a 136 MB error line and 470 MB resident (depth 7 runs out of
-    memory); now every depth is refused in the loader, in well under a second and a few MB."""
+    """Every depth is refused in the loader, in well under a second and a few MB, with one line
+    (a bomb of depth 6 would expand to a 136 MB error line; depth 7 runs out of memory)."""
     path = _file(tmp_path, _bomb(depth))
     tracemalloc.start()
     t = time.perf_counter()
@@ -163,7 +165,7 @@ def test_transition_ranges_are_numbers_within_the_track(value):
              match="key 'transition_distance_range_m' has value .*; allowed: \\(lo, hi\\), numbers .* hi < 50")
 
 
-def test_a_range_reaching_the_tracks_end_was_a_traceback_at_reset_and_is_now_refused():
+def test_a_range_just_inside_the_track_builds():
     env = gym.make("terrainrun/LizardMultiTerrain-v5", transition_distance_range_m=(0.3, 49.99))
     env.reset(seed=0)            # just inside: builds
     env.close()
@@ -254,9 +256,10 @@ def test_counts_have_the_command_lines_limits(block, fragment):
 
 
 def test_every_shipped_training_file_is_within_the_bounds():
-    import glob
-    for path in glob.glob("configs/ppo/*.yaml"):
-        data = yaml.safe_load(open(path))
+    paths = sorted((Path(__file__).resolve().parents[1] / "configs" / "ppo").glob("*.yaml"))
+    assert len(paths) >= 8                                   # lizard.yaml and the multi-terrain stages
+    for path in paths:
+        data = yaml.safe_load(path.read_text())
         for env_id in data:
             if env_id != "terrainrun":
                 load_config(path, env_id)
@@ -284,7 +287,8 @@ def test_every_registered_task_passes_the_joint_checks_with_margin(env_id):
     kw = task_kwargs(env_id)
     check_joint_settings(kw)
     gait = cpg.load_gait(kw["cpg_gait"])
-    dt = 5e-4 * 10
+    defaults = {k: p.default for k, p in inspect.signature(LizardEnv.__init__).parameters.items()}
+    dt = kw.get("timestep_s", defaults["timestep_s"]) * kw.get("frame_skip", defaults["frame_skip"])
     assert 1 / (dt * gait["frequency_Hz"] * (1 + kw["cpg_frequency_range"])) > 3 * MIN_CONTROL_STEPS_PER_CYCLE
 
 

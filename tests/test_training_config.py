@@ -82,7 +82,7 @@ _RANDOM = {"randomize_morphology": True}
 _MIX2 = {"solid": 1.0, "granular": 1.0, "solid_to_granular": 1.0, "granular_to_solid": 2.0}
 _MIX4 = {"solid": 1.0, "granular": 1.0, "solid_to_granular": 1.0, "granular_to_solid": 4.0}
 _STAGE_OWN = {"n_eval_episodes": 8, "eval_episode_steps": 800}
-# What each block of the files gave before they took RL Zoo's format (git history of configs/ppo).
+# The settings the shipped agents were trained with, as literal values: what each block of the files resolves to.
 SHIPPED = [
     ("lizard.yaml", "terrainrun/LizardSolid-v5", _resolved(1000000, _LIZARD_PPO, _RANDOM, **_LIZARD_OWN)),
     ("lizard.yaml", "terrainrun/LizardGranular-v5", _resolved(1000000, _LIZARD_PPO, _RANDOM, **_LIZARD_OWN)),

@@ -277,7 +277,7 @@ def test_resume_allows_the_total_and_settings_that_do_not_change_the_run(run):
 
 
 def test_resume_of_a_run_without_the_record_checks_meta_and_records(run):
-    (run / "trained_config.json").unlink()              # a run made before the record existed
+    (run / "trained_config.json").unlink()              # a run without the record of what it trained with
     _edit_config(run, _set("env_kwargs", "terrain", value="granular"))
     with pytest.raises(ConfigError, match=r"\(meta.json\): key 'env_kwargs.terrain' was not set .* is now 'granular'"):
         resume(run, log=lambda s: None)

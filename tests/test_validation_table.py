@@ -14,6 +14,9 @@ from terrainrun.validation.hydrostatic import run_hydrostatic
 from terrainrun.validation.stance_foot import run_stance_foot
 from terrainrun.validation.tendon_geometry import run_tendon
 
+# the rows compare MuJoCo and numpy output with bands: .ci/run runs these again on reduced SIMD paths
+pytestmark = pytest.mark.numerics
+
 REF = load_li2012()
 TEN, GM, T3 = REF["tendon_model"], REF["granular_medium"], REF["energetics_table3"]
 # check (start of its name) -> the paper's (mean, sd) in the row's SI unit, from li2012.json
