@@ -6,7 +6,8 @@ need an ``import terrainrun`` first (or the module-prefix form
 ``terrainrun-gymnasium.pth`` imports this small module at interpreter start, and ``import
 terrainrun`` does too; it only installs an import hook (no Gymnasium, MuJoCo or NumPy import) that
 registers the envs right after ``gymnasium.envs`` finishes loading, or registers them at once when
-Gymnasium is already loaded.
+Gymnasium is already loaded. So ``terrainrun.envs.registration`` (which imports Gymnasium) and
+``warnings`` are imported inside the hook, never at module level.
 """
 from __future__ import annotations
 

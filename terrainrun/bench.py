@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import statistics
 import time
+from pathlib import Path
 
 import gymnasium as gym
 import mujoco
@@ -17,7 +18,13 @@ from terrainrun.sim import LizardSim, standing_qpos
 
 # PPO throughput is measured on the two pure-terrain ids and MuJoCo's HalfCheetah-v5 (the
 # transition and multi-terrain ids step the same physics; measuring them too doubles the run).
-PPO_ENV_IDS = (*PURE_TERRAIN_ENV_ID.values(), "HalfCheetah-v5")
+HALFCHEETAH = "HalfCheetah-v5"
+PPO_ENV_IDS = (*PURE_TERRAIN_ENV_ID.values(), HALFCHEETAH)
+# The shipped training settings (every lizard id's block is the same PPO); HalfCheetah-v5 runs
+# PPO_SETTINGS_ID's block, and the targets of issue 29 (item 8) are ratios of one run.
+SHIPPED_PPO_CONFIG = Path(__file__).resolve().parents[1] / "configs" / "ppo" / "lizard.yaml"
+PPO_SETTINGS_ID = PURE_TERRAIN_ENV_ID["solid"]
+PPO_TARGETS = {"lizard_vs_halfcheetah": 0.9, "two_envs_vs_one": 1.2}
 
 
 def _raw_substep_s(terrain: str, n: int) -> float:
@@ -72,34 +79,198 @@ def measure_env(rounds: int = 5, env_steps: int = 400, raw_steps: int = 4000) ->
     return out
 
 
-def measure_ppo(n_envs_list=(1, 2, 4), timesteps: int = 2048, env_ids=PPO_ENV_IDS) -> dict:
-    """Env steps per second of a short PPO run (including its updates), same settings everywhere:
-    {env_id: {str(n_envs): steps/s}}; n_envs > 1 use subprocess envs."""
-    from stable_baselines3 import PPO
-    from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+class _PhaseClock:
+    """Wall time of a PPO run's rollouts (SB3's on_rollout_start .. on_rollout_end) and of its vec
+    env's ``step`` calls (what PPO waits for: the envs, their wrappers, VecNormalize, the pipes)."""
 
-    out = {}
-    for env_id in env_ids:
-        res = {}
-        for n_envs in n_envs_list:
-            vec_cls = SubprocVecEnv if n_envs > 1 else DummyVecEnv
-            venv = make_vec_env(env_id, n_envs=n_envs, seed=0, vec_env_cls=vec_cls)
-            model = PPO("MlpPolicy", venv, n_steps=max(64, 512 // n_envs), batch_size=64, n_epochs=4,
-                        seed=0, verbose=0, device="cpu")
-            model.learn(256)   # warm-up
+    def __init__(self, venv):
+        from stable_baselines3.common.callbacks import BaseCallback
+
+        self.rollout_s = self.step_s = 0.0
+        clock, step = self, venv.step
+
+        def timed_step(actions):
             t = time.perf_counter()
-            model.learn(timesteps, reset_num_timesteps=False)
-            res[str(n_envs)] = timesteps / (time.perf_counter() - t)
-            venv.close()
-        out[env_id] = res
+            out = step(actions)
+            clock.step_s += time.perf_counter() - t
+            return out
+
+        venv.step = timed_step
+
+        class Hooks(BaseCallback):
+            def _on_rollout_start(self):
+                clock._t = time.perf_counter()
+
+            def _on_rollout_end(self):
+                clock.rollout_s += time.perf_counter() - clock._t
+
+            def _on_step(self):
+                return True
+
+        self.callback = Hooks()
+
+
+def shipped_ppo_config(env_id: str, path=SHIPPED_PPO_CONFIG) -> dict:
+    """The resolved training block ``terrainrun train`` runs for ``env_id`` (``configs/ppo/lizard.yaml``);
+    an id that is not terrainrun's (HalfCheetah-v5) gets ``PPO_SETTINGS_ID``'s block without its
+    env_kwargs (the lizard's keywords): the same PPO, network, normalization, vec env and threads."""
+    from terrainrun.training.config import load_config
+
+    cfg = load_config(path, env_id if env_id in ENV_IDS else PPO_SETTINGS_ID)
+    return cfg if env_id in ENV_IDS else {**cfg, "env_kwargs": {}}
+
+
+def _ppo_run(env_id: str, n_envs: int, ppo_overrides: dict):
+    """(model, callbacks, clock) built as ``terrainrun train`` builds them (``train.make_envs``, the
+    policy keywords, ``runtime.RolloutUpdateThreads``), with ``n_envs`` envs."""
+    from stable_baselines3 import PPO
+
+    from terrainrun.training import runtime
+    from terrainrun.training.train import _policy_kwargs, make_envs
+
+    cfg = shipped_ppo_config(env_id)
+    cfg = {**cfg, "n_envs": n_envs, "ppo": {**cfg["ppo"], **ppo_overrides}}
+    venv, eval_env = make_envs(env_id, cfg, seed=0)
+    eval_env.close()
+    model = PPO(cfg["policy"], venv, seed=0, verbose=0, device="cpu", policy_kwargs=_policy_kwargs(cfg), **cfg["ppo"])
+    clock = _PhaseClock(venv)
+    return model, [runtime.RolloutUpdateThreads(cfg["torch_threads"]), clock.callback], clock
+
+
+def _ppo_round(model, callbacks, clock, iterations: int) -> dict:
+    """One timed stretch of ``iterations`` PPO iterations (rollout + update): steps/s and the us per
+    env step of the vec env's steps, of the rest of the rollout (policy forward, buffer) and of the update."""
+    clock.rollout_s = clock.step_s = 0.0
+    n0, t = model.num_timesteps, time.perf_counter()
+    model.learn(iterations * model.n_steps * model.n_envs, callback=callbacks, reset_num_timesteps=False)
+    wall, n = time.perf_counter() - t, model.num_timesteps - n0
+    us = 1e6 / n
+    return {"steps_per_s": n / wall, "env_step_us": clock.step_s * us,
+            "rollout_rest_us": (clock.rollout_s - clock.step_s) * us, "update_us": (wall - clock.rollout_s) * us}
+
+
+def measure_ppo(n_envs_list=(1, 2), timesteps: int = 2048, env_ids=PPO_ENV_IDS, rounds: int = 3,
+                ppo_overrides: dict | None = None) -> dict:
+    """PPO with the shipped settings (``shipped_ppo_config``), every (env id, n_envs) built first,
+    then timed in interleaved rounds (a warm-up round first, not counted): each round runs whole
+    PPO iterations, at least ``timesteps`` env steps. ``{env_id: {str(n_envs): {"rounds": [per
+    round: steps_per_s, env_step_us, rollout_rest_us, update_us], ...their medians}}}``.
+    ``ppo_overrides`` (tests only) replace PPO keywords, e.g. a short n_steps."""
+    runs = {(e, n): _ppo_run(e, n, ppo_overrides or {}) for e in env_ids for n in n_envs_list}
+    out = {e: {str(n): {"rounds": []} for n in n_envs_list} for e in env_ids}
+    try:
+        for r in range(rounds + 1):
+            for (e, n), (model, callbacks, clock) in runs.items():
+                iterations = max(1, -(-timesteps // (model.n_steps * n)))
+                row = _ppo_round(model, callbacks, clock, iterations)
+                if r:
+                    out[e][str(n)]["rounds"].append(row)
+    finally:
+        for model, _, _ in runs.values():
+            model.get_env().close()
+    for per in out.values():
+        for res in per.values():
+            res.update({k: statistics.median(row[k] for row in res["rounds"]) for k in res["rounds"][0]})
     return out
 
 
-def run_bench(rounds: int = 5, ppo: bool = True, ppo_timesteps: int = 2048) -> dict:
+def _spread(values, target: float) -> dict:
+    return {"median": statistics.median(values), "min": min(values), "max": max(values), "target": target,
+            "met": statistics.median(values) >= target}
+
+
+def ppo_ratios(ppo: dict) -> dict:
+    """The targets of issue 29 from one ``measure_ppo`` result, each ratio taken per round (the
+    numbers of a round ran minutes apart at most) and summarized as median, min and max:
+    ``lizard_vs_halfcheetah`` (a lizard id's steps/s / HalfCheetah-v5's, one env each, target
+    PPO_TARGETS's) and ``two_envs_vs_one`` (every id), and the env step budgets they imply
+    (``budget``: the longest vec env step per env step, as PPO sees it, that meets each target with
+    the rest of PPO as measured, against the measured one)."""
+    lizard_target, two_target = PPO_TARGETS["lizard_vs_halfcheetah"], PPO_TARGETS["two_envs_vs_one"]
+    out = {"lizard_vs_halfcheetah": {}, "two_envs_vs_one": {}, "budget": {}}
+    hc = ppo.get(HALFCHEETAH, {}).get("1")
+    for env_id, per in ppo.items():
+        one = per.get("1")
+        if one is None:
+            continue
+        if hc is not None and env_id != HALFCHEETAH:
+            out["lizard_vs_halfcheetah"][env_id] = _spread(
+                [a["steps_per_s"] / b["steps_per_s"] for a, b in zip(one["rounds"], hc["rounds"])], lizard_target)
+            rest = 1e6 / one["steps_per_s"] - one["env_step_us"]
+            out["budget"][f"{env_id} n_envs=1 vs {HALFCHEETAH}"] = {
+                "env_step_us": one["env_step_us"], "max_env_step_us": 1e6 / hc["steps_per_s"] / lizard_target - rest}
+        two = per.get("2")
+        if two is not None:
+            out["two_envs_vs_one"][env_id] = _spread(
+                [a["steps_per_s"] / b["steps_per_s"] for a, b in zip(two["rounds"], one["rounds"])], two_target)
+            rest = 1e6 / two["steps_per_s"] - two["env_step_us"]
+            out["budget"][f"{env_id} n_envs=2 vs n_envs=1"] = {
+                "env_step_us": two["env_step_us"], "max_env_step_us": 1e6 / one["steps_per_s"] / two_target - rest}
+    return out
+
+
+def ppo_report_lines(res: dict) -> list[str]:
+    """What ``terrainrun bench`` prints of the PPO part of ``run_bench``'s result."""
+    s, ppo = res["ppo_settings"], res["ppo"]
+    lines = [f"PPO with the shipped settings of {s['source']}: n_steps {s['n_steps']} per env, batch {s['batch_size']},"
+             f" {s['n_epochs']} epochs, net_arch {s['net_arch']}, VecNormalize {s['normalize']};",
+             f"  torch threads: rollout {s['rollout_threads']}, update {s['update_threads']};"
+             f" n_envs 1: {s['vec_env_1']}, n_envs > 1: {s['vec_env_n']}; {HALFCHEETAH} with the same settings",
+             f"  {s['rounds']} interleaved rounds, median [min-max]; the last three columns in us per env step",
+             f"{'env':34s}{'n_envs':>7s}{'steps/s':>20s}{'vec env step':>14s}{'rest of rollout':>17s}{'update':>9s}"]
+    for env_id, per in ppo.items():
+        for n, r in per.items():
+            sps = [x["steps_per_s"] for x in r["rounds"]]
+            lines.append(f"{env_id:34s}{n:>7s}{r['steps_per_s']:9.0f} [{min(sps):.0f}-{max(sps):.0f}]".ljust(61)
+                         + f"{r['env_step_us']:14.0f}{r['rollout_rest_us']:17.0f}{r['update_us']:9.0f}")
+    ratios = res["ppo_ratios"]
+    for key, what in (("lizard_vs_halfcheetah", f"PPO steps/s / {HALFCHEETAH}'s, one env each"),
+                      ("two_envs_vs_one", "PPO steps/s with two envs / with one env")):
+        for env_id, q in ratios[key].items():
+            lines.append(f"ratio {what}, {env_id}: {q['median']:.2f} [{q['min']:.2f}-{q['max']:.2f}]"
+                         f" (target >= {q['target']:.2f}: {'met' if q['met'] else 'missed'})")
+    for what, b in ratios["budget"].items():
+        lines.append(f"budget, {what}: the target needs the vec env step <= {b['max_env_step_us']:.0f} us per env"
+                     f" step with the rest of PPO as measured; it is {b['env_step_us']:.0f} us")
+    return lines
+
+
+def ppo_settings(rounds: int) -> dict:
+    """What ``measure_ppo`` runs, for the report: the shipped block's PPO keywords and runtime."""
+    from terrainrun.training import runtime
+
+    cfg = shipped_ppo_config(PPO_SETTINGS_ID)
+    subproc = f"SubprocVecEnv ({runtime.SUBPROC_START_METHOD})"
+    return {"source": f"{SHIPPED_PPO_CONFIG.parent.parent.name}/{SHIPPED_PPO_CONFIG.parent.name}/"
+                      f"{SHIPPED_PPO_CONFIG.name} {PPO_SETTINGS_ID}",
+            **{k: cfg["ppo"][k] for k in ("n_steps", "batch_size", "n_epochs", "learning_rate")},
+            "net_arch": cfg["policy_kwargs"].get("net_arch"), "normalize": cfg["normalize"],
+            "rollout_threads": runtime.ROLLOUT_THREADS, "update_threads": cfg["torch_threads"],
+            "vec_env_1": runtime.InfoCopyDummyVecEnv.__name__,
+            "vec_env_n": subproc if cfg["vec_env"] == "subproc" else runtime.InfoCopyDummyVecEnv.__name__,
+            "rounds": rounds}
+
+
+def machine_description() -> dict:
     import os
     import platform
 
+    from terrainrun.versions import cpu_description
+
+    return {"cpu": cpu_description(), "cpu_count": os.cpu_count(), "platform": platform.platform(),
+            "python": platform.python_version(), "mujoco": mujoco.__version__,
+            "load_average_1min_at_start": os.getloadavg()[0] if hasattr(os, "getloadavg") else None}
+
+
+def machine_line(m: dict) -> str:
+    load = m.get("load_average_1min_at_start")
+    return (f"CPU: {m['cpu']}, {m['cpu_count']} cores; load average (1 min) before the run: "
+            + ("unknown" if load is None else f"{load:.2f}" + (" (shared: other processes were running)"
+                                                               if load >= 0.5 else "")))
+
+
+def run_bench(rounds: int = 5, ppo: bool = True, ppo_timesteps: int = 2048, ppo_rounds: int = 3) -> dict:
+    machine = machine_description()          # the load average before this run adds its own
     env = measure_env(rounds=rounds)
     result = {
         "raw_steps_per_s": {k: v["raw_steps_per_s"] for k, v in env.items() if k in ENV_IDS},
@@ -108,10 +279,13 @@ def run_bench(rounds: int = 5, ppo: bool = True, ppo_timesteps: int = 2048) -> d
         "realtime_factor": {k: v["realtime_factor"] for k, v in env.items() if k in ENV_IDS},
         "halfcheetah_env_steps_per_s": env["halfcheetah_env_steps_per_s"],
         "frame_skip": {k: v["frame_skip"] for k, v in env.items() if k in ENV_IDS},
-        "machine": {"cpu_count": os.cpu_count(), "platform": platform.platform(),
-                    "python": platform.python_version(), "mujoco": mujoco.__version__},
+        "machine": machine,
         "rounds": rounds,
     }
     if ppo:
-        result["ppo_steps_per_s"] = measure_ppo(timesteps=ppo_timesteps)
+        result["ppo_settings"] = ppo_settings(ppo_rounds)
+        result["ppo"] = measure_ppo(timesteps=ppo_timesteps, rounds=ppo_rounds)
+        result["ppo_steps_per_s"] = {e: {n: r["steps_per_s"] for n, r in per.items()}
+                                     for e, per in result["ppo"].items()}
+        result["ppo_ratios"] = ppo_ratios(result["ppo"])
     return result

@@ -1,6 +1,9 @@
-"""Small helpers every package uses: the gravity constant, finite-number checks, JSON cleaning and
-matplotlib figures (Agg, headless). One place, so that the model, the reward, the validation
-and the analysis agree on g and write the same strict JSON.
+"""Small helpers every package uses: the gravity constant, finite-number checks, a power law's
+log-log slope, JSON cleaning and matplotlib figures (Agg, headless). One place, so that the
+model, the reward, the validation and the analysis agree on g and write the same strict JSON.
+
+matplotlib is imported inside ``new_figure`` / ``save_figure`` (about half a second): every
+package imports this module, most never draw.
 """
 from __future__ import annotations
 
@@ -33,6 +36,13 @@ def finite_mean(values) -> float:
     """Mean of the finite entries of ``values`` (None, NaN and inf skipped); NaN if there are none."""
     v = [float(x) for x in values if x is not None and math.isfinite(float(x))]
     return float(np.mean(v)) if v else float("nan")
+
+
+def loglog_slope(x, y) -> float:
+    """Least-squares slope of log y against log x (the power of a power law); NaN for < 2 points."""
+    if len(set(np.asarray(x, float).tolist())) < 2:
+        return float("nan")
+    return float(np.polyfit(np.log(np.asarray(x, float)), np.log(np.asarray(y, float)), 1)[0])
 
 
 def to_jsonable(obj):

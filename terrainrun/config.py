@@ -1,11 +1,15 @@
 """Validation of user-supplied settings: every error names the key, the value and what is allowed.
 
-Used by the environment constructor (every keyword), the training YAML loader and the CLIs,
-so a misspelled key or a non-physical value fails at once instead of silently defaulting.
+Used by the environment constructor (every keyword), the training YAML loader, the library's
+options dataclasses and the CLIs, so a misspelled key or a non-physical value fails at once
+instead of silently defaulting. ``check_number`` / ``check_integer`` / ``check_seed`` /
+``check_options`` check one option (or several) named as the command line names it
+(``--seconds``), before any work.
 """
 from __future__ import annotations
 
 import difflib
+import math
 import reprlib
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -17,6 +21,7 @@ from terrainrun.common import is_finite_number
 MAX_ECHO_CHARS = 200
 # The most digits of an integer that a message writes out (beyond about 1.8e308 no float holds it).
 _MAX_ECHO_DIGITS = 40
+MAX_SEED = 2**31 - 1        # numpy seeds must stay < 2**32 after the commands add their offsets
 
 
 def _integer_text(value: int) -> str:
@@ -156,3 +161,47 @@ def check_settings(values: dict, schema: dict[str, Setting], where: str) -> dict
         if not ok:
             raise ConfigError(f"{where}: key {key!r} has value {short_repr(value)}; allowed: {s.allowed}")
     return values
+
+
+# ---------------------------------------------------------------- options named by their flag
+def check_number(flag: str, value, lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False,
+                 unit: str = "") -> float | None:
+    """``value`` finite with lo <= value <= hi (lo < value if ``lo_open``, value < hi if
+    ``hi_open``); None passes (a default)."""
+    if value is None:
+        return None
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) \
+        and (value > lo if lo_open else value >= lo) and (value < hi if hi_open else value <= hi)
+    if not ok:
+        raise ConfigError(f"{flag} has value {value!r}; allowed: a finite number in {'(' if lo_open else '['}"
+                          f"{lo:g}, {hi:g}{')' if hi_open else ']'}{' ' + unit if unit else ''}")
+    return value
+
+
+def check_integer(flag: str, value, lo: int, hi: int) -> int | None:
+    """``value`` an integer (not a bool) in [lo, hi]; None passes (a default)."""
+    if value is None:
+        return None
+    if not (isinstance(value, int) and not isinstance(value, bool) and lo <= value <= hi):
+        raise ConfigError(f"{flag} has value {value!r}; allowed: an integer in [{lo}, {hi}]")
+    return value
+
+
+def check_seed(flag: str, value) -> int | None:
+    return check_integer(flag, value, 0, MAX_SEED)
+
+
+def check_options(options, spec: dict) -> None:
+    """Check several attributes of ``options`` (an options dataclass or an argparse namespace) at
+    once, each named by its flag (``seconds`` -> ``--seconds``):
+    ``{"seconds": ("number", lo, hi, kw), "episodes": ("integer", lo, hi), "seed": ("seed",)}``."""
+    for dest, (kind, *rest) in spec.items():
+        flag = "--" + dest.replace("_", "-")
+        value = getattr(options, dest)
+        if kind == "seed":
+            check_seed(flag, value)
+        elif kind == "integer":
+            check_integer(flag, value, *rest)
+        else:
+            lo, hi, *kw = rest
+            check_number(flag, value, lo, hi, **(kw[0] if kw else {}))

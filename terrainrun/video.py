@@ -4,6 +4,10 @@ Frame timing is real time unless a slow-motion factor is given; a GIF states its
 comment block. imageio 2.28+ reads a GIF's ``duration`` in milliseconds per frame, and GIF
 stores centiseconds, so the frame rate is kept at 50 frames per simulated second (20 ms), which
 viewers honour (most treat delays under 20 ms as 100 ms).
+
+imageio and imageio_ffmpeg are imported inside ``check_writer`` / ``write_video``: ``terrainrun
+play`` imports this module (and ``terrainrun --help`` with it), and whether ffmpeg is there is
+asked when an MP4 is to be written.
 """
 from __future__ import annotations
 

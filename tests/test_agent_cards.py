@@ -1,6 +1,6 @@
 """Every agent card's training command can be rerun from the repository as it is: it names only
-committed files and currently registered ids, and an agent made in stages has one committed
-file that runs them all (configs/stages/<EnvName>.sh)."""
+committed files and currently registered ids, and an agent made in stages has one command that
+runs them all (``terrainrun train --config FILE --stages`` of the training file with its stages)."""
 from __future__ import annotations
 
 import re
@@ -76,11 +76,8 @@ def test_card_commands_name_committed_files_and_current_ids(card):
     m = re.search(r"^\* command: `([^`]+)`", section, re.M)
     assert m, f"{card}: no '* command: `...`' line in its Training section"
     command = shlex.split(m.group(1))
-    if command[0] == "bash":
-        assert len(command) == 2 and command[1].startswith("configs/stages/"), command
-    else:
-        assert command[0] == "terrainrun", command
-        build_parser().parse_args(command[1:])         # every option exists; --env only takes current ids
+    assert command[0] == "terrainrun", command
+    build_parser().parse_args(command[1:])             # every option exists; --env only takes current ids
     for cmd in _commands(section):
         _check_tokens(shlex.split(cmd), files, f"{card.parent.name}: `{cmd}`")
 
@@ -89,74 +86,57 @@ def test_card_commands_name_committed_files_and_current_ids(card):
 def test_card_training_section_is_the_generated_one(card):
     """The cards' Training sections are what the card generator writes from the agent's files
     (``rewrite_training_section`` regenerates them without running an episode)."""
-    from terrainrun.cli.evaluate import training_lines
+    from terrainrun.cli.evaluate import command_block
+    from terrainrun.training.card import training_lines
 
     env_id = next(k for k in yaml.safe_load((card.parent / "config.yaml").read_text()) if k in TASK_KWARGS)
     text = card.read_text()
-    assert text[:text.index("\n## Evaluation") + 1] == "\n".join(training_lines(card.parent, env_id)) + "\n"
+    lines = training_lines(card.parent, env_id, block_of=command_block)
+    assert text[:text.index("\n## Evaluation") + 1] == "\n".join(lines) + "\n"
 
 
-def _stage_commands(script: Path) -> list[list[str]]:
-    out = subprocess.run(["bash", str(script), "--dry-run"], capture_output=True, text=True, timeout=60, cwd="/")
-    assert out.returncode == 0, out.stderr
-    return [shlex.split(line) for line in out.stdout.splitlines() if line.startswith("terrainrun ")]
-
-
-def test_stage_files_parse_and_chain_from_committed_files():
-    """Each stage file parses (bash -n), and its dry run's commands are valid CLI calls on
-    current ids whose inputs are committed or made by an earlier command of the file."""
-    from terrainrun.cli.main import build_parser
-    from terrainrun.training.config import load_config
-
-    files = _repo_files()
-    scripts = sorted(ROOT.glob("configs/stages/*.sh"))
-    assert scripts
-    for script in scripts:
-        assert str(script.relative_to(ROOT)) in files
-        syntax = subprocess.run(["bash", "-n", str(script)], capture_output=True, text=True)
-        assert syntax.returncode == 0, syntax.stderr
-        produced: list[str] = []
-        for cmd in _stage_commands(script):
-            args = build_parser().parse_args(cmd[1:])
-            _check_tokens(cmd, files, f"{script.name}: {' '.join(cmd)}", tuple(produced))
-            if getattr(args, "config", None) and getattr(args, "env", None):
-                load_config(ROOT / args.config, args.env)       # the config has a block for the id
-            if getattr(args, "out", None):
-                produced.append(args.out.rstrip("/") + "/")
-
-
-def test_multiterrain_stages_are_the_shipped_agents():
-    """The stages of docs/training.md in order, with their seeds and the model each passes on, and
-    the last stage trains the shipped agent's training block."""
-    from terrainrun.cli.evaluate import command_block
+def test_the_multiterrain_card_runs_the_stages_that_made_the_agent(monkeypatch, capsys):
+    """The card's command is the stages of configs/ppo/multiterrain.yaml; their dry run names only
+    committed inputs or what an earlier stage makes, in the order, with the seeds and the models
+    each passes on of docs/training.md, and the last stage trains the shipped agent's block."""
+    from terrainrun.cli.main import build_parser, main
     from terrainrun.training.config import validate_block
+    from terrainrun.training.stages import load_stages
 
     env_id = "terrainrun/LizardMultiTerrain-v5"
-    cmds = _stage_commands(ROOT / "configs/stages/LizardMultiTerrain-v5.sh")
-    assert cmds[0][:2] == ["terrainrun", "distill"] and "--seed" in cmds[0]
-    assert cmds[0][cmds[0].index("--seed") + 1] == "2" and cmds[0][cmds[0].index("--env") + 1] == env_id
-    trains = [c for c in cmds if c[1] == "train"]
-    stages = [(Path(c[c.index("--config") + 1]).name, c[c.index("--seed") + 1]) for c in trains]
-    assert stages == [("multiterrain_crossing.yaml", "59"), ("multiterrain_edge.yaml", "67"),
-                      ("multiterrain_all.yaml", "73"), ("multiterrain_speed.yaml", "91"),
-                      ("multiterrain_wide.yaml", "95"), ("multiterrain_wide_edge.yaml", "97")]
-    assert all(c[c.index("--n-envs") + 1] == "2" and c[c.index("--env") + 1] == env_id for c in trains)
-    ships = [c[c.index("--which") + 1] for c in cmds if c[1] == "evaluate"]
-    assert ships == ["final", "final", "best", "final", "checkpoint_500000", "checkpoint_200000", "final"]
-    for c in trains:                 # each stage starts from the agent the one before shipped
-        before = cmds[cmds.index(c) - 1]
-        assert before[1] == "evaluate"
-        assert c[c.index("--init-from") + 1].startswith(before[before.index("--out") + 1] + "/")
-    shipped = yaml.safe_load((ROOT / "agents/LizardMultiTerrain-v5/config.yaml").read_text())[env_id]
-    assert command_block(trains[-1], env_id) == validate_block(env_id, shipped, "agent")
+    section = _training_section((ROOT / "agents/LizardMultiTerrain-v5/README.md").read_text())
+    command = shlex.split(re.search(r"^\* command: `([^`]+)`", section, re.M).group(1))
+    assert command == ["terrainrun", "train", "--config", "configs/ppo/multiterrain.yaml", "--stages"]
+    monkeypatch.chdir(ROOT)
+    out = "runs/card-check"                          # a dry run: nothing is written there
+    assert main([*command[1:], "--dry-run", "--out", out]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    files, produced = _repo_files(), []
+    runs = [line.split(": to run: ", 1)[1] for line in lines if line.startswith("stage ") and ": to run: " in line]
+    assert len(runs) == 7
+    for line in runs:
+        cmd = shlex.split(line)
+        build_parser().parse_args(cmd[1:])
+        _check_tokens(cmd, files, f"multiterrain.yaml: {line}", tuple(produced))
+        produced.append(out + "/")
+    family = load_stages(ROOT / "configs/ppo/multiterrain.yaml")
+    assert [(s.name, s.seed, s.passes_on) for s in family.sequence()] == [
+        ("student", 2, "final"), ("crossing", 59, "final"), ("edge", 67, "best"), ("all", 73, "final"),
+        ("speed", 91, "checkpoint_500000"), ("wide", 95, "checkpoint_200000"), ("wide_edge", 97, "final")]
+    assert all(s.init_from == "previous" for s in family.sequence()[1:])
+    shipped = yaml.safe_load((ROOT / "agents/LizardMultiTerrain-v5/config.yaml").read_text())
+    assert family.sequence()[-1].block == validate_block(env_id, shipped[env_id], "agent")
+    assert family.sequence()[-1].seed == shipped["seed"]
 
 
-def test_card_of_an_agent_trained_in_stages_names_its_stage_file(tmp_path, monkeypatch):
-    """The card generator: a fine-tuned agent's command is its stage file where one exists, else
-    it says that none is committed (never the temporary paths it was trained from)."""
+def test_card_of_an_agent_trained_in_stages_names_its_stages_command(tmp_path, monkeypatch):
+    """The card generator: a fine-tuned agent's command is its stages' command where a training
+    file has stages for its id, else it says that none is committed (never the temporary paths it
+    was trained from)."""
     import json
 
-    from terrainrun.cli import evaluate
+    from terrainrun.cli.evaluate import command_block
+    from terrainrun.training import card
 
     agent = tmp_path / "LizardMultiTerrain-v5"
     agent.mkdir()
@@ -165,11 +145,11 @@ def test_card_of_an_agent_trained_in_stages_names_its_stage_file(tmp_path, monke
                         "--init-from", "/tmp/x/LizardMultiTerrain-v5", "--out", "/tmp/y"],
             "init_from": "/tmp/x/LizardMultiTerrain-v5", "git_commit": "abc", "seed": 3}
     (agent / "training_meta.json").write_text(json.dumps(meta))
-    text = "\n".join(evaluate.training_lines(agent, "terrainrun/LizardMultiTerrain-v5"))
-    assert "* command: `bash configs/stages/LizardMultiTerrain-v5.sh`" in text
-    monkeypatch.setattr(evaluate, "STAGES_DIR", "configs/no-such-dir")
-    text = "\n".join(evaluate.training_lines(agent, "terrainrun/LizardMultiTerrain-v5"))
-    assert "* command: none committed" in text and "`bash" not in text
+    text = "\n".join(card.training_lines(agent, "terrainrun/LizardMultiTerrain-v5", block_of=command_block))
+    assert "* command: `terrainrun train --config configs/ppo/multiterrain.yaml --stages`" in text
+    monkeypatch.setattr(card, "STAGES_CONFIGS", "configs/no-such-dir")
+    text = "\n".join(card.training_lines(agent, "terrainrun/LizardMultiTerrain-v5", block_of=command_block))
+    assert "* command: none committed" in text and "--stages" not in text
 
 
 def test_card_of_a_relabeled_agent_restates_its_command_on_the_current_id(tmp_path):
@@ -177,14 +157,16 @@ def test_card_of_a_relabeled_agent_restates_its_command_on_the_current_id(tmp_pa
     the env keyword its relabeling recorded, and says the weights came from the old run."""
     import json
 
-    from terrainrun.cli.evaluate import training_lines
+    from terrainrun.cli.evaluate import command_block
+    from terrainrun.training.card import training_lines
 
     agent = tmp_path / "LizardGranular-v5"
     agent.mkdir()
     (agent / "config.yaml").write_text((ROOT / "agents/LizardGranular-v5/config.yaml").read_text())
     meta = json.loads((ROOT / "agents/LizardGranular-v5/training_meta.json").read_text())
     (agent / "training_meta.json").write_text(json.dumps(meta))
-    line = next(x for x in training_lines(agent, "terrainrun/LizardGranular-v5") if x.startswith("* command:"))
+    lines = training_lines(agent, "terrainrun/LizardGranular-v5", block_of=command_block)
+    line = next(x for x in lines if x.startswith("* command:"))
     assert line.startswith("* command: `terrainrun train --env terrainrun/LizardGranular-v5 --env-kwargs"
                            " morphology_size_correlation=0.0 --n-envs 2 --seed 11`")
     assert "with the training block of its config.yaml" in line

@@ -2,12 +2,14 @@
 enough (with the task's residual) to reach the paper's solid and granular postures."""
 import math
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
 from terrainrun.envs import animal_gait as ag
 from terrainrun.envs import cpg
 from terrainrun.envs.registration import TASK_KWARGS
+from terrainrun.envs.task import TaskConfig
 from terrainrun.model.builder import JOINT_RANGE, SERVO_RANGE_INSET_RAD
 from terrainrun.reference import load_li2012
 
@@ -15,14 +17,16 @@ from terrainrun.reference import load_li2012
 def test_every_task_uses_one_prior_and_one_reward():
     course = {"terrain", "transition_order", "transition_distance_m", "course_weights",
               "transition_distance_range_m"}      # where the lizard runs, not how it is rewarded
-    shared = [{k: v for k, v in kw.items() if k not in course} for kw in TASK_KWARGS.values()]
+    shared = [{k: v for k, v in gym.make(env_id).unwrapped.task.kwargs().items() if k not in course}
+              for env_id in TASK_KWARGS]
     assert len(shared) == 4 and all(s == shared[0] for s in shared)
     assert shared[0]["muscle_cost"] == "metabolic" and shared[0]["cpg_gait"] == "animal_lifted_refined"
+    assert all(set(kw) <= course for kw in TASK_KWARGS.values())      # the ids set only where the lizard runs
 
 
 def test_the_prior_keeps_the_papers_timing():
     t2 = load_li2012()["gait_table2"]
-    g = cpg.load_gait(TASK_KWARGS["terrainrun/LizardSolid-v5"]["cpg_gait"])
+    g = cpg.load_gait(TaskConfig().prior.cpg_gait)
     assert g["frequency_Hz"] == pytest.approx(0.5 * (t2["stride_frequency_Hz"][0][0] + t2["stride_frequency_Hz"][1][0]))
     assert g["duty_factor"] == pytest.approx(0.5 * (t2["duty_factor"][0][0] + t2["duty_factor"][1][0]))
 
@@ -44,7 +48,7 @@ def test_stance_keyframes_put_the_tip_on_the_ground_at_the_sprawl_angle():
 def test_the_papers_postures_are_reachable_with_the_task_residual(substrate):
     """Each substrate's stance keyframe targets (the paper's postures; the swing keyframes are
     assumed, not the paper's) lie within prior +- residual_scale x half range."""
-    kw = TASK_KWARGS["terrainrun/LizardSolid-v5"]
+    kw = TaskConfig().kwargs()
     shared = cpg.load_gait(kw["cpg_gait"])
     h = ag.hind_keyframes(substrate)
     for k, psi in enumerate(ag.KEYFRAME_PSI["mid"][:3]):
@@ -52,7 +56,7 @@ def test_the_papers_postures_are_reachable_with_the_task_residual(substrate):
             target = h["frames"][0]["ankle"] if j == "ankle" else h["targets_rad"][k][j]
             lo, hi = JOINT_RANGE[j]
             half = 0.5 * (hi - lo) - SERVO_RANGE_INSET_RAD
-            ref = float(cpg.fourier_basis(psi) @ shared["joints"][j])
+            ref = float(ag.fourier_basis(psi) @ shared["joints"][j])
             assert abs(target - ref) <= kw["residual_scale"] * half + 1e-9, (substrate, k, j, target, ref)
 
 
@@ -74,7 +78,7 @@ def test_reward_work_uses_the_metabolic_energy_in_info():
         met = R.metabolic_energy_J(info["work_muscle_positive_J"], info["work_muscle_negative_J"])
         assert info["metabolic_energy_J"] == pytest.approx(met, rel=1e-12)
         ratio = R.muscle_power_ratio(met, env.dt, float(env.sim.model.body_mass.sum()))
-        expected = R.cost_muscle_work_efficiency(info["reward_forward"], ratio, env.work_baseline_cot)
+        expected = R.efficiency_work_term(info["reward_forward"], ratio, env.task.reward.work_baseline_cot)
         assert info["reward_work"] == pytest.approx(expected, rel=1e-9, abs=1e-15)
         if term:
             break
@@ -106,7 +110,7 @@ def test_swing_clearance_tells_a_lifted_swing_from_a_dragging_one():
 
 def test_the_lifted_swing_does_not_swing_the_knee_far_past_its_keyframes():
     g, h = ag.animal_gait(swing="lifted"), ag.hind_keyframes(swing="lifted")
-    knee = cpg.fourier_basis(np.linspace(0.0, 2 * math.pi, 129)) @ np.array(g["joints"]["knee"])
+    knee = ag.fourier_basis(np.linspace(0.0, 2 * math.pi, 129)) @ np.array(g["joints"]["knee"])
     keys = [f["knee"] for f in h["targets_rad"]]
     assert knee.min() >= min(keys) - 0.2 and knee.max() <= max(keys) + 0.2
 

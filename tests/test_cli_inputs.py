@@ -109,9 +109,46 @@ def test_os_error_is_one_line_naming_the_path(tmp_path, capsys):
 
 
 def test_fall_rate_interval_is_wilson_and_wide_for_five_episodes():
-    from terrainrun.cli.evaluate import fall_rate_ci95
+    from terrainrun.analysis.evaluation import fall_rate_ci95
 
     lo, hi = fall_rate_ci95(0, 5)
     assert lo == 0.0 and hi == pytest.approx(0.4345, abs=1e-4)     # z^2 / (n + z^2), z = 1.96
     lo, hi = fall_rate_ci95(7, 100)
     assert lo < 0.07 < hi and hi - lo < 0.11
+
+
+def _options_classes():
+    from terrainrun.analysis.evaluation import EvaluateOptions
+    from terrainrun.experiments.agent_report import ReportOptions
+    from terrainrun.experiments.morphology import ExperimentOptions
+
+    return {"report": (ReportOptions, {}), "evaluate": (EvaluateOptions, {}),
+            "experiment foot-area": (ExperimentOptions, {"name": "foot-area"})}
+
+
+@pytest.mark.parametrize("command", ["report", "evaluate", "experiment foot-area"])
+def test_the_library_options_default_to_the_command_lines_defaults(command):
+    """A command builds its options dataclass from its arguments; with no option given that is the
+    dataclass's own defaults, so the library called directly does what the command does."""
+    from terrainrun.cli.checks import options_from_args
+    from terrainrun.cli.main import build_parser
+
+    cls, required = _options_classes()[command]
+    assert options_from_args(cls, build_parser().parse_args(command.split())) == cls(**required)
+
+
+@pytest.mark.parametrize("command, values, message", [
+    ("report", {"individuals": 0}, "--individuals has value 0; allowed: an integer in [1, 1000]"),
+    ("report", {"transition_order": "sideways"},
+     "--transition-order has value 'sideways'; allowed: solid_to_granular, granular_to_solid"),
+    ("evaluate", {"seconds": float("inf")}, "--seconds has value inf; allowed: a finite number in (0, 3600] s"),
+    ("experiment foot-area", {"factors": [1.0, -2.0]},
+     "--factors has value -2.0; allowed: a finite number in (0, 1000]"),
+])
+def test_the_library_options_refuse_what_the_command_refuses(command, values, message):
+    from terrainrun.config import ConfigError
+
+    cls, required = _options_classes()[command]
+    with pytest.raises(ConfigError) as err:
+        cls(**required, **values)
+    assert str(err.value) == message

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from terrainrun.envs import step_kernels as SK
+from terrainrun.envs import step_state as SS
 from terrainrun.training import distill as D
 
 
@@ -53,7 +53,7 @@ def test_fitting_brings_the_student_to_the_teacher():
     env = gym.make("terrainrun/LizardSolid-v5")
     model = PPO("MlpPolicy", env, seed=0, policy_kwargs={"net_arch": [64, 64]}, n_steps=64, batch_size=64)
     rng = np.random.default_rng(1)
-    obs = rng.normal(size=(4000, SK.OBS_N)).astype(np.float32)
+    obs = rng.normal(size=(4000, SS.OBS_SIZE)).astype(np.float32)
     labels = np.tanh(obs[:, :15] * 0.5 + obs[:, 15:30] * 0.3)
     returns, mask = obs[:, 0] * 2.0, np.ones(4000, bool)
     first = D.fit_student(model, obs, labels, returns, mask, epochs=1, batch=256, lr=1e-3, seed=0)
@@ -77,7 +77,7 @@ def test_a_tiny_distillation_writes_an_agent_ppo_can_fine_tune(tmp_path):
                     epochs=1, log=lambda s: None)
     write_manifest(tmp_path)
     agent = load_agent(out)
-    assert agent.env_id == env_id and agent.act(np.zeros(SK.OBS_N)).shape == (15,)
-    _init_from_files(out, cfg, ((SK.OBS_N,), (15,)))            # what `train --init-from` checks
+    assert agent.env_id == env_id and agent.act(np.zeros(SS.OBS_SIZE)).shape == (15,)
+    _init_from_files(out, cfg, ((SS.OBS_SIZE,), (15,)))            # what `train --init-from` checks
     teacher_log_std = np.mean([load_agent(d).model.policy.log_std.detach().numpy() for d in teachers.values()], 0)
     np.testing.assert_allclose(agent.model.policy.log_std.detach().numpy(), teacher_log_std, rtol=1e-6)

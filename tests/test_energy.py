@@ -63,7 +63,7 @@ def test_tendon_elastic_work_is_minus_change_of_its_energy():
         sim.control_step(10, settle=True)
         d_e = sim.tendon_energy_J().sum() - e0
         e_max = max(e_max, d_e)
-        assert sim.ledger.tendon_elastic_J == pytest.approx(-d_e, rel=1e-9, abs=1e-15)
+        assert sim.ledger[0]["tendon_elastic_J"] == pytest.approx(-d_e, rel=1e-9, abs=1e-15)
     assert e_max > 1e-6                     # the tendons were stretched
 
 
@@ -77,9 +77,11 @@ def test_strut_work_is_the_elastic_energy_it_stores():
     sim.reset_state(standing_qpos(sim, clearance_m=0.05), np.zeros(sim.model.nv))
     nu = sim.model.nu
     path0 = sim.tendon_path_m()[0]           # the joints at the start of the substep
-    sim.set_strut_command(sim.strut_slack_m / sim.morphology.ankle_radius_m - [0.2, 0.0])
+    slack = sim.tendons["slack_m"]
+    sim.set_strut_command(slack / sim.morphology.ankle_radius_m - [0.2, 0.0])
     sim.substep()                            # right strut shortens (the left one holds)
-    w_r = sim.ledger.actuator_positive_J[nu]
-    assert w_r > 0.0 and sim.ledger.actuator_positive_J[nu + 1] == 0.0
-    x = float(path0 - sim.strut_slack_m[0])
-    assert w_r == pytest.approx(0.5 * sim.k_tendon * x * x, rel=1e-6)
+    positive = sim.ledger[0]["muscle_positive_J"]
+    w_r = positive[nu]
+    assert w_r > 0.0 and positive[nu + 1] == 0.0
+    x = float(path0 - slack[0])
+    assert w_r == pytest.approx(0.5 * sim.params[0]["tendon_spring_N_per_m"] * x * x, rel=1e-6)

@@ -86,7 +86,7 @@ def test_randomized_morphology_is_seeded():
 def test_pickle_round_trip(env_id):
     env = gym.make(env_id, alpha=2e5).unwrapped
     clone = pickle.loads(pickle.dumps(env))
-    assert clone.alpha == 2e5 and clone.terrain == env.terrain
+    assert clone.task.terrain.alpha == 2e5 and clone.terrain == env.terrain
     np.testing.assert_array_equal(rollout(env, 3)[-1], rollout(clone, 3)[-1])
 
 
@@ -111,13 +111,22 @@ def test_reward_equals_sum_of_terms_and_info_speed_matches_com(env_id, mode):
             break
 
 
+def _q(**kw):
+    from terrainrun.envs import rewards as R
+    base = dict(x_velocity=0.0, y_velocity=0.0, muscle_cost_J=0.0, duration_s=0.005, mass_kg=0.011, up_z=1.0,
+                forward_axis_x=1.0, forward_axis_y=0.0, action_sq_sum=0.0, imitation_error_m2=0.0, flipped=False)
+    return R.StepQuantities(**{**base, **kw})
+
+
 def test_heading_cost_is_one_minus_cos_yaw():
     from terrainrun.envs import rewards as R
+    from terrainrun.envs.task import RewardConfig
+    cfg = RewardConfig()
     for yaw in (0.0, 0.3, -0.3, 1.5, math.pi):
         for scale in (1.0, 0.2):     # only the direction of the projected axis matters
-            c = R.cost_heading(scale * math.cos(yaw), scale * math.sin(yaw), 2.0)
-            assert c == pytest.approx(-2.0 * (1.0 - math.cos(yaw)), abs=1e-12)
-    assert R.cost_heading(0.0, 0.0, 1.0) == 0.0
+            q = _q(forward_axis_x=scale * math.cos(yaw), forward_axis_y=scale * math.sin(yaw))
+            assert R._reward_heading(q, cfg, 2.0, {}) == pytest.approx(-2.0 * (1.0 - math.cos(yaw)), abs=1e-12)
+    assert R._reward_heading(_q(forward_axis_x=0.0), cfg, 1.0, {}) == 0.0
 
 
 def test_heading_cost_in_env_follows_trunk_yaw():
@@ -141,13 +150,14 @@ def test_standing_still_is_not_rewarded():
         _, r, _, _, info = env.step(np.zeros(env.action_space.shape))
         assert info["reward_work"] <= 0.0 and info["reward_alive"] == 0.0
     from terrainrun.envs import rewards as R
-    assert R.reward_forward(0.0, 1.0) == 0.0
-    assert R.cost_muscle_work(0.0, 0.005, 0.011, 1.0) == 0.0
+    from terrainrun.envs.task import RewardConfig
+    assert R._reward_forward(_q(), RewardConfig(), 1.0, {}) == 0.0
+    assert R._reward_work(_q(), RewardConfig(reward_mode="additive"), 1.0, {}) == 0.0
     # efficiency form: zero at standstill whatever the work; monotone in speed and in work
-    assert R.cost_muscle_work_efficiency(0.0, 5.0, 0.5) == 0.0
+    assert R.efficiency_work_term(0.0, 5.0, 0.5) == 0.0
 
     def tot(f, c):
-        return f + R.cost_muscle_work_efficiency(f, c, 0.5)
+        return f + R.efficiency_work_term(f, c, 0.5)
 
     assert tot(1.0, 0.1) > tot(1.0, 0.2) > 0.0
     assert tot(1.0, 0.2) > tot(0.5, 0.2)

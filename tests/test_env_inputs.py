@@ -276,7 +276,7 @@ def test_copy_mid_episode_raises_and_fresh_copies_work(how):
     dup = (lambda e: pickle.loads(pickle.dumps(e))) if how == "pickle" else copy.deepcopy
     env = gym.make(SOLID, alpha=2e5)
     clone = dup(env.unwrapped)                       # before reset: the keywords are enough
-    assert clone.alpha == 2e5
+    assert clone.task.terrain.alpha == 2e5
     with pytest.raises(gym.error.ResetNeeded):       # the copy has no episode until reset
         clone.step(np.zeros(clone.action_space.shape))
     env.reset(seed=3)

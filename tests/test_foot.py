@@ -72,7 +72,7 @@ def _clamped_foot_sim():
     m.geom_contype[:] = 0
     m.actuator_gainprm[:] = 0.0
     m.actuator_biasprm[:] = 0.0
-    sim.act_kv[:] = 0.0
+    sim.actuators["kv"] = 0.0
     q0 = standing_qpos(sim, clearance_m=0.05)
     free = {m.jnt_dofadr[m.joint(C.joint(j, "R")).id] for j in ("ankle", "mp", "pp")}
     free_q = {m.jnt_qposadr[m.joint(C.joint(j, "R")).id] for j in ("ankle", "mp", "pp")}
@@ -101,7 +101,8 @@ def test_joint_limits_hold_the_paper_tension_plus_two_body_weights():
     sim, q0, clamp_q, clamp_d = _clamped_foot_sim()
     m, d = sim.model, sim.data
     loading_k = sim.morphology.tendon_stiffness_N_per_m
-    sim.strut_target_m[0] = sim.strut_slack_m[0] - 3.4 / loading_k * 1.5   # enough for >= 3.4 N
+    tn = sim.tendons
+    tn[0]["target_slack_m"] = tn[0]["slack_m"] - 3.4 / loading_k * 1.5   # enough for >= 3.4 N
     toe, tip = m.body("toe_R").id, m.site("T_R").id
     seen_tension = 0.0
     late = []
@@ -129,7 +130,7 @@ def test_swing_servos_act_only_in_the_air():
     sim, m = env.sim, env.sim.model
     ids = [m.actuator(C.actuator(j, "R")).id for j in C.SWING_SERVOS]
     sim.set_swing_servos([True, False])
-    assert np.all(m.actuator_gainprm[ids, 0] == 0.0) and np.all(sim.act_kv[ids] == 0.0)
+    assert np.all(m.actuator_gainprm[ids, 0] == 0.0) and np.all(sim.actuators["kv"][ids] == 0.0)
     left = [m.actuator(C.actuator(j, "L")).id for j in C.SWING_SERVOS]
     assert np.all(m.actuator_gainprm[left, 0] > 0.0)
     sim.set_swing_servos([False, False])
@@ -137,7 +138,7 @@ def test_swing_servos_act_only_in_the_air():
     # a foot standing on the board switches its servos off at the next step
     for _ in range(40):
         env.step(np.zeros(env.action_space.shape))
-    loaded = env._foot_forces > 0.05 * env._weight_N
+    loaded = env._arrays.base[0]["hind_foot_force_N"] > 0.05 * env.weight_N
     for s, side in enumerate(C.SIDES):
         gains = m.actuator_gainprm[[m.actuator(C.actuator(j, side)).id for j in C.SWING_SERVOS], 0]
         assert np.all(gains == 0.0) == bool(loaded[s])
@@ -146,19 +147,20 @@ def test_swing_servos_act_only_in_the_air():
 
 def test_strut_is_strength_and_speed_limited():
     sim, q0, clamp_q, clamp_d = _clamped_foot_sim()
-    s0 = float(sim.strut_slack_m[0])
-    sim.strut_target_m[0] = s0 - 0.01               # 1 cm shorter: far beyond its strength
+    tn, p = sim.tendons, sim.params[0]
+    s0 = float(tn[0]["slack_m"])
+    tn[0]["target_slack_m"] = s0 - 0.01             # 1 cm shorter: far beyond its strength
     for _ in range(10):
         sim.data.qpos[clamp_q], sim.data.qvel[clamp_d] = q0[clamp_q], 0.0
         sim.substep()
-    moved = s0 - float(sim.strut_slack_m[0])
-    assert moved <= B.STRUT_MAX_SPEED_M_PER_S * 10 * sim.dt + 1e-12       # speed bound
+    moved = s0 - float(tn[0]["slack_m"])
+    assert moved <= B.STRUT_MAX_SPEED_M_PER_S * 10 * p["timestep_s"] + 1e-12       # speed bound
     for _ in range(2000):
         sim.data.qpos[clamp_q], sim.data.qvel[clamp_d] = q0[clamp_q], 0.0
         sim.substep()
     # it yields at F_max (checked at the start of each substep; the free foot moves within one)
-    x = float(sim.tendon_path_m()[0] - sim.strut_slack_m[0])
-    assert B.STRUT_MAX_FORCE_N * 0.99 <= sim.k_tendon * x <= B.STRUT_MAX_FORCE_N * 1.001
+    x = float(sim.tendon_path_m()[0] - tn[0]["slack_m"])
+    assert B.STRUT_MAX_FORCE_N * 0.99 <= p["tendon_spring_N_per_m"] * x <= B.STRUT_MAX_FORCE_N * 1.001
 
 
 # Measured at the task's residual (0.75 half-ranges), seeds 11-15, both terrains, both the v2 and

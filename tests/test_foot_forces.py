@@ -13,7 +13,7 @@ def _face_only_contacts(env):
     """(foot, yaw_rad) for each foot whose every rigid contact has a normal along x: the foot is
     against the board's vertical face (the board's top has vertical normals)."""
     d, sim = env.data, env.sim
-    foot = np.where(sim._geom_fore_side >= 0, 2 + sim._geom_fore_side, sim._geom_hind_side)
+    foot = np.where(sim.geom_fore_side >= 0, 2 + sim.geom_fore_side, sim.geom_hind_side)
     w, x, y, z = d.qpos[3:7]
     yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
     out = []

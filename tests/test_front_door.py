@@ -15,6 +15,7 @@ import pytest
 import yaml
 
 from terrainrun.envs.registration import TASK_KWARGS, task_kwargs
+from terrainrun.envs.task import TaskConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV_ID = "terrainrun/LizardSolid-v5"
@@ -28,7 +29,7 @@ TINY = {"n_timesteps": 256, "n_envs": 1, "vec_env": "dummy", "normalize": {"gamm
 @pytest.fixture(scope="module")
 def agent_dir(tmp_path_factory):
     """A tiny agent trained and shipped into a tmp agents/ directory as a user would."""
-    from terrainrun.cli.evaluate import ship
+    from terrainrun.training.ship import ship
     from terrainrun.training.train import train
 
     tmp = tmp_path_factory.mktemp("front")
@@ -43,7 +44,7 @@ def test_registered_defaults_are_the_task_and_the_config_only_overrides(env_id):
 
     spec = gym.spec(env_id)
     assert spec.kwargs == TASK_KWARGS[env_id]
-    assert spec.kwargs["cpg_gait"] != "handset"               # the tuned prior, not the placeholder
+    assert TaskConfig().prior.cpg_gait != "handset"           # the tuned prior, not the placeholder
     cfg = load_config(ROOT / "configs/ppo/lizard.yaml", env_id)
     restated = set(cfg["env_kwargs"]) & set(TASK_KWARGS[env_id])
     assert not restated, f"configs/ppo/lizard.yaml restates registered task keywords {restated}"
@@ -59,14 +60,14 @@ def test_registered_defaults_are_the_task_and_the_config_only_overrides(env_id):
 def test_task_kwargs_merge_and_reject_unknown_ids():
     kw = task_kwargs(ENV_ID, {"alpha": 2e5, "cpg_gait": "handset"})
     assert kw["alpha"] == 2e5 and kw["cpg_gait"] == "handset" and kw["terrain"] == "solid"
-    assert TASK_KWARGS[ENV_ID]["cpg_gait"] == "animal_lifted_refined"   # not mutated
+    assert "cpg_gait" not in TASK_KWARGS[ENV_ID]                        # not mutated
     with pytest.raises(KeyError, match="unknown env id"):
         task_kwargs("terrainrun/LizardSolid-v0")
 
 
 def test_module_prefix_form_works_in_a_fresh_interpreter():
     code = ("import gymnasium as gym; e = gym.make('terrainrun:terrainrun/LizardGranular-v5');"
-            "print(e.unwrapped.residual_scale, e.spec.kwargs['cpg_gait'])")
+            "print(e.unwrapped.task.prior.residual_scale, e.unwrapped.task.prior.cpg_gait)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["0.75", "animal_lifted_refined"]
@@ -140,13 +141,15 @@ def test_readme_loading_snippet_is_the_generated_one_and_runs(agent_dir):
 def test_agent_readme_shows_the_snippet(agent_dir, tmp_path):
     import shutil
 
-    from terrainrun.cli.evaluate import evaluate_agent, write_agent_readme
+    from terrainrun.analysis.evaluation import EvaluateOptions, evaluate_agent
+    from terrainrun.cli.evaluate import command_block
     from terrainrun.training.agents import loading_snippet
+    from terrainrun.training.card import write_agent_readme
 
-    res = evaluate_agent(agent_dir, 1, 0.05, 1000)
+    res = evaluate_agent(agent_dir, EvaluateOptions(episodes=1, seconds=0.05, seed=1000))
     copy = tmp_path / agent_dir.name
     shutil.copytree(agent_dir, copy)
-    text = write_agent_readme(copy, res).read_text()
+    text = write_agent_readme(copy, res, block_of=command_block).read_text()
     assert "## Loading with plain stable-baselines3" in text
     assert loading_snippet(copy, ENV_ID).rstrip() in text
     assert "mujoco " in text and "stable-baselines3 " in text
@@ -456,7 +459,7 @@ def test_no_history_narration_outside_the_changelog():
 def test_evaluation_bars_by_agent_and_course():
     """0.8 m/s on pure terrain and on a transition agent's own track, 0.6 m/s over the multi-terrain
     agent's transitions (and a transition agent's other order)."""
-    from terrainrun.cli.evaluate import bar_m_per_s
+    from terrainrun.analysis.evaluation import bar_m_per_s
 
     for env_id in ("terrainrun/LizardSolid-v5", "terrainrun/LizardMultiTerrain-v5", "terrainrun/LizardTransition-v5"):
         assert bar_m_per_s(env_id, "solid") == bar_m_per_s(env_id, "granular") == 0.8
@@ -469,7 +472,7 @@ def test_evaluation_bars_by_agent_and_course():
 def test_ship_a_checkpoint_and_refuse_a_bad_which(tmp_path):
     """--which checkpoint_<timesteps> ships that checkpoint's model and statistics; a malformed
     or missing one is refused before anything is copied, naming what the run has."""
-    from terrainrun.cli.evaluate import ship
+    from terrainrun.training.ship import ship
     from terrainrun.training.train import train
 
     run = train(ENV_ID, dict(TINY), 0, tmp_path / "runs", command=["terrainrun", "train"])

@@ -7,6 +7,7 @@ import pytest
 from terrainrun.config import ConfigError
 from terrainrun.envs import cpg
 from terrainrun.envs.lizard import LizardEnv
+from terrainrun.model import constants as C
 from terrainrun.training import gait_search as gs
 
 
@@ -27,7 +28,7 @@ def test_fourier_gait_targets_follow_the_formula():
     gait = gs.decode(np.linspace(-0.9, 0.9, 23))
     env = LizardEnv(cpg_gait=gait)
     ref = env._reference_gait(0.3, gait["duty_factor"])
-    i = env._act_joint_names.index("knee_R")
+    i = list(C.COMMANDS).index("knee_R")
     psi = cpg.stance_phase(0.3 + cpg.LIMB_PHASE_OFFSET_RAD[("hind", "R")], gait["duty_factor"])
     c, a, b = gait["joints"]["knee"]
     assert ref[i] == pytest.approx(c + a * np.cos(psi) + b * np.sin(psi))

@@ -25,11 +25,12 @@ def step(pos, nrm, vel, area, frontier=None, anchor=None, alpha=ALPHA, horizonta
 
 
 def test_rft_coefficients_match_eqn1_for_horizontal_plate_moving_down():
-    assert G.rft_alpha_z(0.0, np.pi / 2) == pytest.approx(1.0, abs=1e-12)
-    assert G.rft_alpha_x(0.0, np.pi / 2) == pytest.approx(0.0, abs=1e-12)
+    c = G.rft_coefficients()
+    assert G.rft_alpha_z(0.0, np.pi / 2, c) == pytest.approx(1.0, abs=1e-12)
+    assert G.rft_alpha_x(0.0, np.pi / 2, c) == pytest.approx(0.0, abs=1e-12)
     # extraction in RFT is weaker and downward (Eqn 1 neglects it)
-    assert G.rft_alpha_z(0.0, -np.pi / 2) == pytest.approx(-0.25, abs=1e-3)
-    assert abs(G.rft_alpha_x(np.pi / 2, 0.0)) == pytest.approx(0.37, abs=0.01)
+    assert G.rft_alpha_z(0.0, -np.pi / 2, c) == pytest.approx(-0.25, abs=1e-3)
+    assert abs(G.rft_alpha_x(np.pi / 2, 0.0, c)) == pytest.approx(0.37, abs=0.01)
 
 
 def test_zero_above_the_surface():
@@ -85,7 +86,7 @@ def test_horizontal_resistance_opposes_sliding_and_saturates():
     pos, nrm, vel, area = plate(0.01, 0.0, normal=(1.0, 0.0, 0.0), vx=0.5)   # vertical plate moving +x
     anchor = np.array([[-0.01, 0.0]])     # slid 1 cm past its anchor: plastic flow
     f, _, new_anchor = step(pos, nrm, vel, area, anchor=anchor)
-    f_max = abs(G.rft_alpha_x(np.pi / 2, 0.0)) * ALPHA * 0.01 * 1e-4
+    f_max = abs(G.rft_alpha_x(np.pi / 2, 0.0, G.rft_coefficients())) * ALPHA * 0.01 * 1e-4
     assert f[0, 0] == pytest.approx(-f_max)
     assert new_anchor[0, 0] == pytest.approx(-G.ELASTIC_SLIP_M)
 
@@ -157,8 +158,9 @@ def test_rft_vertical_stress_of_a_tilted_plate_follows_alpha_z(beta_deg):
     # plate tilted by beta in the x-z plane, moving straight down: gamma = pi/2
     normal = [-np.sin(b), 0.0, np.cos(b)]
     fz = _one(normal, [0, 0, -0.01], 0.02, "rft")[0][0, 2]
-    beta, gamma, _ = G.attack_and_intrusion_angles(np.array([normal]), np.array([[0, 0, -0.01]]))
-    assert fz == pytest.approx(3.5e5 * 0.02 * 1e-4 * max(G.rft_alpha_z(beta[0], gamma[0]), 0.0), rel=1e-9)
+    beta, gamma = G.attack_and_intrusion_angles(np.array(normal, float), np.array([0, 0, -0.01]))
+    assert fz == pytest.approx(3.5e5 * 0.02 * 1e-4 * max(G.rft_alpha_z(beta, gamma, G.rft_coefficients()), 0.0),
+                               rel=1e-9)
     f_paper = _one(normal, [0, 0, -0.01], 0.02, "paper")[0][0, 2]
     assert f_paper == pytest.approx(3.5e5 * 0.02 * 1e-4 * np.cos(b), rel=1e-9)   # Eqn 1 on the projected area
 

@@ -26,8 +26,7 @@ def test_off_by_default_and_on_no_registered_id(env_id):
 
 
 def _kernel_error(env) -> float:
-    b, sim = env._buf, env.sim
-    return SK.imitation_error_m2(sim.mj, b.ctl, b.idx, b.imitation)
+    return SK.imitation_error_m2(env._arrays, env.sim.mj)
 
 
 @pytest.mark.parametrize("k", [0, 37, 101])
@@ -36,10 +35,10 @@ def test_the_reference_pose_anywhere_and_turned_any_way_has_zero_error(k):
     error is measured in the trunk frame."""
     env = gym.make("terrainrun/LizardGranular-v5", imitation_weight=1.0, randomize_morphology=True).unwrapped
     env.reset(seed=k)
-    b, m, d = env._buf, env.model, env.data
+    e, m, d = env._arrays, env.model, env.data
     phase = 2 * math.pi * k / IM.N_PHASE
-    qpos = IM.reference_pose_qpos(m, env._reference_gait(phase, env.cpg_duty_factor), b.cmd[:, SK.CMD_LO],
-                                  b.cmd[:, SK.CMD_HI])
+    qpos = IM.reference_pose_qpos(m, env._reference_gait(phase, env.cpg_duty_factor), e.cmd["lo_rad"],
+                                  e.cmd["hi_rad"])
     rng = np.random.default_rng(k)
     quat = rng.normal(size=4)
     qpos[:3], qpos[3:7] = rng.uniform(-1, 1, 3), quat / np.linalg.norm(quat)
@@ -48,7 +47,7 @@ def test_the_reference_pose_anywhere_and_turned_any_way_has_zero_error(k):
     env.phase = phase
     assert _kernel_error(env) < 1e-20
     env.phase = phase + 0.5 * 2 * math.pi / IM.N_PHASE      # between two rows: off by the interpolation only
-    assert _kernel_error(env) < (1e-3) ** 2 * SK.N_MARKER
+    assert _kernel_error(env) < (1e-3) ** 2 * len(IM.MARKER_SITES)
 
 
 def _mean_imitation(residual_amplitude: float, seed: int) -> float:

@@ -133,7 +133,7 @@ def run(finished_run, tmp_path):
 def agents(run, tmp_path):
     """``<tmp>/agents/`` with the run shipped as LizardSolid-v5 (covered by its SHA256SUMS), a card
     and a GIF beside it."""
-    from terrainrun.cli.evaluate import ship
+    from terrainrun.training.ship import ship
 
     dest = ship(run, tmp_path / "agents", "final", **QUIET)
     (dest / "README.md").write_text("# the old card\n")
@@ -315,7 +315,7 @@ def test_ship_of_a_planted_run_file_never_runs_it_and_keeps_the_old_agent(run, a
 
 
 def test_failed_evaluation_of_the_candidate_leaves_the_old_agent_byte_identical(run, agents, monkeypatch, capsys):
-    import terrainrun.cli.evaluate as E
+    import terrainrun.analysis.evaluation as E
     from terrainrun.cli.main import main
 
     def fails(*args, **kwargs):
@@ -331,7 +331,7 @@ def test_failed_evaluation_of_the_candidate_leaves_the_old_agent_byte_identical(
 
 def test_failed_manifest_write_puts_the_old_agent_back(run, agents, monkeypatch):
     import terrainrun.training.checkpoints as C
-    from terrainrun.cli.evaluate import ship
+    from terrainrun.training.ship import ship
 
     before = _snapshot(agents)
 
@@ -384,7 +384,7 @@ def test_ship_with_recorded_hashes_checks_them(run, agents):
     """A run that records its files' sha256 (checkpoints do; best.json / status.json where the run
     writes them) has them compared before anything is copied; a well-formed changed file is an
     error naming it."""
-    from terrainrun.cli.evaluate import ship
+    from terrainrun.training.ship import ship
 
     meta = json.loads((run / "checkpoints" / "checkpoint_256.json").read_text())
     assert set(meta["sha256"]) == {"checkpoint_256.zip", "checkpoint_256_vecnormalize.pkl"}

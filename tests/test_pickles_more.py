@@ -98,7 +98,7 @@ def _rename_then(action):
 
 
 def test_an_exception_right_after_a_rename_of_the_swap_puts_everything_back(run, agents, monkeypatch):
-    import terrainrun.cli.evaluate as E
+    import terrainrun.training.ship as E
 
     def interrupted():
         raise KeyboardInterrupt
@@ -120,8 +120,8 @@ def _staged(run, agents):
 
 
 def test_a_sigint_during_the_swap_waits_until_the_ship_is_done(run, agents, monkeypatch):
-    from terrainrun.cli.evaluate import ship
     from terrainrun.training.agents import load_agent
+    from terrainrun.training.ship import ship
 
     monkeypatch.setattr(os, "rename", _rename_then(lambda: os.kill(os.getpid(), signal.SIGINT)))
     with pytest.raises(KeyboardInterrupt):
@@ -135,7 +135,7 @@ def test_a_sigint_during_the_swap_waits_until_the_ship_is_done(run, agents, monk
 
 
 def test_ship_onto_a_symlinked_agent_replaces_the_link_and_leaves_its_target(run, agents, tmp_path):
-    from terrainrun.cli.evaluate import ship
+    from terrainrun.training.ship import ship
 
     real = tmp_path / "elsewhere"
     shutil.move(agents / "LizardSolid-v5", real)
@@ -147,7 +147,7 @@ def test_ship_onto_a_symlinked_agent_replaces_the_link_and_leaves_its_target(run
 
 
 def test_an_old_agent_that_cannot_be_deleted_is_named(run, agents, monkeypatch, capsys):
-    from terrainrun.cli.evaluate import ship
+    from terrainrun.training.ship import ship
 
     real = shutil.rmtree
 

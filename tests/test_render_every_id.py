@@ -82,7 +82,7 @@ def test_clip_planes_are_the_builders_metres_on_every_terrain(terrain, order):
 
 def _lizard_pixels(env) -> tuple[np.ndarray, np.ndarray]:
     """Mask of the lizard's pixels in the env's camera view, and the depth image (m)."""
-    sim, cam = env.unwrapped.sim, env.unwrapped.camera_name
+    sim, cam = env.unwrapped.sim, env.unwrapped.task.render.camera_name
     with mujoco.Renderer(sim.model, HEIGHT, WIDTH) as renderer:
         renderer.enable_segmentation_rendering()
         renderer.update_scene(sim.data, camera=cam)

@@ -209,9 +209,9 @@ def test_default_report_assesses_every_finding_in_md_html_and_json(tmp_path, mon
     transition track run inside the report, every finding is assessed, and report.md,
     report.html and metrics.json carry the same sections."""
     from terrainrun.analysis import recording
-    from terrainrun.cli import report as R
     from terrainrun.cli.main import main
     from terrainrun.envs.registration import PURE_TERRAIN_ENV_ID, task_kwargs
+    from terrainrun.experiments import agent_report as R
     from terrainrun.training.agents import Agent
 
     agents = {t: Agent(env_id, task_kwargs(env_id), None, None, 10.0, 1e-8, Path(f"scripted-{t}"))

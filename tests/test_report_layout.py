@@ -11,8 +11,8 @@ from terrainrun.analysis import figures
 from terrainrun.analysis.labels import TABLE2_LABELS, TABLE3_LABELS
 from terrainrun.analysis.metrics import analyse_individual, reference_keys
 from terrainrun.analysis.report import write_report
-from terrainrun.cli import report as R
 from terrainrun.cli.main import main
+from terrainrun.experiments import agent_report as R
 from terrainrun.reference import load_li2012
 
 REF = load_li2012()

@@ -14,17 +14,19 @@ from terrainrun.analysis.energetics import cost_of_transport
 from terrainrun.analysis.metrics import paper_value
 from terrainrun.analysis.specialists import COMPARE_KEYS, compare_specialists, specialist_blocks
 from terrainrun.analysis.transition import ADAPT_VARIABLES, LABELS
-from terrainrun.cli import report as R
+from terrainrun.cli.checks import options_from_args
 from terrainrun.cli.main import build_parser, main
 from terrainrun.config import ConfigError
 from terrainrun.envs.registration import PURE_TERRAIN_ENV_ID, TERRAIN_ENV_ID, task_kwargs
+from terrainrun.experiments import agent_report as R
 from terrainrun.training.agents import Agent
 
 MULTI_ID = TERRAIN_ENV_ID["multi"]
 
 
 def _args(*argv):
-    return build_parser().parse_args(["report", *argv])
+    """The report's options as the command line builds them."""
+    return options_from_args(R.ReportOptions, build_parser().parse_args(["report", *argv]))
 
 
 # ------------------------------------------------------------------ source selection
@@ -52,14 +54,16 @@ def test_conflicting_sources_are_refused_before_any_work(tmp_path, capsys):
 
 
 def test_on_course_and_same_policy():
-    a = Agent(MULTI_ID, task_kwargs(MULTI_ID), None, None, 10.0, 1e-8, Path("agents/m"))
+    a = Agent(MULTI_ID, task_kwargs(MULTI_ID, {"residual_scale": 0.6}), None, None, 10.0, 1e-8, Path("agents/m"))
     track = R.track_keywords("granular_to_solid")
     assert track == {"terrain": "transition", "transition_order": "granular_to_solid", "transition_distance_m": 0.5}
     on_track, on_sand = R.on_course(a, "transition", track), R.on_course(a, "granular")
     assert on_track.env_kwargs["terrain"] == "transition" and on_sand.env_kwargs["terrain"] == "granular"
     assert a.env_kwargs["terrain"] == "multi"                            # the agent itself is unchanged
     assert "course_weights" not in on_track.env_kwargs                   # the track does not read it
-    assert on_track.env_kwargs["cpg_gait"] == a.env_kwargs["cpg_gait"]    # the policy's own task keywords stay
+    course = {"terrain", "course_weights", "transition_distance_range_m", "transition_order", "transition_distance_m"}
+    assert all(on_track.env_kwargs[k] == v for k, v in a.env_kwargs.items() if k not in course)   # the policy's own
+    assert on_track.env_kwargs["residual_scale"] == 0.6                 # task keywords stay
     assert R.same_policy(on_track, on_sand)
     assert not R.same_policy(on_track, R.on_course(a, "granular", granular_model="rft"))
     assert not R.same_policy(on_track, dataclasses.replace(on_sand, path=Path("agents/other")))

@@ -56,6 +56,26 @@ def test_zoo_reads_the_blocks_terrainrun_trains(zoo, env_id, tmp_path):
     assert env_wrapper is None and vec_env_wrapper is None and callbacks == []
 
 
+@pytest.mark.integration
+def test_zoo_reads_the_stage_files_block_and_ignores_its_stages(zoo, tmp_path):
+    """configs/ppo/multiterrain.yaml: Zoo's loader takes the block (the stages' shared settings,
+    what terrainrun train resolves from it) and leaves terrainrun's section with the stages alone."""
+    from argparse import Namespace
+
+    from rl_zoo3.exp_manager import ExperimentManager
+
+    config, env_id = ROOT / "configs/ppo/multiterrain.yaml", "terrainrun/LizardMultiTerrain-v5"
+    assert "stages" in yaml.safe_load(config.read_text())["terrainrun"][env_id]
+    cfg = load_config(config, env_id)
+    em = ExperimentManager(Namespace(), "ppo", env_id, str(tmp_path), config=str(config), verbose=0)
+    hyperparams, _ = em.read_hyperparameters()
+    assert hyperparams == zoo_hyperparameters(cfg)
+    ppo_kwargs, env_wrapper, callbacks, vec_env_wrapper = em._preprocess_hyperparams(hyperparams)
+    schedules = {k: ppo_kwargs.pop(k)(1.0) for k in ("learning_rate", "clip_range") if k in ppo_kwargs}
+    assert {**ppo_kwargs, **schedules} == {"policy": cfg["policy"], "policy_kwargs": cfg["policy_kwargs"], **cfg["ppo"]}
+    assert em.env_kwargs == cfg["env_kwargs"] and (em.n_envs, em.n_timesteps) == (cfg["n_envs"], cfg["n_timesteps"])
+
+
 # ---------------------------------------------------------------- train and enjoy
 @pytest.fixture(scope="module")
 def zoo_run(zoo, tmp_path_factory):

@@ -114,7 +114,8 @@ def test_segment_lengths_follow_table1():
     assert np.linalg.norm(s("MP_R") - s("A_R")) == pytest.approx(morph.tarsals_metatarsals_length_m)
     assert np.linalg.norm(s("T_R") - s("MP_R")) == pytest.approx(morph.fourth_toe_length_m)
     assert np.linalg.norm(s("H_R") - s("H_L")) == pytest.approx(morph.pelvic_width_m)
-    foot_area = sim.el_area[sim.el_hind_side == 0].sum()
+    el = sim.elements
+    foot_area = el["area_m2"][el["hind_side"] == 0].sum()
     assert foot_area == pytest.approx(morph.hind_foot_area_m2)
 
 
@@ -191,15 +192,6 @@ def test_bad_morphology_names_key_and_value(changes, key):
         Morphology.from_dict(changes)
 
 
-def test_vectorized_reference_gait_equals_scalar_definition():
-    from terrainrun.envs import cpg
-    names = ([f"{j}_{s}" for s in C.SIDES for j in C.HIND_ACTUATED]
-             + [f"{j}_{s}" for s in C.SIDES for j in C.FORE_ACTUATED])
-    gait = cpg.ReferenceGait(names)
-    for phase in np.linspace(0, 4 * np.pi, 37):
-        np.testing.assert_allclose(gait(phase, 0.45), cpg.reference_vector(phase, names, 0.45), atol=1e-12)
-
-
 @pytest.mark.parametrize("order, board_side", [("solid_to_granular", -1), ("granular_to_solid", 1)])
 def test_transition_track_has_board_on_one_side_of_the_boundary(order, board_side):
     from terrainrun.sim import LizardSim
@@ -209,7 +201,7 @@ def test_transition_track_has_board_on_one_side_of_the_boundary(order, board_sid
     centre_x = m.geom_pos[floor.id][0]
     assert np.sign(centre_x - 0.3) == board_side
     assert m.geom_pos[floor.id][2] + m.geom_size[floor.id][2] == pytest.approx(0.0)   # top at z = 0
-    lo, hi = sim.granular.bed_x_min_m, sim.granular.bed_x_max_m
+    lo, hi = sim.params[0]["bed_x_min_m"], sim.params[0]["bed_x_max_m"]
     assert (lo, hi) == ((0.3, np.inf) if order == "solid_to_granular" else (-np.inf, 0.3))
 
 

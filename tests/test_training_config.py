@@ -79,8 +79,6 @@ def _resolved(n_timesteps, ppo, env_kwargs, **own):
 _LIZARD_PPO = {"n_steps": 2048, "batch_size": 256, "learning_rate": 3.0e-4}
 _LIZARD_OWN = {"eval_freq": 25000, "n_eval_episodes": 3, "eval_episode_steps": 400, "checkpoint_freq": 50000}
 _RANDOM = {"randomize_morphology": True}
-_MIX2 = {"solid": 1.0, "granular": 1.0, "solid_to_granular": 1.0, "granular_to_solid": 2.0}
-_MIX4 = {"solid": 1.0, "granular": 1.0, "solid_to_granular": 1.0, "granular_to_solid": 4.0}
 _STAGE_OWN = {"n_eval_episodes": 8, "eval_episode_steps": 800}
 # The settings the shipped agents were trained with, as literal values: what each block of the files resolves to.
 SHIPPED = [
@@ -89,36 +87,11 @@ SHIPPED = [
     ("lizard.yaml", "terrainrun/LizardTransition-v5", _resolved(300000, _LIZARD_PPO, _RANDOM, **_LIZARD_OWN)),
     ("lizard.yaml", "terrainrun/LizardMultiTerrain-v5",
      _resolved(1000000, _LIZARD_PPO, _RANDOM, **{**_LIZARD_OWN, "n_eval_episodes": 4})),
-    ("multiterrain_crossing.yaml", "terrainrun/LizardMultiTerrain-v5",
-     _resolved(500000, {"n_steps": 2048, "batch_size": 256, "learning_rate": 1.0e-4},
-               {**_RANDOM, "course_weights": {"granular_to_solid": 1.0}},
-               eval_freq=25000, checkpoint_freq=50000, critic_warmup_timesteps=100000, **_STAGE_OWN)),
-    ("multiterrain_edge.yaml", "terrainrun/LizardMultiTerrain-v5",
-     _resolved(1000000, {"n_steps": 2048, "batch_size": 256, "learning_rate": 1.0e-4},
-               {**_RANDOM, "course_weights": {"granular_to_solid": 1.0}, "transition_distance_range_m": [0.3, 0.6]},
-               episode_steps=240, eval_freq=50000, checkpoint_freq=125000, critic_warmup_timesteps=50000,
-               **_STAGE_OWN)),
-    ("multiterrain_all.yaml", "terrainrun/LizardMultiTerrain-v5",
-     _resolved(300000, {"n_steps": 2048, "batch_size": 256, "learning_rate": 1.0e-4}, _RANDOM,
-               eval_freq=50000, checkpoint_freq=100000, critic_warmup_timesteps=50000, **_STAGE_OWN)),
-    ("multiterrain_speed.yaml", "terrainrun/LizardMultiTerrain-v5",
-     _resolved(800000, {"n_steps": 4096, "batch_size": 512, "learning_rate": 5.0e-5},
-               {**_RANDOM, "course_weights": _MIX2},
-               eval_freq=100000, checkpoint_freq=100000, critic_warmup_timesteps=50000, **_STAGE_OWN)),
-    ("multiterrain_wide.yaml", "terrainrun/LizardMultiTerrain-v5",
-     _resolved(600000, {"n_steps": 4096, "batch_size": 512, "learning_rate": 5.0e-5},
-               {**_RANDOM, "course_weights": _MIX2, "morphology_sd_scale": 1.5},
-               eval_freq=100000, checkpoint_freq=100000, critic_warmup_timesteps=50000, **_STAGE_OWN)),
-    ("multiterrain_wide_edge.yaml", "terrainrun/LizardMultiTerrain-v5",
-     _resolved(400000, {"n_steps": 4096, "batch_size": 512, "learning_rate": 5.0e-5},
-               {**_RANDOM, "course_weights": _MIX4, "morphology_sd_scale": 1.5,
-                "transition_distance_range_m": [0.3, 0.6]},
-               eval_freq=100000, checkpoint_freq=100000, critic_warmup_timesteps=50000, **_STAGE_OWN)),
-    ("multiterrain_polish.yaml", "terrainrun/LizardMultiTerrain-v5",
-     _resolved(400000, {"n_steps": 8192, "batch_size": 1024, "learning_rate": 2.0e-5},
-               {**_RANDOM, "course_weights": _MIX4, "morphology_sd_scale": 1.5,
-                "transition_distance_range_m": [0.3, 0.6]},
-               eval_freq=100000, checkpoint_freq=100000, critic_warmup_timesteps=0, **_STAGE_OWN)),
+    # the stages' shared block (the stage `all`; tests/test_stages.py checks every stage)
+    ("multiterrain.yaml", "terrainrun/LizardMultiTerrain-v5",
+     {**_resolved(300000, {"n_steps": 2048, "batch_size": 256, "learning_rate": 1.0e-4}, _RANDOM,
+                  eval_freq=50000, checkpoint_freq=100000, critic_warmup_timesteps=50000, **_STAGE_OWN),
+      "n_envs": 2}),
 ]
 
 

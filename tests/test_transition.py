@@ -15,8 +15,8 @@ def test_bed_forces_appear_only_after_the_boundary():
     sim = env.sim
     for _ in range(40):
         env.step(np.zeros(env.action_space.shape))
-    pos = sim.el_world_pos
-    pushed = np.abs(sim.el_force).sum(axis=1) > 0
+    pos = sim.elements["world_pos_m"]
+    pushed = np.abs(sim.elements["force_N"]).sum(axis=1) > 0
     assert pushed.any()                            # the fore feet stand on the bed
     assert np.all(pos[pushed, 0] >= 0.0)           # and nothing behind the boundary feels grains
 

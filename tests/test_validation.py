@@ -82,17 +82,17 @@ def test_relaxed_muscle_only_in_the_rig_and_resilience_calibration_unchanged():
     # loading stiffness (spring + slider) of the series system: the anesthetized ankle's
     k_eff = K_ANKLE_ANESTHETIZED / R_ANKLE ** 2
     k_el = k_eff / (1 + eta)
-    assert rig.model.tendon_stiffness[rig.sim.tendon_ids] == pytest.approx([k_el, k_el])
-    assert rig.sim.k_tendon == pytest.approx(k_el)
-    assert rig.sim.eta == pytest.approx(eta)
+    assert rig.model.tendon_stiffness[rig.sim.tendons["tendon_id"]] == pytest.approx([k_el, k_el])
+    assert rig.sim.params[0]["tendon_spring_N_per_m"] == pytest.approx(k_el)
+    assert rig.sim.params[0]["tendon_eta"] == pytest.approx(eta)
     iso = PassiveFootRig(muscle_stiffness_N_per_m=math.inf)
     k_iso = K_TENDON / (1 + eta)
-    assert iso.model.tendon_stiffness[iso.sim.tendon_ids] == pytest.approx([k_iso, k_iso])
+    assert iso.model.tendon_stiffness[iso.sim.tendons["tendon_id"]] == pytest.approx([k_iso, k_iso])
     # the running model keeps the isometric (activated) strut
     env = gym.make("terrainrun/LizardSolid-v5").unwrapped
     env.reset(seed=0)
-    assert env.sim.model.tendon_stiffness[env.sim.tendon_ids] == pytest.approx([k_iso, k_iso])
-    assert env.sim.k_tendon == pytest.approx(k_iso)
+    assert env.sim.model.tendon_stiffness[env.sim.tendons["tendon_id"]] == pytest.approx([k_iso, k_iso])
+    assert env.sim.params[0]["tendon_spring_N_per_m"] == pytest.approx(k_iso)
     env.close()
 
 

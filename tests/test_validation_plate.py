@@ -80,8 +80,9 @@ def test_rft_scale_is_calibrated_for_other_coefficients(monkeypatch):
     """zeta = alpha / alpha_z(0, pi/2) is a calibration, not the identity of the generic set: a
     medium whose coefficients give alpha_z(0, pi/2) = 1.1 still returns the configured alpha."""
     monkeypatch.setitem(G.RFT_COEFFS, "A00", G.RFT_COEFFS["A00"] + 0.1)
-    assert G.rft_alpha_z(0.0, np.pi / 2) == pytest.approx(1.1)
-    assert G.rft_zeta_N_per_m3(2.2e5) == pytest.approx(2.2e5 / 1.1)
+    coeffs = G.rft_coefficients()
+    assert G.rft_alpha_z(0.0, np.pi / 2, coeffs) == pytest.approx(1.1)
+    assert G.rft_zeta_N_per_m3(2.2e5, coeffs) == pytest.approx(2.2e5 / 1.1)
     r = run_plate(lengths_m=(0.038,), alpha_N_per_m3=2.2e5, granular_model="rft", **FAST)
     assert r["fitted_alpha_N_per_m3"] == pytest.approx(2.2e5, rel=0.02)
 

@@ -20,7 +20,9 @@ from typing import Callable
 import numpy as np
 
 from terrainrun.analysis.metrics import RATIO_KEY, TERRAINS, sim_mean
-from terrainrun.common import GRAVITY_M_PER_S2
+from terrainrun.analysis.transition import steps_to_adapt
+from terrainrun.common import GRAVITY_M_PER_S2, loglog_slope
+from terrainrun.model.morphology import table1_mean_sd
 from terrainrun.reference import load_li2012
 
 FINDING_PHRASES = {
@@ -114,7 +116,6 @@ def _paper_ratio(key: str):
 def _sweep_slope(key: str):
     """Log-log slope of an agent-sweep variable against the hind-foot area (>= 3 areas)."""
     def f(ev):
-        from terrainrun.experiments.morphology import loglog_slope
         rows = [r for r in (ev.foot_area or {}).get("rows", []) if r.get(key) is not None and r[key] > 0]
         if len({r["foot_area_m2"] for r in rows}) < 3:
             return None
@@ -134,8 +135,6 @@ def transition_adaptation(res: dict | None, variable: str = POSTURE_VARIABLE) ->
     terrain and sd, and its steps to adapt (``analysis.transition.steps_to_adapt``: the numbers
     the report tabulates; computed from the steps where the result does not carry them). None
     without a transition result."""
-    from terrainrun.analysis.transition import steps_to_adapt
-
     if not res:
         return None
     out = []
@@ -280,7 +279,6 @@ class Context:
 def _appendix_body_weights(ev: Evidence) -> float:
     """The Appendix's mid-stance ground reaction force on solid (0.3 N) in body weights of the
     paper's mean animal (Table 1 mass)."""
-    from terrainrun.model.morphology import table1_mean_sd
     mass_kg = table1_mean_sd()["mass_kg"][0]
     return load_li2012()["tendon_model"]["midstance_ground_reaction_force_N"] / (mass_kg * GRAVITY_M_PER_S2)
 

@@ -32,6 +32,9 @@ Methods ("Three-dimensional kinematics"), as implemented here:
 
 Everything is SI inside; :func:`table2_row` converts to the paper's units (cm, deg) at the edge.
 Axes: +x forward, +y left, +z up; the surface is z = 0 on both terrains.
+
+``terrainrun.envs.cpg`` is imported inside ``prior_cycle_part``: importing ``terrainrun.envs``
+registers the Gymnasium ids (imports gymnasium), and a saved rollout is analysed without it.
 """
 from __future__ import annotations
 
@@ -422,7 +425,7 @@ PRIOR_CYCLE_PARTS = ("prior stance", "prior early swing", "prior late swing")
 def prior_cycle_part(phase_rad: float, duty_factor: float) -> str:
     """Where an oscillator phase (rad) falls in the prior's cycle: its stance (stance-warped psi
     in [0, pi)), the first half of its swing ([pi, 3 pi/2)) or the second."""
-    from terrainrun.envs.cpg import stance_phase  # lazily: importing envs registers the ids
+    from terrainrun.envs.cpg import stance_phase
 
     psi = stance_phase(phase_rad, duty_factor)
     return PRIOR_CYCLE_PARTS[0 if psi < np.pi else (1 if psi < 1.5 * np.pi else 2)]

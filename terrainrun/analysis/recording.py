@@ -41,7 +41,7 @@ class RolloutRecorder:
 
     def __init__(self, env, sample_rate_Hz: float = SAMPLE_RATE_HZ):
         self.env = env
-        sub_rate = 1.0 / env.timestep_s
+        sub_rate = 1.0 / env.task.control.timestep_s
         every = sub_rate / sample_rate_Hz
         if abs(every - round(every)) > 1e-9 or round(every) < 1:
             raise ValueError(f"sample_rate_Hz {sample_rate_Hz!r} must divide the physics rate {sub_rate:g} Hz")
@@ -60,7 +60,7 @@ class RolloutRecorder:
         self.joint_names = [m.joint(j).name for j in self._hinges]
         self._hinge_q = np.array([m.jnt_qposadr[j] for j in self._hinges])
         self.actuator_names = [m.actuator(i).name for i in range(m.nu)] + list(C.STRUTS)
-        self._hind_el = [np.where(sim.el_hind_side == s)[0] for s in (0, 1)]
+        self._hind_el = [np.where(sim.elements["hind_side"] == s)[0] for s in (0, 1)]
         self._bind_segments()
         self._morph_id = id(sim)
 
@@ -72,7 +72,8 @@ class RolloutRecorder:
         self._seg_of_geom = np.full(m.ngeom, -1, dtype=int)
         for k, g in enumerate(C.hind_foot_geoms("R")):
             self._seg_of_geom[m.geom(g).id] = k
-        self._seg_of_el = np.array([seg_body.index(b) if b in seg_body else -1 for b in sim.el_body], dtype=int)
+        self._seg_of_el = np.array([seg_body.index(b) if b in seg_body else -1 for b in sim.elements["body"]],
+                                   dtype=int)
 
     def hind_segment_forces_N(self) -> np.ndarray:
         """Vertical ground force (N) on the right hind foot's metatarsus, phalanx and toe: bed
@@ -80,9 +81,9 @@ class RolloutRecorder:
         ``LizardSim.hind_foot_forces_N`` sums them per foot)."""
         sim = self.env.sim
         out = np.zeros(3)
-        if sim.is_granular:
+        if sim.params[0]["granular"]:
             for k in range(3):
-                out[k] = sim.el_force[self._seg_of_el == k, 2].sum()
+                out[k] = sim.elements["force_N"][self._seg_of_el == k, 2].sum()
             if sim.terrain == "granular":
                 return out
         m, d = sim.model, sim.data
@@ -111,27 +112,28 @@ class RolloutRecorder:
     def sample(self):
         sim = self.env.sim
         d = sim.data
-        led = sim.ledger
+        led = sim.ledger[0]
         row = {"t_s": d.time}
         for key, sid in self._site.items():
             row[key] = d.site_xpos[sid].copy()
         row["com_m"] = d.subtree_com[sim.trunk_id].copy()
         row["com_velocity_m_per_s"] = d.subtree_linvel[sim.trunk_id].copy()
         row["foot_force_N"] = np.concatenate([sim.hind_foot_forces_N(), sim.fore_foot_forces_N()])
-        pos, _, _ = sim.element_kinematics()
-        depth = sim.granular.surface_z_m - pos[:, 2]
+        sim.refresh_elements()
+        depth = sim.params[0]["surface_z_m"] - sim.elements["world_pos_m"][:, 2]
         row["hind_foot_depth_m"] = np.array([depth[idx].max() for idx in self._hind_el])
         row["hind_foot_segment_force_N"] = self.hind_segment_forces_N()
         stretch = sim.tendon_stretch_m()
         row["tendon_stretch_m"] = np.maximum(stretch, 0.0)
         row["tendon_energy_J"] = sim.tendon_energy_J()
         row["joint_angle_rad"] = d.qpos[self._hinge_q].copy()
-        row["cum_actuator_positive_J"] = led.actuator_positive_J.copy()
-        row["cum_actuator_negative_J"] = led.actuator_negative_J.copy()
-        row["cum_substrate_J"] = led.substrate.copy()
-        row["cum_tendon_J"] = led.tendon.copy()
-        row["cum_contact_J"] = led.generalized[0]
-        row["cum_damping_J"] = led.generalized[1]
+        row["cum_actuator_positive_J"] = led["muscle_positive_J"].copy()
+        row["cum_actuator_negative_J"] = led["muscle_negative_J"].copy()
+        row["cum_substrate_J"] = np.concatenate([[led["substrate_J"]], led["hind_substrate_J"]])
+        row["cum_tendon_J"] = np.concatenate([[led["tendon_loss_J"], led["tendon_elastic_J"]],
+                                              led["tendon_positive_J"]])
+        row["cum_contact_J"] = float(led["contact_J"])
+        row["cum_damping_J"] = float(led["damping_J"])
         row["cpg_phase_rad"] = self.env.phase
         for k, v in row.items():
             self.rows.setdefault(k, []).append(v)
@@ -143,9 +145,9 @@ class RolloutRecorder:
         env = self.env
         return {"terrain": env.terrain, "mass_kg": float(env.sim.model.body_mass.sum()),
                 "morphology": env.morphology.to_dict(), "sample_rate_Hz": self.sample_rate_Hz,
-                "alpha_N_per_m3": env.alpha, "hind_limb_resilience": env.morphology.hind_limb_resilience,
-                "timestep_s": env.timestep_s, "control_dt_s": env.dt,
-                "cpg_duty_factor": env.cpg_duty_factor if env.action_mode == "cpg_residual" else None,
+                "alpha_N_per_m3": env.task.terrain.alpha, "hind_limb_resilience": env.morphology.hind_limb_resilience,
+                "timestep_s": env.task.control.timestep_s, "control_dt_s": env.dt,
+                "cpg_duty_factor": env.cpg_duty_factor if env.task.prior.action_mode == "cpg_residual" else None,
                 "joint_names": self.joint_names, "actuator_names": self.actuator_names, **extra}
 
 

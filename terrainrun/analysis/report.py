@@ -29,11 +29,14 @@ from terrainrun.analysis.metrics import (
     run_statistics,
     sim_mean,
 )
+from terrainrun.analysis.recording import load_rollout
 from terrainrun.analysis.render import render_blocks, report_blocks
 from terrainrun.analysis.specialists import compare_specialists, specialist_blocks
+from terrainrun.analysis.spread import summarize_sets
 from terrainrun.analysis.transition import transition_blocks
 from terrainrun.common import to_jsonable
 from terrainrun.reference import load_li2012
+from terrainrun.versions import package_versions
 
 __all__ = ["analyse_individual", "build_document", "write_report", "report_from_rollouts"]
 
@@ -93,9 +96,6 @@ def write_report(results: dict, out_dir: str | Path, missing: dict | None = None
     returns the document (JSON-safe). ``other_sets`` = (the seed of every set of individuals, this
     one's first; the other sets' documents): the document's ``spread`` summarizes them all
     (:func:`terrainrun.analysis.spread.summarize_sets`); without it the spread is this set alone."""
-    from terrainrun.analysis.spread import summarize_sets
-    from terrainrun.versions import package_versions
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     info = {**(info or {})}
@@ -127,8 +127,6 @@ def report_from_rollouts(paths: list, out_dir: str | Path, warmup_s: float = 1.0
                          max_strides: int | None = None) -> dict:
     """The same analysis on saved rollout .npz files (terrain from each file's meta); the
     foot-area and transition findings need agents and are not assessed."""
-    from terrainrun.analysis.recording import load_rollout
-
     results: dict = {}
     for p in tqdm(paths, desc="analysing rollouts", unit="rollout"):
         arrays, meta = load_rollout(p)

@@ -11,6 +11,9 @@
 
 Each individual contributes one value per variable (the paper: one representative run per
 individual). Too few individuals, or no variance, give ``None`` with a ``reason``: never a crash.
+
+statsmodels is imported inside the functions that fit (about a second): importing the analysis
+(``analysis.metrics`` imports this module) does not pay for it until a fit runs.
 """
 from __future__ import annotations
 

@@ -16,13 +16,20 @@ steady value is mean +- sd (ddof 1) over the same policy's strides on the pure n
 the same individual. ``WINDOW`` is what the report tabulates: the last two steps on the old
 surface and the first four on the new. Paper units at this edge (deg, cm, energies per step /
 E_touchdown) as in the report.
+
+``terrainrun.analysis.metrics`` (pandas) is imported inside ``run_transition``: the command line
+imports this module (through ``experiments.agent_report``) for ``terrainrun --help``.
+``record_policy`` is looked up on its module at each call (the tests replace it).
 """
 from __future__ import annotations
 
+import gymnasium as gym
 import numpy as np
 
+from terrainrun.analysis import recording
 from terrainrun.analysis.energetics import analyse_energetics
 from terrainrun.analysis.gait import analyse_gait
+from terrainrun.envs.registration import TERRAIN_ENV_ID, course_kwargs
 
 # the foot's adaptation, tabulated per individual with its steps to adapt
 ADAPT_VARIABLES = ("touchdown_foot_angle_deg", "max_hind_foot_depth_stance_cm", "midstance_mp_height_cm")
@@ -138,11 +145,7 @@ def run_transition(agent, individuals, seconds: float, seed: int = 0, steady_sec
     the report's own recordings; ``steady_source`` says what they are) or, without them, from a
     recording of ``steady_seconds`` per individual. Returns per-individual steps, steady values
     and steps to adapt, the per-individual adaptation table and the pooled step table."""
-    import gymnasium as gym
-
     from terrainrun.analysis.metrics import analyse_individual
-    from terrainrun.analysis.recording import record_policy
-    from terrainrun.envs.registration import TERRAIN_ENV_ID, course_kwargs
 
     kw = course_kwargs(agent.env_kwargs, "transition")
     order = kw.get("transition_order", "solid_to_granular")
@@ -155,9 +158,9 @@ def run_transition(agent, individuals, seconds: float, seed: int = 0, steady_sec
         env = gym.make(TERRAIN_ENV_ID["transition"], max_episode_steps=None,
                        **dict(kw, morphology=ind, randomize_morphology=False))
         try:
-            arrays, meta = record_policy(env.unwrapped, agent.act, seconds, seed=seed + k)
-            bed = env.unwrapped.sim.granular
-            bed_range = (bed.bed_x_min_m, bed.bed_x_max_m)
+            arrays, meta = recording.record_policy(env.unwrapped, agent.act, seconds, seed=seed + k)
+            bed = env.unwrapped.sim.params[0]
+            bed_range = (float(bed["bed_x_min_m"]), float(bed["bed_x_max_m"]))
             boundary = env.unwrapped.transition_distance_m
         finally:
             env.close()
@@ -169,7 +172,7 @@ def run_transition(agent, individuals, seconds: float, seed: int = 0, steady_sec
             env = gym.make(TERRAIN_ENV_ID[new_terrain], max_episode_steps=None,
                            **dict(pure_kw, terrain=new_terrain, morphology=ind, randomize_morphology=False))
             try:
-                s_arrays, s_meta = record_policy(env.unwrapped, agent.act, steady_seconds, seed=seed + k)
+                s_arrays, s_meta = recording.record_policy(env.unwrapped, agent.act, steady_seconds, seed=seed + k)
             finally:
                 env.close()
             rows = analyse_individual(s_arrays, s_meta, f"steady_{k}", warmup_s)["rows"]

@@ -4,14 +4,20 @@
     terrainrun train --env terrainrun/LizardMultiTerrain-v5 --init-from runs/distill/LizardMultiTerrain-v5_1
 
 Method and why: ``terrainrun.training.distill``.
+
+``terrainrun.training.distill`` and ``terrainrun.training.train`` (torch and stable-baselines3,
+seconds) are imported inside ``run``: ``terrainrun --help`` imports this module.
 """
 from __future__ import annotations
 
 from pathlib import Path
 
+from terrainrun.cli import checks
 from terrainrun.envs.registration import TERRAIN_ENV_ID
-
-DEFAULT_TEACHERS = {"solid": "agents/LizardSolid-v5", "granular": "agents/LizardGranular-v5"}
+from terrainrun.outputs import check_output_dir
+from terrainrun.training.agents import inspect_agent
+from terrainrun.training.card import DEFAULT_TEACHERS
+from terrainrun.training.config import load_config
 
 
 def add_parser(sub) -> None:
@@ -43,11 +49,7 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from terrainrun.cli import checks
-    from terrainrun.outputs import check_output_dir
-    from terrainrun.training.agents import inspect_agent
-    from terrainrun.training.config import load_config
-    from terrainrun.training.distill import distill
+    from terrainrun.training.distill import CROSSING_WINDOW_M, distill
     from terrainrun.training.train import new_run_dir
 
     checks.numbers(args, {"iterations": ("integer", 1, 100), "episodes": ("integer", 1, 10_000),
@@ -60,7 +62,6 @@ def run(args) -> int:
         if files.env_id != TERRAIN_ENV_ID[surface]:
             raise ValueError(f"--{surface} {str(d)!r} is an agent of {files.env_id}; allowed: an agent of"
                              f" {TERRAIN_ENV_ID[surface]}")
-    from terrainrun.training.distill import CROSSING_WINDOW_M
     window = tuple(args.crossing_window) if args.crossing_window is not None else CROSSING_WINDOW_M
     for v in window:
         checks.number("--crossing-window", v, -1.0, 1.0, unit="m")

@@ -1,7 +1,14 @@
 """``terrainrun gait-search``: tune the oscillator prior of ``cpg_residual`` (open-loop CMA-ES)."""
 from __future__ import annotations
 
+import json
 from pathlib import Path
+
+from terrainrun.cli import checks
+from terrainrun.envs import cpg
+from terrainrun.envs.registration import TASK_REWARD_AND_PRIOR
+from terrainrun.outputs import check_output_file
+from terrainrun.training import gait_search as gs
 
 
 def add_parser(sub) -> None:
@@ -31,10 +38,6 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from terrainrun.cli import checks
-    from terrainrun.outputs import check_output_file
-    from terrainrun.training import gait_search as gs
-
     checks.numbers(args, {"generations": ("integer", 1, 10000), "popsize": ("integer", 2, 10000),
                           "sigma0": ("number", 0, 10, {"lo_open": True}), "seed": ("seed",),
                           "episodes": ("integer", 1, 1000), "duration_s": ("number", 0.05, 600, {"unit": "s"}),
@@ -64,11 +67,6 @@ def run(args) -> int:
 
 def _refine(args) -> int:
     """``--refine``: CMA-ES on the task reward (both terrains) around the --start gait."""
-    import json
-
-    from terrainrun.envs.registration import TASK_REWARD_AND_PRIOR
-    from terrainrun.training import gait_search as gs
-
     base = _load_start(args.start)
     task = {k: v for k, v in TASK_REWARD_AND_PRIOR.items() if k != "cpg_gait"}
     gait = gs.refine(base, task, generations=args.generations, popsize=args.popsize or 10, seed=args.seed,
@@ -85,10 +83,6 @@ def _refine(args) -> int:
 
 def _load_start(spec: str) -> dict:
     """--start: 'handset' (as a Fourier gait), a gait JSON file, or a preset name."""
-    import json
-
-    from terrainrun.envs import cpg
-    from terrainrun.training import gait_search as gs
     if spec == "handset":
         return gs.handset_as_fourier()
     if Path(spec).is_file():

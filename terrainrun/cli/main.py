@@ -9,8 +9,8 @@ from terrainrun.cli import distill as distill_cmd
 from terrainrun.cli import evaluate as evaluate_cmd
 from terrainrun.cli import experiment as experiment_cmd
 from terrainrun.cli import gait_search as gait_search_cmd
+from terrainrun.cli import help as help_format
 from terrainrun.cli import manifest as manifest_cmd
-from terrainrun.cli import migrate as migrate_cmd
 from terrainrun.cli import play as play_cmd
 from terrainrun.cli import report as report_cmd
 from terrainrun.cli import rollout as rollout_cmd
@@ -21,8 +21,7 @@ from terrainrun.cli import validate as validate_cmd
 SUBCOMMANDS = {"rollout": rollout_cmd, "train": train_cmd, "play": play_cmd, "bench": bench_cmd,
                "validate": validate_cmd, "report": report_cmd, "evaluate": evaluate_cmd,
                "gait-search": gait_search_cmd, "experiment": experiment_cmd,
-               "sweep": sweep_cmd, "manifest": manifest_cmd, "distill": distill_cmd,
-               "migrate": migrate_cmd}
+               "sweep": sweep_cmd, "manifest": manifest_cmd, "distill": distill_cmd}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -30,7 +29,6 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     for module in SUBCOMMANDS.values():
         module.add_parser(sub)
-    from terrainrun.cli import help as help_format
     help_format.apply(parser)
     return parser
 

@@ -8,6 +8,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from terrainrun.outputs import check_output_dir
+from terrainrun.training.manifest import MANIFEST, read_manifest, verify_agent, write_manifest
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser("manifest", help="write or check AGENTS_DIR/SHA256SUMS (sha256 of the shipped agents' files)")
@@ -20,9 +23,6 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from terrainrun.outputs import check_output_dir
-    from terrainrun.training.manifest import MANIFEST, read_manifest, verify_agent, write_manifest
-
     agents = Path(args.agents)
     if not agents.is_dir():
         raise FileNotFoundError(f"agents directory {str(agents)!r} does not exist")

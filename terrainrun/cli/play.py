@@ -3,7 +3,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from terrainrun.cli import checks
 from terrainrun.cli.help import HelpFormatter
+from terrainrun.envs.registration import TERRAIN_ENV_ID
+from terrainrun.outputs import check_output_file
+from terrainrun.rendering import ensure_gl_backend
+from terrainrun.training.agents import load_agent, run_episode
+from terrainrun.video import SUFFIXES, check_writer, write_video
 
 
 def add_parser(sub) -> None:
@@ -28,16 +34,9 @@ def default_video_path(agent_dir: str | Path, terrain: str) -> Path:
 
 
 def run(args) -> int:
-    from terrainrun.cli import checks
-    from terrainrun.envs.registration import TERRAIN_ENV_ID
-    from terrainrun.outputs import check_output_file
-    from terrainrun.training.agents import load_agent, run_episode
-    from terrainrun.video import SUFFIXES, check_writer, write_video
-
     checks.numbers(args, {"seconds": ("number", 0, 600, {"lo_open": True, "unit": "s"}), "seed": ("seed",),
                           "slow_motion": ("number", 0, 1000, {"lo_open": True})})
     if not args.no_video:
-        from terrainrun.rendering import ensure_gl_backend
         ensure_gl_backend()                 # before anything loads a GL context
     agent = load_agent(args.agent)
     overrides = {"terrain": args.terrain} if args.terrain else {}

@@ -19,6 +19,7 @@ from terrainrun.model.builder import FOOT_JOINT_DAMPING_NMS, GROUND_FRICTION
 from terrainrun.outputs import check_output_dir
 from terrainrun.validation import EXPERIMENTS, public, report, run_all, write_outputs
 from terrainrun.validation import options as O
+from terrainrun.validation.output import public_lines
 from terrainrun.validation.stance_foot import STANCE_S
 
 
@@ -195,25 +196,13 @@ def run_one(args) -> int:
     if args.json:
         print(json.dumps({**doc, "checks": public({"rows": rows})["rows"]}, indent=2))
         return 0
-    for k, v in doc.items():
-        if not isinstance(v, (list, dict)):
-            print(f"{k:42s} {_num(v)}")
-    for k, v in doc.items():
-        if isinstance(v, list) and v and isinstance(v[0], dict):
-            print(f"\n{k}:")
-            keys = [c for c in v[0] if not isinstance(v[0][c], (list, dict))]
-            width = {c: max(len(c), 11) for c in keys}
-            print("  ".join(f"{c:>{width[c]}s}" for c in keys))
-            for item in v:
-                print("  ".join(f"{_num(item[c]):>{width[c]}s}" for c in keys))
+    lines = public_lines(doc)
+    if lines:
+        print("\n".join(lines))
     if rows:
         print()
         print(report.text_table(rows))
     return 0
-
-
-def _num(v) -> str:
-    return f"{v:.4g}" if isinstance(v, float) else str(v)
 
 
 def run_all_cmd(args) -> int:

@@ -53,7 +53,6 @@ import mujoco
 import numpy as np
 from scipy.optimize import least_squares
 
-from terrainrun.envs.cpg import fourier_basis
 from terrainrun.model import constants as C
 
 SUBSTRATES = ("shared", "solid", "granular")
@@ -73,6 +72,14 @@ PRIOR_TABLE2_KEYS = ("stride_frequency_Hz", "duty_factor", "mean_pelvis_height_c
 SWINGS = ("mid", "lifted")
 KEYFRAME_PSI = {"mid": (0.0, 0.5 * math.pi, math.pi, 1.5 * math.pi),
                 "lifted": (0.0, 0.5 * math.pi, math.pi, 1.25 * math.pi, 1.75 * math.pi)}
+
+
+def fourier_basis(psis) -> np.ndarray:
+    """Rows (1, cos psi, sin psi, cos 2psi, sin 2psi) at ``psis`` (rad): a Fourier gait's joint
+    targets at those phases are ``fourier_basis(psis) @ coef``."""
+    psis = np.asarray(psis, float)
+    return np.stack([np.ones_like(psis), np.cos(psis), np.sin(psis), np.cos(2 * psis), np.sin(2 * psis)], axis=-1)
+
 
 
 def _table2() -> dict:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from terrainrun.model import constants as C
 
@@ -31,7 +32,8 @@ FORE_LIFT_RAD = 0.25
 FORE_ELBOW_SWING_RAD = 0.35
 
 
-def stance_phase(phase_rad: float, duty_factor: float) -> float:
+@njit(cache=True)
+def stance_phase(phase_rad, duty_factor):
     """Map the oscillator phase to psi in [0, 2pi): psi in [0, pi) is stance, occupying the
     first ``duty_factor`` of the cycle; [pi, 2pi) is swing."""
     p = (phase_rad % (2 * math.pi)) / (2 * math.pi)
@@ -40,67 +42,74 @@ def stance_phase(phase_rad: float, duty_factor: float) -> float:
     return math.pi + math.pi * (p - duty_factor) / (1.0 - duty_factor)
 
 
-def reference_targets(phase_rad: float, duty_factor: float = 0.45) -> dict[str, float]:
-    """Reference target angle (rad) for every actuated joint name (``"knee_R"`` ...)."""
-    out: dict[str, float] = {}
-    for (limb, side), offset in LIMB_PHASE_OFFSET_RAD.items():
-        psi = stance_phase(phase_rad + offset, duty_factor)
-        s = math.sin(psi)
-        stance_push = max(0.0, s)      # > 0 in stance
-        swing = max(0.0, -s)           # > 0 in swing
-        hip = math.cos(psi)            # +1 protracted at touchdown, -1 retracted at takeoff
-        if limb == "hind":
-            out[C.joint("hip_flex", side)] = HIND_HIP_SWING_RAD * hip
-            out[C.joint("hip_add", side)] = -HIND_LIFT_RAD * swing + HIND_PRESS_RAD * stance_push
-            out[C.joint("knee", side)] = (HIND_KNEE_PUSH_RAD * stance_push * (psi / math.pi)
-                                          - HIND_KNEE_SWING_RAD * swing)
-            out[C.joint("ankle", side)] = HIND_ANKLE_PUSH_RAD * stance_push * (psi / math.pi)
+@njit(cache=True)
+def gait_targets(phase_rad, duty_factor, fourier, coef, limb, offsets_rad, out):
+    """The reference targets (rad) of every command at the oscillator's ``phase_rad`` into ``out``.
+    Each limb's features at its stance-warped phase psi (``stance_phase`` of phase + its offset):
+    a Fourier gait's (1, cos psi, sin psi, cos 2psi, sin 2psi), or the hand-set shape's (cos psi,
+    swing = max(-sin psi, 0), push psi / pi, push = max(sin psi, 0), 0); command i's target is
+    ``coef[i] . features[limb[i]]``."""
+    feats = np.empty((4, 5))
+    for k in range(4):
+        psi = stance_phase(phase_rad + offsets_rad[k], duty_factor)
+        if fourier:
+            feats[k, 0], feats[k, 1], feats[k, 2] = 1.0, math.cos(psi), math.sin(psi)
+            feats[k, 3], feats[k, 4] = math.cos(2 * psi), math.sin(2 * psi)
         else:
-            out[C.joint("shoulder_flex", side)] = FORE_SHOULDER_SWING_RAD * hip
-            out[C.joint("shoulder_add", side)] = -FORE_LIFT_RAD * swing + FORE_PRESS_RAD * stance_push
-            out[C.joint("elbow", side)] = -FORE_ELBOW_SWING_RAD * swing
-    return out
-
-
-def reference_vector(phase_rad: float, actuator_joints: list[str], duty_factor: float = 0.45) -> np.ndarray:
-    ref = reference_targets(phase_rad, duty_factor)
-    return np.array([ref[j] for j in actuator_joints])
-
-
-class ReferenceGait:
-    """Vectorized ``reference_vector`` for a fixed actuator order (built once per env)."""
-
-    _LIMBS = list(LIMB_PHASE_OFFSET_RAD.items())
-
-    def __init__(self, actuator_joints: list[str]):
-        # per actuator: limb index, and coefficients on (hip=cos psi, swing, push*psi/pi)
-        self.limb = np.zeros(len(actuator_joints), dtype=int)
-        self.coef = np.zeros((len(actuator_joints), 4))
-        for i, name in enumerate(actuator_joints):
-            joint, side = name.rsplit("_", 1)
-            for li, ((limb, s), _) in enumerate(self._LIMBS):
-                if s == side and (joint in C.HIND_ACTUATED) == (limb == "hind"):
-                    self.limb[i] = li
-            self.coef[i] = {   # coefficients on (cos psi, swing, stance * psi/pi, stance)
-                "hip_flex": (HIND_HIP_SWING_RAD, 0, 0, 0), "hip_add": (0, -HIND_LIFT_RAD, 0, HIND_PRESS_RAD),
-                "knee": (0, -HIND_KNEE_SWING_RAD, HIND_KNEE_PUSH_RAD, 0), "ankle": (0, 0, HIND_ANKLE_PUSH_RAD, 0),
-                "shoulder_flex": (FORE_SHOULDER_SWING_RAD, 0, 0, 0),
-                "shoulder_add": (0, -FORE_LIFT_RAD, 0, FORE_PRESS_RAD),
-                "elbow": (0, -FORE_ELBOW_SWING_RAD, 0, 0)}[joint]
-        self.offsets = np.array([off for _, off in self._LIMBS])
-        self._offsets_list = [float(o) for o in self.offsets]
-
-    def __call__(self, phase_rad: float, duty_factor: float = 0.45) -> np.ndarray:
-        two_pi = 2 * math.pi
-        feats = []
-        for off in self._offsets_list:       # 4 limbs: scalar math is faster than tiny arrays
-            p = ((phase_rad + off) % two_pi) / two_pi
-            psi = (math.pi * p / duty_factor if p < duty_factor
-                   else math.pi + math.pi * (p - duty_factor) / (1.0 - duty_factor))
             s = math.sin(psi)
             push = s if s > 0.0 else 0.0
-            feats.append((math.cos(psi), -s if s < 0.0 else 0.0, push * psi / math.pi, push))
-        return np.einsum("ij,ij->i", self.coef, np.array(feats)[self.limb])
+            feats[k, 0], feats[k, 1] = math.cos(psi), -s if s < 0.0 else 0.0
+            feats[k, 2], feats[k, 3], feats[k, 4] = push * psi / math.pi, push, 0.0
+    for i in range(coef.shape[0]):
+        f = feats[limb[i]]
+        p0, p1, p2, p3 = coef[i, 0] * f[0], coef[i, 1] * f[1], coef[i, 2] * f[2], coef[i, 3] * f[3]
+        out[i] = ((p0 + p2) + coef[i, 4] * f[4]) + (p1 + p3)
+
+
+LIMB_OFFSETS_RAD = np.array([float(o) for o in LIMB_PHASE_OFFSET_RAD.values()])
+
+
+class Gait:
+    """A gait's table for a fixed command order: each command's limb (its phase offset) and its
+    coefficients on the features of ``gait_targets``; calling it gives the targets (rad)."""
+
+    fourier = True
+
+    def __init__(self, actuator_joints: list[str]):
+        limbs = list(LIMB_PHASE_OFFSET_RAD)
+        self.limb = np.zeros(len(actuator_joints), dtype=np.int64)
+        self.coef = np.zeros((len(actuator_joints), 5))
+        for i, name in enumerate(actuator_joints):
+            joint, side = name.rsplit("_", 1)
+            self.limb[i] = limbs.index(("hind" if joint in C.HIND_ACTUATED else "fore", side))
+        self.offsets = LIMB_OFFSETS_RAD
+
+    def __call__(self, phase_rad: float, duty_factor: float) -> np.ndarray:
+        out = np.empty(len(self.limb))
+        gait_targets(float(phase_rad), float(duty_factor), self.fourier, self.coef, self.limb, self.offsets, out)
+        return out
+
+
+class ReferenceGait(Gait):
+    """The hand-set shape (amplitudes above) for a fixed command order."""
+
+    fourier = False
+    # per joint: coefficients on (cos psi, swing, stance * psi/pi, stance)
+    COEF = {"hip_flex": (HIND_HIP_SWING_RAD, 0, 0, 0), "hip_add": (0, -HIND_LIFT_RAD, 0, HIND_PRESS_RAD),
+            "knee": (0, -HIND_KNEE_SWING_RAD, HIND_KNEE_PUSH_RAD, 0), "ankle": (0, 0, HIND_ANKLE_PUSH_RAD, 0),
+            "shoulder_flex": (FORE_SHOULDER_SWING_RAD, 0, 0, 0), "shoulder_add": (0, -FORE_LIFT_RAD, 0, FORE_PRESS_RAD),
+            "elbow": (0, -FORE_ELBOW_SWING_RAD, 0, 0)}
+
+    def __init__(self, actuator_joints: list[str]):
+        super().__init__(actuator_joints)
+        for i, name in enumerate(actuator_joints):
+            self.coef[i, :4] = self.COEF[name.rsplit("_", 1)[0]]
+
+
+def reference_targets(phase_rad: float, duty_factor: float = 0.45) -> dict[str, float]:
+    """The hand-set shape's target angle (rad) for every actuated joint name (``"knee_R"`` ...)."""
+    names = [C.joint(j, side) for side in C.SIDES for j in C.HIND_ACTUATED + C.FORE_ACTUATED]
+    return dict(zip(names, ReferenceGait(names)(phase_rad, duty_factor).tolist()))
 
 
 # ---------------------------------------------------------------------------------------
@@ -209,31 +218,12 @@ def load_gait(spec) -> dict | None:
     return out
 
 
-def fourier_basis(psis) -> np.ndarray:
-    """Rows (1, cos psi, sin psi, cos 2psi, sin 2psi) at ``psis`` (rad): a Fourier gait's joint
-    targets at those phases are ``fourier_basis(psis) @ coef``."""
-    psis = np.asarray(psis, float)
-    return np.stack([np.ones_like(psis), np.cos(psis), np.sin(psis), np.cos(2 * psis), np.sin(2 * psis)], axis=-1)
-
-
-class FourierGait:
-    """Reference targets of a tuned gait (see ``load_gait``) for a fixed actuator order."""
+class FourierGait(Gait):
+    """Reference targets of a tuned gait (see ``load_gait``) for a fixed command order."""
 
     def __init__(self, actuator_joints: list[str], gait: dict):
+        super().__init__(actuator_joints)
         self.gait = gait
-        self.limb = np.zeros(len(actuator_joints), dtype=int)
-        self.coef = np.zeros((len(actuator_joints), 5))
-        limbs = list(LIMB_PHASE_OFFSET_RAD)
         for i, name in enumerate(actuator_joints):
-            joint, side = name.rsplit("_", 1)
-            self.limb[i] = limbs.index(("hind" if joint in C.HIND_ACTUATED else "fore", side))
-            coef = gait["joints"][joint]
+            coef = gait["joints"][name.rsplit("_", 1)[0]]
             self.coef[i, :len(coef)] = coef
-        self._offsets_list = [float(o) for o in LIMB_PHASE_OFFSET_RAD.values()]
-
-    def __call__(self, phase_rad: float, duty_factor: float) -> np.ndarray:
-        feats = []
-        for off in self._offsets_list:
-            psi = stance_phase(phase_rad + off, duty_factor)
-            feats.append((1.0, math.cos(psi), math.sin(psi), math.cos(2 * psi), math.sin(2 * psi)))
-        return np.einsum("ij,ij->i", self.coef, np.array(feats)[self.limb])

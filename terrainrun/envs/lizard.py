@@ -9,198 +9,35 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
-from terrainrun.common import is_finite_number
-from terrainrun.config import ConfigError, Setting, boolean, check_settings, int_in, number_in, one_of, short_repr
+from terrainrun.config import ConfigError, short_repr
 from terrainrun.envs import cpg
 from terrainrun.envs import rewards as R
 from terrainrun.envs import step_kernels as SK
-from terrainrun.envs.step_state import DIVERGENCE_WARNINGS, REWARD_TERMS, StepBuffers, StepScalar
-from terrainrun.model import constants as C
-from terrainrun.model.builder import TRACK_HALF_LENGTH_M
-from terrainrun.model.morphology import (
-    MAX_CLIP_SD,
-    MAX_SD_SCALE,
-    SIZE_CORRELATION,
-    Morphology,
-    MorphologyError,
-    sample_morphology,
+from terrainrun.envs import step_state as SS
+from terrainrun.envs.task import (  # noqa: F401  (the task's names, importable from here too)
+    COURSES,
+    ENV_SCHEMA,
+    HANDSET_GAIT,
+    MIN_CONTROL_STEPS_PER_CYCLE,
+    READ_ONLY_ON,
+    RESET_OPTIONS,
+    SWING_LOAD_THRESHOLD_BW,
+    TaskConfig,
+    check_control_rate,
+    check_joint_settings,
+    load_gait_checked,
+    morphology_checked,
 )
-from terrainrun.sim import GranularParams, LizardSim, standing_qpos
+from terrainrun.model import constants as C
+from terrainrun.model.morphology import Morphology, sample_morphology
+from terrainrun.model.terrains import MultiTerrainCourse, terrain_from_kwargs
+from terrainrun.sim import LizardSim, standing_qpos
 
-# Every numeric keyword is a finite number in a physical range (no inf, NaN or booleans).
-_CPG_FREQUENCY_HZ = cpg.FREQUENCY_RANGE_HZ   # stride frequency: (0, 30] Hz; the presets are 7.4-12 Hz
-# The control rate 1 / (timestep_s * frame_skip) must give the oscillator at its fastest
-# (cpg_frequency_Hz * (1 + cpg_frequency_range), the frequency action at +1) at least this many
-# control steps per cycle: the gaits' second harmonic (cos 2 psi, sin 2 psi) needs more than 4
-# (Nyquist: twice 2 f), and with 5 a stance or swing of duty 0.45 / 0.55 still spans 2 steps.
-# Every registered id has 17 (200 Hz, 7.8 Hz x 1.5). Only in cpg_residual mode: in direct mode
-# the oscillator does not drive the joints (its phase does not advance).
-MIN_CONTROL_STEPS_PER_CYCLE = 5
-_HANDSET_GAIT = (7.5, 0.45)          # the hand-set prior's stride frequency (Hz) and duty factor
-MAX_COURSE_WEIGHT = 1e6
-_WEIGHT = number_in(0, 1000)         # reward weights (dimensionless, per control step)
-# A hind foot carrying more than this fraction of body weight is in stance (the gait analysis's
-# touchdown threshold): its ankle swing servo is off for the next control step.
-SWING_LOAD_THRESHOLD_BW = 0.05
-
-# terrain="multi": each episode draws one of these courses (weights ``course_weights``); a
-# transition's boundary is drawn uniformly from ``transition_distance_range_m``.
-COURSES = ("solid", "granular", "solid_to_granular", "granular_to_solid")
-
-
-def _valid_course_weights(v) -> bool:
-    """A mapping of course names (text) to finite numbers in [0, 1e6] (not booleans, not
-    numeric text) with a positive sum."""
-    if not isinstance(v, dict) or not all(isinstance(k, str) and k in COURSES for k in v):
-        return False
-    w = list(v.values())
-    return all(is_finite_number(x) and 0 <= x <= MAX_COURSE_WEIGHT for x in w) and sum(w) > 0
-
-
-def _valid_range(v) -> bool:
-    """(lo, hi) of finite numbers (not booleans, not text), 0 < lo <= hi < the track's half length."""
-    return (len(v) == 2 and all(is_finite_number(x) for x in v)
-            and 0 < v[0] <= v[1] < TRACK_HALF_LENGTH_M)
-
-
-ENV_SCHEMA: dict[str, Setting] = {
-    "terrain": one_of("solid", "granular", "transition", "multi"),
-    "course_weights": Setting((dict, type(None)), "None (all courses equally likely) or a mapping"
-                              " {course: weight} over 'solid', 'granular', 'solid_to_granular',"
-                              " 'granular_to_solid', each weight a number in [0, 1e6] (not true/false or"
-                              " text), with a positive sum",
-                              lambda v: v is None or _valid_course_weights(v)),
-    "transition_distance_range_m": Setting((tuple, list), f"(lo, hi), numbers (not true/false or text) with"
-                                           f" 0 < lo <= hi < {TRACK_HALF_LENGTH_M:g} (the track's half"
-                                           " length), m", _valid_range),
-    "transition_distance_m": number_in(-50, 50, "m", lo_open=True, hi_open=True),
-    "transition_order": one_of("solid_to_granular", "granular_to_solid"),
-    "alpha": number_in(0, 1e8, "N/m^3 (glass beads: 3.5e5)", lo_open=True),
-    "granular_horizontal": boolean(),
-    "granular_model": one_of("paper", "rft"),
-    "morphology": Setting((Morphology, dict, type(None)), "a Morphology, a mapping of Morphology fields, or None"),
-    "randomize_morphology": boolean(),
-    "morphology_clip_sd": number_in(0, MAX_CLIP_SD, "sd of Table 1", lo_open=True),
-    "morphology_size_correlation": number_in(0, 1, "(correlation of any two Table 1 dimensions)", hi_open=True),
-    "morphology_sd_scale": number_in(0, MAX_SD_SCALE, "times Table 1's sd (spread before the clip)", lo_open=True),
-    "timestep_s": number_in(1e-6, 0.002, "s"),
-    "frame_skip": int_in(1, 1000, "physics substeps per control step"),
-    "action_mode": one_of("cpg_residual", "direct"),
-    "cpg_gait": Setting((str, dict), "'animal', 'animal_lifted' (the paper's gait, two swings),"
-                        " 'animal_refined', 'animal_lifted_refined', 'handset', 'solid', 'granular',"
-                        " 'granular_diagonal' (presets) or a gait mapping",
-                        lambda v: isinstance(v, dict) or v in cpg.GAIT_PRESETS),
-    "cpg_frequency_Hz": number_in(*_CPG_FREQUENCY_HZ, "Hz", lo_open=True, optional="the gait's"),
-    "cpg_frequency_range": number_in(0, 1, hi_open=True),
-    "cpg_duty_factor": Setting((int, float, type(None)), "None (the gait's) or a number in (0, 1)",
-                               lambda v: v is None or (is_finite_number(v) and 0 < v < 1)),
-    "residual_scale": number_in(0, 10, "x each joint's half range", lo_open=True),
-    "reward_mode": one_of(*R.REWARD_MODES),
-    "forward_reward_weight": _WEIGHT,
-    "work_cost_weight": _WEIGHT,
-    "work_baseline_cot": number_in(0, 100, lo_open=True),
-    "muscle_cost": one_of(*R.MUSCLE_COSTS),
-    "lateral_cost_weight": _WEIGHT,
-    "action_cost_weight": _WEIGHT,
-    "alive_reward": _WEIGHT,
-    "fall_penalty": _WEIGHT,
-    "upright_cost_weight": _WEIGHT,
-    "heading_cost_weight": _WEIGHT,
-    "imitation_weight": _WEIGHT,
-    # from 1 um: below it 1 / (10 sigma^2) leaves the floats (a tiny sigma underflows to 0)
-    "imitation_length_scale_m": number_in(1e-6, 1, "m (rms marker error at which the term is 1/e of its weight)"),
-    "target_speed_m_per_s": number_in(0, 5, "m/s (the animal's top speed is about 5 m/s)", lo_open=True),
-    "init_forward_speed_m_per_s": number_in(0, 5, "m/s (the animal's top speed is about 5 m/s)"),
-    "reset_noise_scale": number_in(0, 1, "rad (and rad/s)"),
-    "flip_cos_threshold": Setting((int, float), "a number in [-1, 1)",
-                                  lambda v: is_finite_number(v) and -1 <= v < 1),
-    "max_joint_speed_rad_per_s": number_in(0, 1e6, "rad/s", lo_open=True),
-    "render_mode": Setting((str, type(None)), "None, 'rgb_array' or 'depth_array'",
-                           lambda v: v in (None, "rgb_array", "depth_array")),
-    "width": int_in(1, 8192, "pixels"),
-    "height": int_in(1, 8192, "pixels"),
-    "camera_name": Setting(str, "a camera name of the model ('side')", lambda v: v == "side"),
-}
-RESET_OPTIONS: frozenset[str] = frozenset()    # reset(options=...) keys LizardEnv understands: none
+REWARD_TERMS = tuple(f"reward_{t}" for t in TaskConfig().reward.scales.by_term())
 
 
 def _short(value, n: int = 120) -> str:
-    """One-line repr of ``value``, at most about ``n`` characters (for error messages)."""
     return short_repr(value, n)
-
-
-def check_control_rate(timestep_s: float, frame_skip: int, frequency_Hz: float, frequency_range: float,
-                       where: str = "LizardEnv", from_gait: bool = False) -> None:
-    """The control rate gives the oscillator at its fastest at least MIN_CONTROL_STEPS_PER_CYCLE
-    control steps per cycle, or a ConfigError naming the keys, their values and what is allowed
-    (``from_gait``: the frequency is the ``cpg_gait``'s own, not ``cpg_frequency_Hz``)."""
-    dt = timestep_s * frame_skip
-    fastest = frequency_Hz * (1.0 + frequency_range)
-    steps = 1.0 / (dt * fastest)
-    if steps < MIN_CONTROL_STEPS_PER_CYCLE:
-        max_skip = int(1.0 / (MIN_CONTROL_STEPS_PER_CYCLE * fastest * timestep_s))
-        raise ConfigError(
-            f"{where}: keys 'timestep_s' {timestep_s:g} s x 'frame_skip' {frame_skip} give a {1.0 / dt:.4g} Hz"
-            f" control rate, {steps:.3g} control steps per cycle of the oscillator at its fastest ("
-            + (f"the 'cpg_gait' frequency_Hz {frequency_Hz:g}" if from_gait else f"'cpg_frequency_Hz' {frequency_Hz:g}")
-            + f" Hz x (1 + 'cpg_frequency_range' {frequency_range:g}) = {fastest:.4g} Hz); allowed:"
-            f" at least {MIN_CONTROL_STEPS_PER_CYCLE} steps per cycle (a control rate >="
-            f" {MIN_CONTROL_STEPS_PER_CYCLE * fastest:.4g} Hz: "
-            + (f"frame_skip <= {max_skip} at this timestep_s" if max_skip >= 1 else "a smaller timestep_s")
-            + ", or a lower cpg_frequency_Hz / cpg_frequency_range)")
-
-
-def _check_fixed_morphology(morphology, randomize_morphology, where: str) -> None:
-    if morphology is not None and randomize_morphology:
-        raise ConfigError(f"{where}: key 'morphology' has value {short_repr(morphology, 80)} with"
-                          " 'randomize_morphology' True, which draws a new individual at every reset (the"
-                          " morphology would be ignored); allowed: one of them (randomize_morphology=False"
-                          " to run this body)")
-
-
-DEFAULT_TRANSITION_RANGE_M = (0.3, 1.0)     # LizardEnv's transition_distance_range_m default, m
-# keywords only some terrains read, with their defaults: a course's draw on "multi", the track on
-# "transition" (on "multi" each episode draws its own order and distance)
-READ_ONLY_ON = {"course_weights": ("multi", None), "transition_distance_range_m": ("multi", DEFAULT_TRANSITION_RANGE_M),
-                "transition_order": ("transition", "solid_to_granular"), "transition_distance_m": ("transition", 0.5)}
-MULTI_COURSE_KEYS = tuple(k for k, (t, _) in READ_ONLY_ON.items() if t == "multi")
-
-
-def _same(value, default) -> bool:
-    if isinstance(default, tuple):
-        return isinstance(value, (tuple, list)) and tuple(value) == default
-    return value == default
-
-
-def _check_terrain_keys(terrain, kwargs: dict, where: str) -> None:
-    """A keyword the terrain does not read, set to other than its default, would be ignored: refused."""
-    for key, (reader, default) in READ_ONLY_ON.items():
-        if terrain != reader and key in kwargs and not _same(kwargs[key], default):
-            raise ConfigError(f"{where}: key {key!r} has value {short_repr(kwargs[key], 80)} with terrain {terrain!r},"
-                              f" which does not read it (only terrain={reader!r} does; the value would be ignored);"
-                              " allowed: the default on this terrain (terrainrun.envs.registration.course_kwargs drops"
-                              " such keys of an agent's keywords for another terrain)")
-
-
-def check_joint_settings(kwargs: dict, where: str = "LizardEnv") -> None:
-    """Settings each in range whose combination is impossible (``kwargs``: the keywords the env is
-    built with, e.g. ``task_kwargs(env_id, overrides)``; the rest are LizardEnv's defaults):
-    the control rate against the oscillator's fastest frequency (cpg_residual mode), and a fixed
-    ``morphology`` with ``randomize_morphology`` (each reset would draw another individual)."""
-    import inspect
-
-    defaults = {k: p.default for k, p in inspect.signature(LizardEnv.__init__).parameters.items()
-                if p.default is not inspect.Parameter.empty}
-    kw = {**defaults, **kwargs}
-    _check_fixed_morphology(kw["morphology"], kw["randomize_morphology"], where)
-    _check_terrain_keys(kw["terrain"], kw, where)
-    if kw["action_mode"] == "cpg_residual":
-        f = kw["cpg_frequency_Hz"]
-        if f is None:
-            gait = cpg.load_gait(kw["cpg_gait"])
-            f = _HANDSET_GAIT[0] if gait is None else gait["frequency_Hz"]
-        check_control_rate(kw["timestep_s"], kw["frame_skip"], f, kw["cpg_frequency_range"], where,
-                           from_gait=kw["cpg_frequency_Hz"] is None)
 
 
 class LizardEnv(gym.Env, EzPickle):
@@ -244,7 +81,9 @@ class LizardEnv(gym.Env, EzPickle):
     moves the model), ``"solid"`` / ``"granular"`` (presets found by ``terrainrun gait-search``, an
     open-loop CMA-ES search on that terrain: one Fourier harmonic per joint in the stance-warped
     phase, with their own stride frequency and duty factor) or a gait mapping.
-    ``cpg_frequency_Hz`` / ``cpg_duty_factor`` default to the gait's (7.5 Hz, 0.45 for handset).
+    The default is the registered task's prior, ``"animal_lifted_refined"`` (the paper's gait by
+    inverse kinematics, ``envs.animal_gait``) with ``residual_scale`` 0.75 and a frequency action of
+    +-50%. ``cpg_frequency_Hz`` / ``cpg_duty_factor`` default to the gait's (7.5 Hz, 0.45 for handset).
     Servo gains and torque limits are scaled to an 11 g animal (max hip torque
     0.02 N m). In stance the ankle is held by the lower-leg muscle, the paper's strut in series
     with the foot tendon (Fig. 7B): the ankle command sets the tendon's slack length r_A * angle
@@ -300,8 +139,8 @@ class LizardEnv(gym.Env, EzPickle):
       ``"additive"``: ``-work_cost_weight * c``; 0 in ``"forward"`` and ``"target_speed"``.
     * ``reward_lateral``: ``-lateral_cost_weight * (v_y / 1.1 m/s)^2`` (run straight).
     * ``reward_action``: ``-action_cost_weight * |a|^2``; ``reward_alive``: ``alive_reward`` (default 0);
-      ``reward_fall``: ``-fall_penalty`` on the step the lizard flips (default 0);
-      ``reward_upright``: ``-upright_cost_weight * (1 - cos(trunk tilt))`` (default 0);
+      ``reward_fall``: ``-fall_penalty`` on the step the lizard flips (default 10);
+      ``reward_upright``: ``-upright_cost_weight * (1 - cos(trunk tilt))`` (default 1);
       ``reward_heading``: ``-heading_cost_weight * (1 - cos(yaw))``, yaw the angle between the
       trunk's forward axis, projected on the ground, and +x (default 0; keeps the path straight,
       which the v_y cost alone does not: a turned lizard runs straight along its new heading).
@@ -348,8 +187,11 @@ class LizardEnv(gym.Env, EzPickle):
     reward terms.
 
     ## Arguments
-    ``gym.make("terrainrun/LizardGranular-v5", alpha=3.5e5, ...)``; every keyword of ``__init__``
-    is listed in ``ENV_SCHEMA`` with its allowed values: numbers are finite and in a physical
+    ``gym.make("terrainrun/LizardGranular-v5", alpha=3.5e5, ...)`` or ``LizardEnv(**keywords)``, or
+    ``LizardEnv(task=TaskConfig(...))`` (``envs.task``: the keywords grouped in frozen dataclasses,
+    each field named as its keyword). The defaults are the registered task: ``LizardEnv()`` is
+    ``terrainrun/LizardSolid-v5``, and each registered id sets only its terrain's keywords. Every
+    keyword is listed in ``ENV_SCHEMA`` with its allowed values: numbers are finite and in a physical
     range (e.g. ``cpg_frequency_Hz`` in (0, 30] Hz, ``init_forward_speed_m_per_s`` in [0, 5] m/s).
     ``morphology`` must be a zebra-tailed lizard (``Morphology``'s animal ranges, e.g. mass
     2.75-27.2 g) unless it sets ``allow_unphysical=True`` (``{"hind_foot_area_m2": 1e-3,
@@ -409,155 +251,91 @@ class LizardEnv(gym.Env, EzPickle):
       zig-zag with the tendon unstretched; ``heading_cost_weight`` added.
     """
 
-    metadata = {"render_modes": ["rgb_array", "depth_array"], "render_fps": 50}
-    # attributes the compiled step reads each step (envs.step_state.StepScalar)
-    cpg_frequency_Hz = StepScalar(SK.C_FREQ_HZ)
-    cpg_frequency_range = StepScalar(SK.C_FREQ_RANGE)
-    cpg_duty_factor = StepScalar(SK.C_DUTY)
-    residual_scale = StepScalar(SK.C_RESIDUAL)
-    target_speed = StepScalar(SK.C_TARGET_SPEED)
-    work_baseline_cot = StepScalar(SK.C_BASELINE_COT)
-    flip_cos_threshold = StepScalar(SK.C_FLIP_COS)
-    max_joint_speed = StepScalar(SK.C_MAX_JOINT_SPEED)
 
-    def __init__(self, terrain: str = "solid", alpha: float = 3.5e5, granular_horizontal: bool = True,
-                 granular_model: str = "paper",
-                 transition_distance_m: float = 0.5, transition_order: str = "solid_to_granular",
-                 course_weights: dict | None = None,
-                 transition_distance_range_m: tuple[float, float] = DEFAULT_TRANSITION_RANGE_M,
-                 morphology: Morphology | dict | None = None, randomize_morphology: bool = False,
-                 morphology_clip_sd: float = 2.0, morphology_size_correlation: float = SIZE_CORRELATION,
-                 morphology_sd_scale: float = 1.0,
-                 timestep_s: float = 5e-4, frame_skip: int = 10,
-                 action_mode: str = "cpg_residual", cpg_gait: str | dict = "handset",
-                 cpg_frequency_Hz: float | None = None,
-                 cpg_frequency_range: float = 0.3, cpg_duty_factor: float | None = None,
-                 residual_scale: float = 0.5, reward_mode: str = "efficiency",
-                 forward_reward_weight: float = 1.0, work_cost_weight: float = 0.25,
-                 work_baseline_cot: float = R.METABOLIC_BASELINE_COT, muscle_cost: str = "metabolic",
-                 lateral_cost_weight: float = 0.5, action_cost_weight: float = 0.0,
-                 alive_reward: float = 0.0, fall_penalty: float = 0.0, upright_cost_weight: float = 0.0,
-                 heading_cost_weight: float = 0.0, imitation_weight: float = 0.0,
-                 imitation_length_scale_m: float = 0.005, target_speed_m_per_s: float = 1.1,
-                 init_forward_speed_m_per_s: float = 0.3, reset_noise_scale: float = 0.02,
-                 flip_cos_threshold: float = 0.3, max_joint_speed_rad_per_s: float = 5000.0,
-                 render_mode: str | None = None, width: int = 480, height: int = 360,
-                 camera_name: str = "side", **unknown):
-        kwargs = dict(locals())
-        kwargs.pop("self")
-        kwargs.pop("__class__", None)
-        kwargs.pop("unknown")
-        check_settings({**kwargs, **unknown}, ENV_SCHEMA, "LizardEnv")  # unknown keys raise here
-        EzPickle.__init__(self, **kwargs)
-        self.terrain = terrain
-        self.transition_distance_m = float(transition_distance_m)
-        self.transition_order = transition_order
-        self.course_weights = dict(course_weights or {c: 1.0 for c in COURSES})
-        self.transition_distance_range_m = tuple(float(x) for x in transition_distance_range_m)
-        # the episode's course: fixed by the keywords, or (terrain="multi") drawn at each reset; the
-        # model built before the first reset is the board's
-        self.course = {"multi": "solid", "transition": transition_order}.get(terrain, terrain)
-        self.alpha = float(alpha)
-        self.granular_horizontal = granular_horizontal
-        self.granular_model = granular_model
-        try:
-            self.base_morphology = (Morphology.from_dict(morphology) if isinstance(morphology, dict)
-                                    else morphology or Morphology())
-        except MorphologyError as err:
-            raise ConfigError(f"LizardEnv: key 'morphology': {err}") from err
-        self.randomize_morphology = randomize_morphology
-        self.morphology_clip_sd = morphology_clip_sd
-        self.morphology_size_correlation = morphology_size_correlation
-        self.morphology_sd_scale = morphology_sd_scale
-        self.timestep_s = float(timestep_s)
-        self.frame_skip = int(frame_skip)
-        self.action_mode = action_mode
-        try:
-            self._gait = cpg.load_gait(cpg_gait)
-        except (ValueError, TypeError) as err:
-            raise ConfigError(f"LizardEnv: key 'cpg_gait': {err}") from err
-        gait_f, gait_df = (_HANDSET_GAIT if self._gait is None
-                           else (self._gait["frequency_Hz"], self._gait["duty_factor"]))
-        self.cpg_frequency_Hz = float(gait_f if cpg_frequency_Hz is None else cpg_frequency_Hz)
-        # (a gait mapping's own frequency_Hz is range-checked by cpg.load_gait, the keyword by ENV_SCHEMA)
-        self.cpg_frequency_range = float(cpg_frequency_range)
-        _check_fixed_morphology(morphology, randomize_morphology, "LizardEnv")
-        _check_terrain_keys(terrain, kwargs, "LizardEnv")
-        if action_mode == "cpg_residual":
-            check_control_rate(self.timestep_s, self.frame_skip, self.cpg_frequency_Hz, self.cpg_frequency_range,
-                               from_gait=cpg_frequency_Hz is None)
-        self.cpg_duty_factor = float(gait_df if cpg_duty_factor is None else cpg_duty_factor)
-        self.residual_scale = float(residual_scale)
-        self.reward_mode = reward_mode
-        self.w = dict(forward=forward_reward_weight, work=work_cost_weight, lateral=lateral_cost_weight,
-                      action=action_cost_weight, alive=alive_reward, fall=fall_penalty,
-                      upright=upright_cost_weight, heading=heading_cost_weight, imitation=imitation_weight)
-        self.imitation_length_scale_m = float(imitation_length_scale_m)
-        if reward_mode in ("forward", "target_speed"):
-            self.w["work"] = 0.0
-        self.work_baseline_cot = float(work_baseline_cot)
-        self.muscle_cost = muscle_cost
-        self.target_speed = float(target_speed_m_per_s)
-        self.init_speed = float(init_forward_speed_m_per_s)
-        self.reset_noise_scale = float(reset_noise_scale)
-        self.flip_cos_threshold = float(flip_cos_threshold)
-        self.max_joint_speed = float(max_joint_speed_rad_per_s)
-        self.render_mode = render_mode
-        self.width, self.height, self.camera_name = width, height, camera_name
-        self._renderer = None
+    metadata = {"render_modes": ["rgb_array", "depth_array"], "render_fps": 50}
+
+    def __init__(self, task: TaskConfig | None = None, **kwargs):
+        if task is not None and kwargs:
+            raise ConfigError(f"LizardEnv: keys {sorted(kwargs)[:5]} given with task=TaskConfig(...); allowed:"
+                              " either a task or keywords (task.kwargs() gives the keywords)")
+        if task is not None and not isinstance(task, TaskConfig):
+            raise ConfigError(f"LizardEnv: key 'task' has value {_short(task)}; allowed: a TaskConfig or None")
+        self.task = task if task is not None else TaskConfig.from_kwargs(**kwargs)
+        EzPickle.__init__(self, **self.task.kwargs())
+        t = self.task
+        self.frame_skip = int(t.control.frame_skip)
+        self.dt = t.control.timestep_s * self.frame_skip
+        self._gait = load_gait_checked(t.prior.cpg_gait)
+        gait = self._gait or {"frequency_Hz": HANDSET_GAIT[0], "duty_factor": HANDSET_GAIT[1]}
+        gait_f, gait_df = gait["frequency_Hz"], gait["duty_factor"]
+        self._frequency_Hz = float(gait_f if t.prior.cpg_frequency_Hz is None else t.prior.cpg_frequency_Hz)
+        self._duty_factor = float(gait_df if t.prior.cpg_duty_factor is None else t.prior.cpg_duty_factor)
+        self._reward_scales = t.reward.scales.by_term()
+        self._reward_functions = R.term_functions(self._reward_scales)
+        self.base_morphology = morphology_checked(t.body.morphology)
+        # the episode's ground (model.terrains): fixed by the keywords, or (terrain="multi") drawn
+        # by the course at each reset; the model built before the first reset is the board's
+        tr = t.terrain
+        ground = terrain_from_kwargs(tr.terrain, **{k: getattr(tr, k) for k in READ_ONLY_ON})
+        self._course_draw = ground if isinstance(ground, MultiTerrainCourse) else None
+        self.ground = ground.first if self._course_draw is not None else ground
         self.substep_hook = None    # optional callable(env) run after every physics substep (recording)
-        self.sim: LizardSim | None = None
+        self.time_s = 0.0
+        self._renderer = None
         self._needs_reset = True    # no episode yet: step() raises ResetNeeded, pickling is allowed
         self._terminated_by = None  # why the last episode terminated (step() then raises ResetNeeded)
+        self._build_checked(self.base_morphology)
+        self.metadata = dict(self.metadata, render_fps=int(round(1.0 / self.dt)))
+        n_action = len(C.COMMANDS) + (1 if t.prior.action_mode == "cpg_residual" else 0)
+        self.action_space = spaces.Box(-1.0, 1.0, (n_action,), np.float32)
+        self.observation_space = spaces.Box(-np.inf, np.inf, (SS.OBS_SIZE,), np.float64)
+        self._last_obs = np.zeros(SS.OBS_SIZE)
+
+    @property
+    def terrain(self) -> str:
+        """The task's terrain ("solid", "granular", "transition" or "multi")."""
+        return self.task.terrain.terrain
+
+    @property
+    def render_mode(self) -> str | None:
+        return self.task.render.render_mode
+
+    # ------------------------------------------------------------------ model
+    @property
+    def course(self) -> str:
+        """The episode's course: "solid", "granular" or the transition's order (``info["course"]``)."""
+        return self.ground.course
+
+    @property
+    def transition_distance_m(self) -> float | None:
+        """The episode's transition boundary along the track, m (None off a transition)."""
+        return getattr(self.ground, "distance_m", None)
+
+    def _build_checked(self, morph: Morphology) -> None:
         try:
-            self._build(self.base_morphology)
+            self._build(morph)
         except ConfigError:
             raise
         except ValueError as err:   # MuJoCo refusing the model (e.g. an allow_unphysical body)
             detail = " ".join(str(err).split())
-            raise ConfigError(f"LizardEnv: key 'morphology' has value {self.base_morphology!r}, which gives a"
-                              f" model MuJoCo cannot simulate: {detail}; allowed: a body MuJoCo can"
-                              " compile (within the animal ranges of Morphology unless allow_unphysical)"
-                              ) from err
-        self.dt = self.timestep_s * self.frame_skip
-        self.metadata = dict(self.metadata, render_fps=int(round(1.0 / self.dt)))
-        n_action = len(C.COMMANDS) + (1 if action_mode == "cpg_residual" else 0)
-        self.action_space = spaces.Box(-1.0, 1.0, (n_action,), np.float32)
-        self.observation_space = spaces.Box(-np.inf, np.inf, (SK.OBS_N,), np.float64)
-        self.phase = 0.0
-        self._last_obs = np.zeros(SK.OBS_N)
-
-    # ------------------------------------------------------------------ model
-    def _course_terrain(self) -> str:
-        """The simulated terrain of the episode's course (LizardSim's ``terrain``)."""
-        return self.course if self.course in ("solid", "granular") else "transition"
-
-    def _draw_course(self) -> None:
-        """terrain="multi": draw the episode's course and, for a transition, its boundary."""
-        names = [c for c in COURSES if self.course_weights.get(c, 0.0) > 0]
-        w = np.array([self.course_weights[c] for c in names], float)
-        self.course = names[int(self.np_random.choice(len(names), p=w / w.sum()))]
-        if self.course not in ("solid", "granular"):
-            self.transition_order = self.course
-            self.transition_distance_m = float(self.np_random.uniform(*self.transition_distance_range_m))
+            raise ConfigError(f"LizardEnv: key 'morphology' has value {morph!r}, which gives a model MuJoCo"
+                              f" cannot simulate: {detail}; allowed: a body MuJoCo can compile (within the"
+                              " animal ranges of Morphology unless allow_unphysical)") from err
 
     def _build(self, morph: Morphology) -> None:
-        self.sim = LizardSim(morph, self._course_terrain(), self.timestep_s,
-                             GranularParams(alpha_N_per_m3=self.alpha, horizontal=self.granular_horizontal,
-                                            model=self.granular_model),
-                             transition_x_m=self.transition_distance_m, transition_order=self.transition_order)
+        tr = self.task.terrain
+        self.sim = LizardSim(morph, self.ground, self.task.control.timestep_s, alpha=tr.alpha,
+                             granular_horizontal=tr.granular_horizontal, granular_model=tr.granular_model)
         self.morphology = morph
-        self._act_joint_names = list(C.COMMANDS)
-        self._reference_gait = (cpg.ReferenceGait(self._act_joint_names) if self._gait is None
-                                else cpg.FourierGait(self._act_joint_names, self._gait))
-        phase = self._buf.ctl[SK.C_PHASE] if hasattr(self, "_buf") else 0.0
-        # the compiled step's arrays: command table, indices, outputs (envs.step_state)
-        self._buf = StepBuffers(self, self.sim, self._reference_gait, SWING_LOAD_THRESHOLD_BW)
-        self._buf.ctl[SK.C_PHASE] = phase
-        self._weight_N = self._buf.ctl[SK.C_WEIGHT_N].item()
+        names = list(C.COMMANDS)
+        self._reference_gait = (cpg.ReferenceGait(names) if self._gait is None else cpg.FourierGait(names, self._gait))
+        phase = self.phase if hasattr(self, "_arrays") else 0.0
+        self._arrays = SS.build_arrays(self.task, self.sim, self._reference_gait, self._frequency_Hz,
+                                       self._duty_factor, SWING_LOAD_THRESHOLD_BW)
+        self.phase = phase
         self._init_qpos = standing_qpos(self.sim)
-        self._hinge_qpos = self._buf.idx[SK.I_HINGE_QPOS:SK.I_HINGE_QPOS + SK.N_HINGE]
-        self._hinge_dof = self._buf.idx[SK.I_HINGE_DOF:SK.I_HINGE_DOF + SK.N_HINGE]
+        st = self._arrays.step[0]
+        self._hinge_qpos, self._hinge_dof = st["hinge_qpos"].copy(), st["hinge_dof"].copy()
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
@@ -565,18 +343,26 @@ class LizardEnv(gym.Env, EzPickle):
     @property
     def phase(self) -> float:
         """The oscillator's phase, rad."""
-        return self._buf.ctl[SK.C_PHASE].item()
+        return float(self._arrays.step[0]["phase_rad"])
 
     @phase.setter
     def phase(self, value: float) -> None:
-        self._buf.ctl[SK.C_PHASE] = value
+        self._arrays.step[0]["phase_rad"] = value
 
     @property
-    def _foot_forces(self) -> np.ndarray:
-        """Vertical ground force (N) on each hind foot (R, L) at the last observation."""
-        return self._buf.foot_forces()
+    def cpg_frequency_Hz(self) -> float:
+        """The oscillator's frequency at zero frequency action (the keyword, or the gait's), Hz."""
+        return float(self._arrays.step[0]["cpg_frequency_Hz"])
 
-    # ------------------------------------------------------------------ MuJoCo handles
+    @cpg_frequency_Hz.setter
+    def cpg_frequency_Hz(self, value: float) -> None:
+        self._arrays.step[0]["cpg_frequency_Hz"] = value
+
+    @property
+    def cpg_duty_factor(self) -> float:
+        """The prior's duty factor (the keyword, or the gait's)."""
+        return float(self._arrays.step[0]["cpg_duty_factor"])
+
     @property
     def model(self) -> mujoco.MjModel:
         """The current ``mujoco.MjModel`` (Gymnasium MuJoCo envs' ``env.unwrapped.model``); with
@@ -587,6 +373,11 @@ class LizardEnv(gym.Env, EzPickle):
     def data(self) -> mujoco.MjData:
         """The current ``mujoco.MjData`` (Gymnasium MuJoCo envs' ``env.unwrapped.data``)."""
         return self.sim.data
+
+    @property
+    def weight_N(self) -> float:
+        """The current individual's body weight, N."""
+        return float(self._arrays.step[0]["weight_N"])
 
     # ------------------------------------------------------------------ pickling
     def __getstate__(self):
@@ -604,46 +395,40 @@ class LizardEnv(gym.Env, EzPickle):
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        if options is not None:
-            if not isinstance(options, dict):
-                raise ValueError(f"LizardEnv.reset: options has value {_short(options)} of type"
-                                 f" {type(options).__name__}; allowed: None or a mapping with keys from"
-                                 f" {sorted(RESET_OPTIONS)} (LizardEnv takes no reset options)")
-            unknown = sorted(map(str, set(options) - RESET_OPTIONS))
-            if unknown:
-                raise ValueError(f"LizardEnv.reset: unknown option key(s) {_short(unknown)} with value(s)"
-                                 f" {_short([options[k] for k in options if str(k) in unknown])}; allowed keys:"
-                                 f" {sorted(RESET_OPTIONS)} (LizardEnv takes no reset options; set env"
-                                 " keywords in gymnasium.make)")
+        _check_reset_options(options)
         super().reset(seed=seed)
-        if self.terrain == "multi":
-            self._draw_course()
-        if self.randomize_morphology:
-            self._build(sample_morphology(self.np_random, self.morphology_clip_sd, self.morphology_size_correlation,
-                                          self.morphology_sd_scale))
-        elif self.terrain == "multi":
+        body = self.task.body
+        if self._course_draw is not None:
+            self.ground = self._course_draw.draw(self.np_random)
+        if body.randomize_morphology:
+            self._build(sample_morphology(self.np_random, body.morphology_clip_sd, body.morphology_size_correlation,
+                                          body.morphology_sd_scale))
+        elif self._course_draw is not None:
             self._build(self.base_morphology)
-        m = self.sim.model
-        qpos = self._init_qpos.copy()
-        noise = self.reset_noise_scale
-        qpos[self._hinge_qpos] += self.np_random.uniform(-noise, noise, len(self._hinge_qpos))
-        qvel = np.zeros(m.nv)
-        qvel[0] = self.init_speed * (1.0 + 0.1 * self.np_random.uniform(-1, 1))
-        qvel[self._hinge_dof] += self.np_random.uniform(-noise, noise, len(self._hinge_dof))
-        self.sim.reset_state(qpos, qvel)
-        self.phase = float(self.np_random.uniform(0.0, 2 * math.pi))
-        if self.w["imitation"] != 0.0:    # this individual's and this duty factor's reference
-            self._buf.set_imitation_reference(m, self._reference_gait, self.cpg_duty_factor)
+        self._reset_state()
+        if self.task.reward.scales.imitation_weight != 0.0:    # this individual's and this duty factor's reference
+            SS.set_imitation_reference(self._arrays, self.sim.model, self._reference_gait, self.cpg_duty_factor)
         self.time_s = 0.0
         self.sim.finish_step()
-        b, sim = self._buf, self.sim
-        SK.observe_reset(sim.mj, b.ctl, b.idx, b.out, b.lay, sim.elements, sim.element_index, sim.tendons,
-                         sim.tendon_index, sim.params, b.geom_foot, *b.contacts(sim.data), b.board)
+        sim = self.sim
+        SK.observe_reset(self._arrays, sim.mj, sim.elements, sim.tendons, sim.params, *self._contacts())
         obs = self._get_obs()
         self._last_obs = obs
         self._needs_reset = False
         self._terminated_by = None
-        return obs, b.base_info(self, b.info.copy())
+        return obs, self._base_info()
+
+    def _reset_state(self) -> None:
+        """The starting pose and speed with their noise, and a uniformly random oscillator phase."""
+        c, m = self.task.control, self.sim.model
+        qpos = self._init_qpos.copy()
+        noise = c.reset_noise_scale
+        qpos[self._hinge_qpos] += self.np_random.uniform(-noise, noise, len(self._hinge_qpos))
+        qvel = np.zeros(m.nv)
+        qvel[0] = c.init_forward_speed_m_per_s * (1.0 + 0.1 * self.np_random.uniform(-1, 1))
+        qvel[self._hinge_dof] += self.np_random.uniform(-noise, noise, len(self._hinge_dof))
+        self.sim.reset_state(qpos, qvel)
+        self.phase = float(self.np_random.uniform(0.0, 2 * math.pi))
 
     def _check_action(self, action) -> np.ndarray:
         """The action as a float64 copy of exactly the action space's shape, or a ValueError naming it."""
@@ -662,103 +447,129 @@ class LizardEnv(gym.Env, EzPickle):
         return a.astype(np.float64)
 
     def step(self, action):
-        if self._needs_reset:
-            if self._terminated_by is not None:
-                raise gym.error.ResetNeeded(
-                    f"LizardEnv.step() called after the episode terminated ({self._terminated_by}) without"
-                    " reset(): call reset() first (terminated=True ends the episode; stepping on would"
-                    " simulate a fallen or diverged lizard; SB3's and Gymnasium's vector envs reset for you)")
-            raise gym.error.ResetNeeded(
-                "LizardEnv.step() called before reset(): call reset() first (a new env, an unpickled"
-                " or deep-copied one, or one after close() has no episode)")
-        a, b, sim = self._check_action(action), self._buf, self.sim
-        status = SK.command(a, b.ctl, b.cmd, b.idx, b.offsets)      # clips a in place
+        self._check_episode()
+        a, e, sim = self._check_action(action), self._arrays, self.sim
+        if self.substep_hook is None:
+            status = SK.step_physics(a, e, sim.mj, sim.elements, sim.tendons, sim.actuators, sim.ledger,
+                                     sim.params, sim.v0)
+        else:
+            status = self._step_with_hook(a)
         if status == SK.BAD_ACTION:
             bad = np.where(~np.isfinite(a))[0].tolist()
             raise ValueError(f"action contains NaN or infinite values at indices {bad}: {a.tolist()};"
                              " allowed: finite numbers (clipped to [-1, 1]). Check the policy or"
                              " the observation normalization that produced it.")
+        self.time_s += self.dt
         if status == SK.BAD_COMMAND:        # e.g. a non-finite oscillator phase: never reaches MuJoCo
-            self.time_s += self.dt
-            bad = np.where(~np.isfinite(b.cmd[:, SK.CMD_VALUE]))[0].tolist()
+            bad = np.where(~np.isfinite(e.cmd["value_rad"]))[0].tolist()
             return self._unstable_step(f"non-finite control (joint targets at command indices {bad},"
                                        f" oscillator phase {self.phase!r})")
-        SK.begin_step(sim.mj, b.ctl, b.cmd, b.idx, b.out, b.lay, sim.actuators, sim.swing_servo_ids,
-                      sim.swing_servo_gains, sim.tendons, sim.ledger.flat, b.warn)
-        self._simulate()
-        status, _, flipped = SK.finish(sim.mj, a, b.ctl, b.idx, b.out, b.lay, sim.elements, sim.element_index,
-                                       sim.tendons, sim.tendon_index, sim.ledger.flat, sim.params, b.warn,
-                                       b.geom_foot, *b.contacts(sim.data), b.board, b.imitation)
-        self.time_s += self.dt
+        status = SK.finish(a, e, sim.mj, sim.elements, sim.tendons, sim.ledger, sim.params, *self._contacts())
         if status != SK.OK:
             return self._unstable_step(self._unstable_cause(status))
+        info = self._step_info()
+        reward, reward_info = self._get_rew(info)
+        if not math.isfinite(reward):
+            return self._unstable_step(f"non-finite reward {reward!r} ({reward_info})")
         obs = self._get_obs()
-        reward, reward_info = self._get_rew()
         self._last_obs = obs
+        flipped = bool(info["flipped"])
         if flipped:
             self._end_episode("the trunk flipped")
-        return obs, reward, flipped, False, self._get_info(reward_info, flipped)
+        info.update(reward_info)
+        return obs, reward, flipped, False, info
+
+    def _check_episode(self) -> None:
+        if not self._needs_reset:
+            return
+        if self._terminated_by is not None:
+            raise gym.error.ResetNeeded(
+                f"LizardEnv.step() called after the episode terminated ({self._terminated_by}) without"
+                " reset(): call reset() first (terminated=True ends the episode; stepping on would"
+                " simulate a fallen or diverged lizard; SB3's and Gymnasium's vector envs reset for you)")
+        raise gym.error.ResetNeeded(
+            "LizardEnv.step() called before reset(): call reset() first (a new env, an unpickled"
+            " or deep-copied one, or one after close() has no episode)")
+
+    def _step_with_hook(self, a: np.ndarray) -> int:
+        """The control step substep by substep, ``substep_hook(env)`` after each (the 500 Hz recorder)."""
+        e, sim = self._arrays, self.sim
+        status = SK.command(a, e)
+        if status != SK.OK:
+            return status
+        SK.actuate(e, sim.mj, sim.actuators, sim.tendons, sim.ledger)
+        for _ in range(self.frame_skip):
+            sim.substep()
+            self.substep_hook(self)
+        if np.isfinite(sim.data.qvel).all():
+            sim.finish_step()
+        return SK.OK
 
     def _end_episode(self, why: str) -> None:
         """terminated=True: the next step() raises ResetNeeded until reset()."""
         self._needs_reset = True
         self._terminated_by = why
 
-    def _simulate(self) -> None:
-        """The control step's physics: one compiled call for all substeps, the final refresh and
-        the ledger's settlement; with a substep hook (the 500 Hz recorder) substep by substep."""
-        if self.substep_hook is None:
-            self.sim.control_step(self.frame_skip, settle=True)
-            return
-        for _ in range(self.frame_skip):
-            self.sim.substep()
-            self.substep_hook(self)
-        if np.isfinite(self.sim.data.qvel).all():
-            self.sim.finish_step()
+    def _contacts(self):
+        """The rigid contacts' geoms and frames (copies), or none off the board."""
+        d = self.sim.data
+        if self.sim.terrain == "granular" or d.ncon == 0:
+            return _NO_CONTACTS
+        return d.contact.geom.copy(), d.contact.frame.copy()
 
     def _get_obs(self) -> np.ndarray:
         """The observation the step (or reset) computed (``step_kernels.observe``), a copy."""
-        return self._buf.obs()
+        return self._arrays.obs.copy()
 
-    def _get_rew(self) -> tuple[float, dict]:
-        """(reward, reward_info): the terms ``step_kernels.reward_terms`` computed and their sum."""
-        terms = self._buf.reward_terms()
-        return sum(terms), dict(zip(REWARD_TERMS, terms))
+    def _get_rew(self, info: dict) -> tuple[float, dict]:
+        """(reward, reward_info): the named terms (``envs.rewards``) times their scales, and their sum."""
+        terms = R.reward_terms(self._quantities(info), self.task.reward, self._reward_functions, self._reward_scales)
+        return sum(terms.values()), terms
 
-    def _get_info(self, reward_info: dict, flipped: bool) -> dict:
-        b = self._buf
-        info = b.info.copy()        # one copy per step; the dict's arrays are views of it
-        out = b.base_info(self, info)
-        out.update(reward_info)
-        out.update(b.step_info(info))
-        out.update(sim_unstable=False, unstable_cause=None, flipped=bool(flipped))
+    def _quantities(self, info: dict) -> R.StepQuantities:
+        q, cfg = self._arrays.quant[0], self.task.reward
+        cost = info["metabolic_energy_J"] if cfg.muscle_cost == "metabolic" else info["work_muscle_positive_J"]
+        return R.StepQuantities(info["x_velocity"], info["y_velocity"], cost, info["control_dt_s"], info["mass_kg"],
+                                float(q["up_z"]), float(q["forward_axis_x"]), float(q["forward_axis_y"]),
+                                float(q["action_sq_sum"]), float(q["imitation_error_m2"]), info["flipped"])
+
+    def _base_info(self) -> dict:
+        st = self._arrays.step[0]
+        out = SS.base_info(self._arrays)
+        out.update(time_s=self.time_s, mass_kg=float(st["mass_kg"]), control_dt_s=float(st["control_dt_s"]),
+                   course=self.course, transition_distance_m=self.transition_distance_m)
+        return out
+
+    def _step_info(self) -> dict:
+        out = self._base_info()
+        out.update(SS.step_info(self._arrays))
+        flipped = float(self._arrays.quant[0]["up_z"]) < self.task.control.flip_cos_threshold
+        out.update(sim_unstable=False, unstable_cause=None, flipped=flipped)
         return out
 
     def _unstable_cause(self, status: int) -> str:
         """Why ``step_kernels.finish`` refused the step, in words."""
-        d, b = self.sim.data, self._buf
+        d, st = self.sim.data, self._arrays.step[0]
         if status == SK.BAD_STATE:
             return "non-finite state (qpos/qvel) after the physics step"
         if status == SK.BAD_WARNING:
-            new = d.warning.number[b.idx[SK.I_WARN:SK.I_WARN + 3]] - b.idx[SK.I_WARN_COUNT:SK.I_WARN_COUNT + 3]
-            names = [n for n, k in zip(DIVERGENCE_WARNINGS, new) if k]
+            new = d.warning.number[st["warning_ids"]] - st["warning_counts"]
+            names = [n for n, k in zip(SS.DIVERGENCE_WARNINGS, new) if k]
             return f"MuJoCo warning {', '.join(names)} (MuJoCo reset the state)"
         if status == SK.BAD_JOINT_SPEED:
-            j = int(b.idx[SK.I_FAST_DOF])
+            j = int(st["fast_dof"])
             name = self.sim.model.joint(int(self.sim.model.dof_jntid[j])).name
             return (f"joint {name!r} at {abs(d.qvel[j]):.4g} rad/s, faster than"
-                    f" max_joint_speed_rad_per_s {self.max_joint_speed:g}")
-        obs, (reward, reward_info) = self._get_obs(), self._get_rew()
-        bad = np.where(~np.isfinite(obs))[0].tolist()
-        return f"non-finite observation at indices {bad}" if bad else f"non-finite reward {reward!r} ({reward_info})"
+                    f" max_joint_speed_rad_per_s {self.task.control.max_joint_speed_rad_per_s:g}")
+        bad = np.where(~np.isfinite(self._arrays.obs))[0].tolist()
+        return f"non-finite observation at indices {bad}"
 
     def _unstable_step(self, cause: str):
         """Terminate the episode: sim_unstable, the cause, reward 0, the last finite observation."""
-        b, sim = self._buf, self.sim
-        SK.base_info(sim.mj, b.ctl, b.idx, sim.tendons, sim.tendon_index, sim.params,
-                     b.out[b.lay[SK.L_FOOT]:b.lay[SK.L_FOOT] + 2], b.info)
-        info = b.base_info(self, b.info.copy())
-        info.update(dict.fromkeys(REWARD_TERMS, 0.0), sim_unstable=True, unstable_cause=cause, flipped=False)
+        sim = self.sim
+        SK.base_info(self._arrays, sim.mj, sim.tendons, sim.params)
+        info = self._base_info()
+        info.update(dict.fromkeys(self._reward_functions, 0.0), sim_unstable=True, unstable_cause=cause, flipped=False)
         self._end_episode(f"the simulation became unstable: {cause}")
         return self._last_obs.copy(), 0.0, True, False, info
 
@@ -767,19 +578,20 @@ class LizardEnv(gym.Env, EzPickle):
         """The "side" camera's frame (``width`` x ``height`` pixels): RGB (uint8) or the raw depth
         buffer, through Gymnasium's ``MujocoRenderer``. The clip planes and the model's visual
         scale are the builder's (``model.builder.VIEW_EXTENT_M`` and after), in metres."""
-        if self.render_mode is None:
+        r = self.task.render
+        if r.render_mode is None:
             gym.logger.warn("render() called with render_mode=None; pass render_mode='rgb_array'")
             return None
         if self._renderer is None:
             from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
-            self._renderer = MujocoRenderer(self.sim.model, self.sim.data, None, self.width,
-                                            self.height, camera_name=self.camera_name)
+            self._renderer = MujocoRenderer(self.sim.model, self.sim.data, None, r.width, r.height,
+                                            camera_name=r.camera_name)
         elif self._renderer.viewer is not None:
             # MujocoRenderer makes its OpenGL context current only when it is made (or holds
             # several viewers): another env's renderer, or a mujoco.Renderer closed since, would
             # leave this frame drawn in the wrong context (another model's frame, or black)
             self._renderer.viewer.make_context_current()
-        return self._renderer.render(self.render_mode)
+        return self._renderer.render(r.render_mode)
 
     def close(self):
         self._needs_reset = True      # the episode is over: step() needs reset(), pickling is allowed
@@ -787,3 +599,21 @@ class LizardEnv(gym.Env, EzPickle):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+_NO_CONTACTS = (np.zeros((0, 2), dtype=np.int32), np.zeros((0, 9)))
+
+
+def _check_reset_options(options) -> None:
+    if options is None:
+        return
+    if not isinstance(options, dict):
+        raise ValueError(f"LizardEnv.reset: options has value {_short(options)} of type"
+                         f" {type(options).__name__}; allowed: None or a mapping with keys from"
+                         f" {sorted(RESET_OPTIONS)} (LizardEnv takes no reset options)")
+    unknown = sorted(map(str, set(options) - RESET_OPTIONS))
+    if unknown:
+        raise ValueError(f"LizardEnv.reset: unknown option key(s) {_short(unknown)} with value(s)"
+                         f" {_short([options[k] for k in options if str(k) in unknown])}; allowed keys:"
+                         f" {sorted(RESET_OPTIONS)} (LizardEnv takes no reset options; set env"
+                         " keywords in gymnasium.make)")

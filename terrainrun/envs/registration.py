@@ -1,8 +1,9 @@
 """Gymnasium registration: each id is a task, with the keywords its agents were trained on.
 
-``TASK_KWARGS`` is the one source of these keywords: ``gym.make(id)`` uses them as the registered
-defaults, training (``configs/ppo/lizard.yaml``) starts from them and its ``env_kwargs`` only
-override (e.g. ``randomize_morphology``), and a loaded agent runs on them plus its overrides. So
+``TASK_KWARGS`` is the one source of these keywords, each id's terrain keywords over the task's
+defaults (``envs.task.TaskConfig``, which ``LizardEnv``'s class defaults are): ``gym.make(id)``
+uses them as the registered defaults, training (``configs/ppo/lizard.yaml``) starts from them and
+its ``env_kwargs`` only override (e.g. ``randomize_morphology``), and a loaded agent runs on them plus its overrides. So
 ``PPO.load`` + ``VecNormalize.load`` on a plain ``gym.make(id)`` is the task the agent solves.
 
 Registration happens on ``import terrainrun`` (and on ``import gymnasium`` through the installed
@@ -17,27 +18,24 @@ import copy
 from gymnasium.envs.registration import register, registry
 
 # One prior and one reward for every task, so that every difference between terrains is learned:
-# the animal's gait with a swing that lifts the whole hind foot (Table 2 by inverse kinematics,
-# ``envs.animal_gait``, swing "lifted"; "animal_lifted_refined" is it tuned on this reward keeping
-# half its swing clearance, ``training.gait_search.refine``), residuals wide enough to reach the
-# paper's solid and granular postures (tests/test_animal_gait.py), stride frequency action
-# +-50% (Table 2: 7.5 +- 1.6 and 8.1 +- 2.0 Hz), the metabolic muscle cost (W+/0.25 + |W-|/1.2)
-# with the 11 g animal's metabolic cost of transport as baseline, an upright cost of
-# 1 * (1 - cos tilt) per step and a fall penalty of 10 on the step the lizard flips (about 30-50
-# steps of running reward; flipping is the main early failure).
-TASK_REWARD_AND_PRIOR = {"cpg_gait": "animal_lifted_refined", "residual_scale": 0.75, "cpg_frequency_range": 0.5,
-                         "reward_mode": "efficiency", "muscle_cost": "metabolic", "work_baseline_cot": 4.5,
-                         "upright_cost_weight": 1.0, "fall_penalty": 10.0}
+# the task's defaults (``envs.task.TaskConfig``, ``LizardEnv``'s class defaults) are the animal's
+# gait with a swing that lifts the whole hind foot, residuals of 0.75 x each joint's half range, a
+# stride frequency action of +-50%, the metabolic muscle cost with the 11 g animal's metabolic
+# cost of transport as baseline, an upright cost of 1 and a fall penalty of 10; each id sets only
+# its terrain's keywords. ``TASK_REWARD_AND_PRIOR``: those prior and reward keywords, for callers
+# that run another env (the gait search, the foot-use experiment) on the same reward and prior.
+PRIOR_AND_REWARD_KEYS = ("cpg_gait", "residual_scale", "cpg_frequency_range", "reward_mode", "muscle_cost",
+                         "work_baseline_cot", "upright_cost_weight", "fall_penalty")
 TASK_KWARGS: dict[str, dict] = {
-    "terrainrun/LizardSolid-v5": {"terrain": "solid", **TASK_REWARD_AND_PRIOR},
-    "terrainrun/LizardGranular-v5": {"terrain": "granular", **TASK_REWARD_AND_PRIOR},
+    "terrainrun/LizardSolid-v5": {"terrain": "solid"},
+    "terrainrun/LizardGranular-v5": {"terrain": "granular"},
     # board, then bed from x = 0.5 m
-    "terrainrun/LizardTransition-v5": {"terrain": "transition", **TASK_REWARD_AND_PRIOR,
-                                       "transition_order": "solid_to_granular", "transition_distance_m": 0.5},
+    "terrainrun/LizardTransition-v5": {"terrain": "transition", "transition_order": "solid_to_granular",
+                                       "transition_distance_m": 0.5},
     # every episode draws its course: solid, granular, or a transition either way with its boundary
     # 0.3-1.0 m ahead (the lizard crosses it after 0.3-1 s); the policy senses the ground only
     # through its feet and body, never a terrain label (the observation is the other ids')
-    "terrainrun/LizardMultiTerrain-v5": {"terrain": "multi", **TASK_REWARD_AND_PRIOR,
+    "terrainrun/LizardMultiTerrain-v5": {"terrain": "multi",
                                          "course_weights": {"solid": 1.0, "granular": 1.0,
                                                             "solid_to_granular": 1.0, "granular_to_solid": 1.0},
                                          "transition_distance_range_m": (0.3, 1.0)},
@@ -48,6 +46,19 @@ PURE_TERRAINS = ("solid", "granular")
 PURE_TERRAIN_ENV_ID = {t: TERRAIN_ENV_ID[t] for t in PURE_TERRAINS}
 MAX_EPISODE_STEPS = 1000   # 5 s at the 200 Hz control rate
 ENTRY_POINT = "terrainrun.envs.registration:make_lizard_env"
+
+
+def task_reward_and_prior() -> dict:
+    """The task's prior and reward keywords (``PRIOR_AND_REWARD_KEYS``) with their values."""
+    from terrainrun.envs.task import TaskConfig
+    kw = TaskConfig().kwargs()
+    return {k: kw[k] for k in PRIOR_AND_REWARD_KEYS}
+
+
+def __getattr__(name: str):
+    if name == "TASK_REWARD_AND_PRIOR":      # computed on first use: this module loads before envs.task can
+        return task_reward_and_prior()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def task_kwargs(env_id: str, overrides: dict | None = None) -> dict:
@@ -66,7 +77,7 @@ def course_kwargs(kwargs: dict, terrain: str) -> dict:
     set and the keywords only another terrain reads dropped (``lizard.READ_ONLY_ON``: the
     multi-terrain course's draw, the transition track; the env refuses them elsewhere, since it
     would ignore them)."""
-    from terrainrun.envs.lizard import READ_ONLY_ON
+    from terrainrun.model.terrains import READ_ONLY_ON
 
     out = {**kwargs, "terrain": terrain}
     for key, (reader, _) in READ_ONLY_ON.items():

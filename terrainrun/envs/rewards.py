@@ -20,12 +20,22 @@ reward_work = r - v/v_ref (<= 0), so the reward is their sum exactly.
 
 ``additive``: r = v/v_ref - w * P+/(m g v_ref). ``forward``: r = v/v_ref. ``target_speed``:
 r = 1 - |v - v_t| / v_t.
+
+Each term is a ``_reward_<term>(q, cfg, scale, terms)`` function of the step's quantities ``q``
+(``StepQuantities``), the reward config and the term's scale (``task.RewardScales``, the field
+whose ``term`` is <term>); ``terms`` holds the terms already computed (the efficiency form's
+work term divides the forward term). ``reward_terms`` finds them by name, in the scales' order,
+so a new term is two edits: its function here and its scale in ``task.RewardScales``.
 """
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
+
+from numba import njit
 
 from terrainrun.common import GRAVITY_M_PER_S2
+from terrainrun.envs.imitation import MARKER_SITES
 
 REWARD_MODES = ("efficiency", "additive", "forward", "target_speed")
 MUSCLE_COSTS = ("metabolic", "positive_work")
@@ -40,64 +50,111 @@ METABOLIC_BASELINE_COT = 4.5
 V_REF_M_PER_S = 1.1          # paper's mean running speed (Table 2), m/s
 
 
-def reward_forward(v_x_m_per_s: float, weight: float, v_ref: float = V_REF_M_PER_S) -> float:
-    """Forward CoM speed in units of v_ref."""
-    return weight * v_x_m_per_s / v_ref
-
-
-def reward_target_speed(v_x_m_per_s: float, weight: float, target_m_per_s: float) -> float:
-    """1 at the target speed, falling linearly with the relative speed error (can go negative)."""
-    return weight * (1.0 - abs(v_x_m_per_s - target_m_per_s) / target_m_per_s)
-
-
-def metabolic_energy_J(positive_work_J: float, negative_work_J: float) -> float:
+@njit(cache=True)
+def metabolic_energy_J(positive_work_J, negative_work_J):
     """Metabolic energy of muscle work, J: W+ / 0.25 + |W-| / 1.2 (Margaria 1968)."""
     return positive_work_J / POSITIVE_WORK_EFFICIENCY + abs(negative_work_J) / NEGATIVE_WORK_EFFICIENCY
 
 
-def muscle_power_ratio(positive_work_J: float, duration_s: float, mass_kg: float,
-                       v_ref: float = V_REF_M_PER_S) -> float:
-    """P+ / (m g v_ref): positive muscle power as a dimensionless cost of transport at v_ref."""
-    return positive_work_J / duration_s / (mass_kg * GRAVITY_M_PER_S2 * v_ref)
+def muscle_power_ratio(cost_J: float, duration_s: float, mass_kg: float, v_ref: float = V_REF_M_PER_S) -> float:
+    """P / (m g v_ref): muscle cost per second as a dimensionless cost of transport at v_ref."""
+    return cost_J / duration_s / (mass_kg * GRAVITY_M_PER_S2 * v_ref)
 
 
-def cost_muscle_work(positive_work_J: float, duration_s: float, mass_kg: float, weight: float,
-                     v_ref: float = V_REF_M_PER_S) -> float:
-    """Additive form: -w * P+ / (m g v_ref)."""
-    return -weight * muscle_power_ratio(positive_work_J, duration_s, mass_kg, v_ref)
-
-
-def cost_muscle_work_efficiency(forward_term: float, power_ratio: float, baseline_cot: float) -> float:
+def efficiency_work_term(forward_term: float, power_ratio: float, baseline_cot: float) -> float:
     """The work term of the efficiency reward: (speed term divided, or for v < 0 multiplied, by
-    1 + P+/P0) minus the speed term itself. Always <= 0; 0 at zero work or zero speed."""
+    1 + P/P0) minus the speed term itself. Always <= 0; 0 at zero work or zero speed."""
     factor = 1.0 + power_ratio / baseline_cot
     total = forward_term / factor if forward_term >= 0 else forward_term * factor
     return total - forward_term
 
 
-def cost_lateral(v_y_m_per_s: float, weight: float, v_ref: float = V_REF_M_PER_S) -> float:
-    """Penalizes sideways CoM speed (running straight)."""
-    return -weight * (v_y_m_per_s / v_ref) ** 2
+class StepQuantities(NamedTuple):
+    """What the terms read, for one control step (SI units)."""
+    x_velocity: float          # CoM forward speed over the step, m/s
+    y_velocity: float          # CoM sideways speed, m/s
+    muscle_cost_J: float       # metabolic energy or positive work of the step (``muscle_cost``), J
+    duration_s: float          # the control step, s
+    mass_kg: float
+    up_z: float                # the trunk's up axis, world z component
+    forward_axis_x: float      # the trunk's forward axis, world x and y components
+    forward_axis_y: float
+    action_sq_sum: float       # |a|^2 of the clipped action
+    imitation_error_m2: float  # sum_e |p_e - p^_e|^2 of the imitation markers, m^2
+    flipped: bool              # the trunk's up axis below flip_cos_threshold
 
 
-def cost_heading(forward_axis_x: float, forward_axis_y: float, weight: float) -> float:
-    """-w (1 - cos yaw), yaw the heading of the trunk's forward axis (world x, y components) on the
-    ground relative to +x: 0 when running along +x, -2w when running backwards. An axis pointing
-    straight up or down (no heading) costs nothing; the upright cost and the flip end handle that."""
-    norm = math.hypot(forward_axis_x, forward_axis_y)
-    return 0.0 if norm < 1e-9 else -weight * (1.0 - forward_axis_x / norm)
+def _reward_forward(q, cfg, scale, terms):
+    """Forward CoM speed in units of v_ref, or (``target_speed``) 1 - |v - v_t| / v_t."""
+    if cfg.reward_mode == "target_speed":
+        return scale * (1.0 - abs(q.x_velocity - cfg.target_speed_m_per_s) / cfg.target_speed_m_per_s)
+    return scale * q.x_velocity / V_REF_M_PER_S
 
 
-def cost_action(action_sq_sum: float, weight: float) -> float:
-    return -weight * action_sq_sum
+def _reward_work(q, cfg, scale, terms):
+    """The muscle cost: the efficiency form's (its scale is the forward term's), -scale P/(m g v_ref)
+    (``additive``), 0 otherwise."""
+    if cfg.reward_mode in ("forward", "target_speed"):
+        return 0.0
+    ratio = muscle_power_ratio(q.muscle_cost_J, q.duration_s, q.mass_kg)
+    if cfg.reward_mode == "efficiency":
+        return efficiency_work_term(terms["reward_forward"], ratio, cfg.work_baseline_cot)
+    return -scale * ratio
 
 
-def reward_alive(weight: float) -> float:
-    return weight
+def _reward_lateral(q, cfg, scale, terms):
+    """Sideways CoM speed, (v_y / v_ref)^2 (run straight)."""
+    return -scale * (q.y_velocity / V_REF_M_PER_S) ** 2
 
 
-def reward_imitation(marker_error_m2: float, n_markers: int, weight: float, length_scale_m: float) -> float:
+def _reward_action(q, cfg, scale, terms):
+    return -scale * q.action_sq_sum
+
+
+def _reward_alive(q, cfg, scale, terms):
+    return scale
+
+
+def _reward_fall(q, cfg, scale, terms):
+    """On the step the trunk flips."""
+    return -scale if q.flipped else 0.0
+
+
+def _reward_upright(q, cfg, scale, terms):
+    """1 - cos(trunk tilt)."""
+    return -scale * (1.0 - q.up_z)
+
+
+def _reward_heading(q, cfg, scale, terms):
+    """1 - cos yaw, yaw the heading of the trunk's forward axis on the ground relative to +x (0
+    along +x, 2 backwards); an axis straight up or down (no heading) costs nothing."""
+    norm = math.hypot(q.forward_axis_x, q.forward_axis_y)
+    return 0.0 if norm < 1e-9 else -scale * (1.0 - q.forward_axis_x / norm)
+
+
+def _reward_imitation(q, cfg, scale, terms):
     """DeepMimic's end-effector reward (Peng et al. 2018, Eqn 9) on the prior's markers:
-    w exp(-sum_e |p_e - p^_e|^2 / (n sigma^2)), sigma the rms marker error (m) at which it is w/e.
-    ``marker_error_m2``: sum_e |p_e - p^_e|^2, m^2 (``envs.imitation``)."""
-    return weight * math.exp(-marker_error_m2 / (n_markers * length_scale_m ** 2))
+    exp(-sum_e |p_e - p^_e|^2 / (n sigma^2)), sigma = imitation_length_scale_m the rms marker
+    error (m) at which it is 1/e (``envs.imitation``)."""
+    if scale == 0.0:
+        return 0.0
+    return scale * math.exp(-q.imitation_error_m2 / (len(MARKER_SITES) * cfg.imitation_length_scale_m ** 2))
+
+
+def term_functions(scales_by_term: dict) -> dict:
+    """{"reward_<term>": its function} for every term of the scales, in their order."""
+    found = {}
+    for term in scales_by_term:
+        fn = globals().get(f"_reward_{term}")
+        if fn is None:
+            raise KeyError(f"reward scale for term {term!r} has no function _reward_{term} in envs.rewards")
+        found[f"reward_{term}"] = fn
+    return found
+
+
+def reward_terms(q: StepQuantities, cfg, functions: dict, scales: dict) -> dict:
+    """{"reward_<term>": value} in the scales' order (the reward is their sum, in this order)."""
+    terms = {}
+    for (name, fn), scale in zip(functions.items(), scales.values()):
+        terms[name] = fn(q, cfg, scale, terms)
+    return terms

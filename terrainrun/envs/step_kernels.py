@@ -1,13 +1,12 @@
-"""Compiled per-control-step work of ``LizardEnv``: the command (oscillator reference gait plus
-residual, clipped), the servos, struts and swing servos it sets, and after the physics the
-checks, the observation, the reward terms and the info values, all written into preallocated
-arrays (the layout below), so that Python does only Gymnasium's bookkeeping.
+"""Compiled per-control-step work of ``LizardEnv`` on named records (``envs.step_state``).
 
-The references are ``envs.cpg`` (gaits), ``envs.rewards`` (reward terms) and the formulas of
-``LizardEnv``'s docstring; ``tests/test_hot_path.py`` compares each kernel with them. Sums are
-taken in NumPy's order (``_np_sum``: pairwise with eight accumulators, as ``ndarray.sum``) and
-dot products with ``np.dot`` (BLAS, as NumPy's), so the values equal the NumPy expressions they
-replace to the last bit (the gait's 5-term sums follow NumPy's two-lane ``einsum``).
+``step_physics`` runs the command (the oscillator's reference gait, ``cpg.gait_targets``, plus
+the residual, clipped), sets the servos, struts and swing servos, and runs the control step's
+substeps (``physics.step.control_step``) in one call; ``finish`` then checks the state and writes
+the observation, the info values and the reward's inputs. The reward itself is Python
+(``envs.rewards``): named terms times the task's scales. Every field keeps the name of the
+quantity it holds (``e.step[0].cpg_frequency_Hz``, ``e.info[0].work_substrate_J``), as the
+config and ``info`` name it.
 """
 from __future__ import annotations
 
@@ -16,196 +15,90 @@ import math
 import numpy as np
 from numba import njit
 
+from terrainrun.envs.cpg import gait_targets
+from terrainrun.envs.rewards import metabolic_energy_J
 from terrainrun.physics import kernels as K
-from terrainrun.physics import state as S
-from terrainrun.physics.step import mj_contact_force
+from terrainrun.physics import step as STEP
 
-# ---- ctl: the command's scalars and the episode's oscillator phase ---------------------------
-(C_PHASE, C_FREQ_HZ, C_FREQ_RANGE, C_RESIDUAL, C_DUTY, C_DT, C_ANKLE_RADIUS, C_TOE_TARGET,
- C_DIRECT, C_FOURIER, C_LOAD_N, C_WEIGHT_N, C_MASS_KG, C_SURFACE_Z, C_FLIP_COS, C_MAX_JOINT_SPEED,
- C_REWARD_MODE, C_METABOLIC, C_TARGET_SPEED, C_BASELINE_COT, C_V_REF, C_G,
- C_W_FORWARD, C_W_WORK, C_W_LATERAL, C_W_ACTION, C_W_ALIVE, C_W_FALL, C_W_UPRIGHT, C_W_HEADING,
- C_POS_EFF, C_NEG_EFF, C_W_IMITATION, C_IMITATION_K, C_N) = range(35)
-# reward modes (``C_REWARD_MODE``), in ``rewards.REWARD_MODES`` order
-MODE_EFFICIENCY, MODE_ADDITIVE, MODE_FORWARD, MODE_TARGET_SPEED = 0, 1, 2, 3
-
-# ---- cmd: one row per command (``constants.COMMANDS`` order) ---------------------------------
-CMD_LO, CMD_HI, CMD_MID, CMD_HALF = 0, 1, 2, 3      # rad: servo target range, its centre and half
-CMD_COEF = 4                                        # 5: the gait's coefficients of its features
-CMD_VALUE = 9                                       # the command of this step, rad
-CMD_NCOL = 10
-
-# ---- idx: int64 indices; the step writes the three divergence warnings' counts at its start
-# (I_WARN_COUNT) and, when a joint is too fast, that joint's dof (I_FAST_DOF) ---------------------
-(I_TRUNK, I_STRUT_R, I_STRUT_L, I_N_SERVOS, I_WARN, I_WARN_COUNT, I_FAST_DOF) = 0, 1, 2, 3, 4, 7, 10
-I_LIMB = 11                     # n_cmd: each command's limb (its phase offset row)
-N_CMD = 14
-I_CTRL_SOURCE = I_LIMB + N_CMD  # n_servos (= N_CMD): the command each commanded servo follows
-N_HINGE = 18
-I_HINGE_QPOS = I_CTRL_SOURCE + N_CMD
-I_HINGE_DOF = I_HINGE_QPOS + N_HINGE
-N_MARKER = 10                   # the imitation term's markers (``imitation.MARKER_SITES``): their bodies
-I_MARKER = I_HINGE_DOF + N_HINGE
-I_N = I_MARKER + N_MARKER
-
-# ---- out: observation, reward terms, info values, the step's starting snapshot ---------------
-OBS_N = 67
-N_FEET = 4           # ground-force vectors: hind R, hind L, fore R, fore L (``geom_foot`` codes 0-3)
-REWARD_N = 9
-INFO_BASE_N = 15     # x, y, com(3), KE, PE, E_mech, stretch(2), tendon energy(2), hind force(2), phase
-INFO_STEP = INFO_BASE_N   # v(3), com velocity(3), W+, W-, metabolic, substrate(1+2), contact,
-INFO_STEP_N = 18          # tendon elastic, loss, positive(2), damping; then W+ and W- per muscle
-# status codes of ``finish``
-OK, BAD_STATE, BAD_WARNING, BAD_JOINT_SPEED, BAD_OUTPUT = 0, 1, 2, 3, 4
-
-
-# the blocks of ``out``: offsets in the ``lay`` array (``out_layout``)
-L_OBS, L_REWARD, L_INFO, L_COM0, L_LEDGER0, L_FOOT, L_N = range(7)
-
-
-def out_layout(n_muscles: int, n_ledger: int) -> np.ndarray:
-    """Offsets of the ``out`` array's blocks: observation, reward terms, info values, the step's
-    starting CoM (3) and ledger (``n_ledger``), the foot forces (``foot_forces``: 2 + 12, N), and
-    the total size."""
-    lay = np.zeros(7, dtype=np.int64)
-    lay[L_OBS], lay[L_REWARD], lay[L_INFO] = 0, OBS_N, OBS_N + REWARD_N
-    lay[L_COM0] = lay[L_INFO] + INFO_STEP + INFO_STEP_N + 2 * n_muscles
-    lay[L_LEDGER0] = lay[L_COM0] + 3
-    lay[L_FOOT] = lay[L_LEDGER0] + n_ledger
-    lay[L_N] = lay[L_FOOT] + 2 + 3 * N_FEET
-    return lay
+# status codes of ``step_physics`` and ``finish``
+OK, BAD_ACTION, BAD_COMMAND, BAD_STATE, BAD_WARNING, BAD_JOINT_SPEED, BAD_OUTPUT = range(7)
 
 
 # ---------------------------------------------------------------------------------------------
-# the command
+# before the physics
 @njit(cache=True)
-def _stance_phase(phase, duty):
-    """``cpg.stance_phase``: psi in [0, pi) in stance (the first ``duty`` of the cycle), else swing."""
-    p = (phase % (2 * math.pi)) / (2 * math.pi)
-    if p < duty:
-        return math.pi * p / duty
-    return math.pi + math.pi * (p - duty) / (1.0 - duty)
-
-
-@njit(cache=True)
-def gait_reference(ctl, cmd, idx, offsets, out):
-    """Reference targets (rad) of the oscillator at ``ctl[C_PHASE]``: ``cpg.FourierGait`` (one
-    or two harmonics) or ``cpg.ReferenceGait`` (the hand-set shape) into ``out``."""
-    feats = np.empty((4, 5))
-    duty = ctl[C_DUTY]
-    for limb in range(4):
-        psi = _stance_phase(ctl[C_PHASE] + offsets[limb], duty)
-        if ctl[C_FOURIER] != 0.0:
-            feats[limb, 0], feats[limb, 1], feats[limb, 2] = 1.0, math.cos(psi), math.sin(psi)
-            feats[limb, 3], feats[limb, 4] = math.cos(2 * psi), math.sin(2 * psi)
-        else:
-            s = math.sin(psi)
-            push = s if s > 0.0 else 0.0
-            feats[limb, 0], feats[limb, 1] = math.cos(psi), -s if s < 0.0 else 0.0
-            feats[limb, 2], feats[limb, 3], feats[limb, 4] = push * psi / math.pi, push, 0.0
-    for i in range(cmd.shape[0]):
-        f = feats[idx[I_LIMB + i]]
-        p0, p1, p2 = cmd[i, CMD_COEF] * f[0], cmd[i, CMD_COEF + 1] * f[1], cmd[i, CMD_COEF + 2] * f[2]
-        p3 = cmd[i, CMD_COEF + 3] * f[3]
-        if ctl[C_FOURIER] != 0.0:      # NumPy's einsum order: even terms, odd terms, their sum
-            out[i] = ((p0 + p2) + cmd[i, CMD_COEF + 4] * f[4]) + (p1 + p3)
-        else:
-            out[i] = (p0 + p2) + (p1 + p3)
-
-
-# status codes of ``command``
-COMMAND_OK, BAD_ACTION, BAD_COMMAND = 0, 1, 2
-
-
-@njit(cache=True)
-def command(a, ctl, cmd, idx, offsets):
-    """This step's commands (rad) into ``cmd[:, CMD_VALUE]`` from the action ``a`` (clipped to
+def command(a, e):
+    """This step's commands (rad) into ``e.cmd.value_rad`` from the action ``a`` (clipped to
     [-1, 1] in place): ``direct``: centre + a * half-range; ``cpg_residual``: the oscillator
-    advances by 2 pi f dt (f = f0 (1 + range * a[-1])) and the command is its reference plus
-    residual * a * half-range, clipped to the range. Returns COMMAND_OK, BAD_ACTION (a non-finite
-    action; nothing changed) or BAD_COMMAND (a non-finite command)."""
+    advances by 2 pi f dt (f = cpg_frequency_Hz (1 + cpg_frequency_range a[-1])) and the command
+    is its reference plus residual_scale * a * half-range, clipped to the range. Returns OK,
+    BAD_ACTION (a non-finite action; nothing changed) or BAD_COMMAND (a non-finite command)."""
+    st, cmd = e.step[0], e.cmd
     n = cmd.shape[0]
     for i in range(a.shape[0]):
         if not math.isfinite(a[i]):
             return BAD_ACTION
     for i in range(a.shape[0]):
         a[i] = min(max(a[i], -1.0), 1.0)
-    if ctl[C_DIRECT] != 0.0:
+    if st.direct:
         for i in range(n):
-            cmd[i, CMD_VALUE] = cmd[i, CMD_MID] + a[i] * cmd[i, CMD_HALF]
+            cmd[i].value_rad = cmd[i].mid_rad + a[i] * cmd[i].half_range_rad
     else:
-        freq = ctl[C_FREQ_HZ] * (1.0 + ctl[C_FREQ_RANGE] * a[n])
-        ctl[C_PHASE] = (ctl[C_PHASE] + 2 * math.pi * freq * ctl[C_DT]) % (2 * math.pi)
+        freq = st.cpg_frequency_Hz * (1.0 + st.cpg_frequency_range * a[n])
+        st.phase_rad = (st.phase_rad + 2 * math.pi * freq * st.control_dt_s) % (2 * math.pi)
         ref = np.empty(n)
-        gait_reference(ctl, cmd, idx, offsets, ref)
+        gait_targets(st.phase_rad, st.cpg_duty_factor, st.fourier, e.gait_coef, e.gait_limb, st.limb_offsets_rad, ref)
         for i in range(n):
-            c = ref[i] + ctl[C_RESIDUAL] * a[i] * cmd[i, CMD_HALF]
-            if c < cmd[i, CMD_LO]:
-                c = cmd[i, CMD_LO]
-            if c > cmd[i, CMD_HI]:
-                c = cmd[i, CMD_HI]
-            cmd[i, CMD_VALUE] = c
+            c = ref[i] + st.residual_scale * a[i] * cmd[i].half_range_rad
+            cmd[i].value_rad = min(max(c, cmd[i].lo_rad), cmd[i].hi_rad)
     for i in range(n):
-        if not math.isfinite(cmd[i, CMD_VALUE]):
+        if not math.isfinite(cmd[i].value_rad):
             return BAD_COMMAND
-    return COMMAND_OK
+    return OK
 
 
 @njit(cache=True)
-def begin_step(mj, ctl, cmd, idx, out, lay, act, swing_ids, swing_gains, tendons, led, warn):
-    """Set the servos' targets, the struts' commands (slack length r_A * angle) and the swing
-    servos (off on a foot that carried more than the load threshold at the last step), and keep
-    the step's starting CoM, ledger and MuJoCo warning counts."""
-    v = K.mj_views(mj)
-    n_servo = idx[I_N_SERVOS]
+def actuate(e, mj, act, tn, led):
+    """Set the servos' targets, the struts' commands (slack length ankle_radius_m * angle) and
+    the swing servos (off on a hind foot that carried more than swing_load_threshold_N at the
+    last step), and keep the step's starting CoM, ledger and MuJoCo warning counts."""
+    v, st, cmd = K.mj_views(mj), e.step[0], e.cmd
+    n_servo = st.servo_command.shape[0]
     for i in range(n_servo):
-        v.ctrl[i] = cmd[idx[I_CTRL_SOURCE + i], CMD_VALUE]
+        v.ctrl[i] = cmd[st.servo_command[i]].value_rad
     for i in range(n_servo, v.ctrl.shape[0]):
-        v.ctrl[i] = ctl[C_TOE_TARGET]
-    tendons[0, S.TN_TARGET] = ctl[C_ANKLE_RADIUS] * cmd[idx[I_STRUT_R], CMD_VALUE]
-    tendons[1, S.TN_TARGET] = ctl[C_ANKLE_RADIUS] * cmd[idx[I_STRUT_L], CMD_VALUE]
+        v.ctrl[i] = st.toe_swing_target_rad
     loaded = np.empty(2, dtype=np.bool_)
     for s in range(2):
-        loaded[s] = out[lay[L_FOOT] + s] > ctl[C_LOAD_N]
-    K.set_swing_servos(mj, act, swing_ids, swing_gains, loaded)
-    trunk = idx[I_TRUNK]
+        tn[s].target_slack_m = st.ankle_radius_m * cmd[st.strut_command[s]].value_rad
+        loaded[s] = e.base[0].hind_foot_force_N[s] > st.swing_load_threshold_N
+    K.set_swing_servos(mj, act, e.swing_servo_ids, e.swing_servo_gains, loaded)
     for r in range(3):
-        out[lay[L_COM0] + r] = v.subtree_com[trunk, r]
-    out[lay[L_LEDGER0]:lay[L_LEDGER0] + led.shape[0]] = led
+        e.com_start_m[r] = v.subtree_com[st.trunk, r]
+    e.ledger_start[:] = led
     for k in range(3):
-        idx[I_WARN_COUNT + k] = warn[idx[I_WARN + k]]
+        st.warning_counts[k] = e.warning_number[st.warning_ids[k]]
+
+
+@njit(cache=True)
+def step_physics(a, e, mj, el, tn, act, led, prm, v0):
+    """``command``, ``actuate`` and the control step's ``frame_skip`` substeps with the
+    settlement (``physics.step.control_step``). Returns ``command``'s status (no physics unless OK)."""
+    status = command(a, e)
+    if status != OK:
+        return status
+    actuate(e, mj, act, tn, led)
+    STEP.control_step(mj, e.step[0].frame_skip, True, el, tn, act, led, prm, v0)
+    return OK
 
 
 # ---------------------------------------------------------------------------------------------
 # after the physics
 @njit(cache=True)
-def _np_sum(x):
-    """Sum of ``x`` in NumPy's order (``ndarray.sum``: pairwise with eight accumulators up to 128
-    elements), so that the value equals NumPy's to the last bit."""
-    n = x.shape[0]
-    if n < 8:
-        res = 0.0
-        for i in range(n):
-            res += x[i]
-        return 0.0 + res
-    r = x[:8].copy()
-    i = 8
-    while i < n - (n % 8):
-        for j in range(8):
-            r[j] += x[i + j]
-        i += 8
-    res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
-    while i < n:
-        res += x[i]
-        i += 1
-    return 0.0 + res
-
-
-@njit(cache=True)
-def check_state(mj, ctl, idx, warn):
+def check_state(e, mj):
     """OK, or why the step is unstable: a non-finite state, a new MuJoCo divergence warning (MuJoCo
-    reset the state), or a joint faster than ``ctl[C_MAX_JOINT_SPEED]`` (its dof into idx)."""
-    v = K.mj_views(mj)
+    reset the state), or a joint faster than max_joint_speed_rad_per_s (its dof into ``fast_dof``)."""
+    v, st = K.mj_views(mj), e.step[0]
     for j in range(v.qvel.shape[0]):
         if not math.isfinite(v.qvel[j]):
             return BAD_STATE
@@ -213,243 +106,202 @@ def check_state(mj, ctl, idx, warn):
         if not math.isfinite(v.qpos[j]):
             return BAD_STATE
     for k in range(3):
-        if warn[idx[I_WARN + k]] - idx[I_WARN_COUNT + k] > 0:
+        if e.warning_number[st.warning_ids[k]] - st.warning_counts[k] > 0:
             return BAD_WARNING
     fastest, dof = -1.0, 6
     for j in range(6, v.qvel.shape[0]):
         if abs(v.qvel[j]) > fastest:
             fastest, dof = abs(v.qvel[j]), j
-    if fastest > ctl[C_MAX_JOINT_SPEED]:
-        idx[I_FAST_DOF] = dof
+    if fastest > st.max_joint_speed_rad_per_s:
+        st.fast_dof = dof
         return BAD_JOINT_SPEED
     return OK
 
 
 @njit(cache=True)
-def foot_forces(mj, el, eli, prm, geom_foot, cgeom, cframe, board, out):
-    """Ground forces (N) on the feet into ``out``: ``out[0:2]``, the vertical force on each hind
-    foot (R, L): the bed's on its elements (granular terrains) plus the vertical part of the rigid
-    contacts' normal forces on its geoms; ``out[2:14]``, the whole ground-force vector (world
-    frame) on each foot (hind R, hind L, fore R, fore L): the bed's on its elements plus the rigid
-    contacts' normal and friction forces on its geoms. ``board``: solid and transition terrains;
-    ``geom_foot``: each geom's foot (0-3, -1 none); the contacts' geoms ``cgeom`` (ncon, 2) and
-    frames ``cframe`` (ncon, 9; normal first, pointing from geom 1 to geom 2)."""
-    for k in range(2 + 3 * N_FEET):
-        out[k] = 0.0
-    if prm[S.P_GRANULAR] != 0.0:
+def foot_forces(e, mj, el, prm, cgeom, cframe):
+    """Ground forces (N) on the feet into ``e.base``: ``hind_foot_force_N``, the vertical force on
+    each hind foot (R, L): the bed's on its elements plus the vertical part of the rigid contacts'
+    normal forces on its geoms; ``foot_force_vector_N``, the whole ground-force vector (world frame)
+    on each foot (hind R, hind L, fore R, fore L): the bed's on its elements plus the rigid
+    contacts' normal and friction forces on its geoms. The contacts' geoms ``cgeom`` (ncon, 2) and
+    frames ``cframe`` (ncon, 9; normal first, from geom 1 to geom 2); ``e.geom_foot``: each geom's foot."""
+    b = e.base[0]
+    hind, vec = b.hind_foot_force_N, b.foot_force_vector_N
+    hind[:] = 0.0
+    vec[:] = 0.0
+    if prm[0].granular:
         for i in range(el.shape[0]):
-            foot = eli[i, S.ELI_HIND_SIDE] if eli[i, S.ELI_HIND_SIDE] >= 0 else (
-                2 + eli[i, S.ELI_FORE_SIDE] if eli[i, S.ELI_FORE_SIDE] >= 0 else -1)
+            foot = el[i].hind_side if el[i].hind_side >= 0 else (2 + el[i].fore_side if el[i].fore_side >= 0 else -1)
             if foot >= 0:
                 for c in range(3):
-                    out[2 + 3 * foot + c] += el[i, S.EL_FORCE + c]
+                    vec[foot, c] += el[i].force_N[c]
         for s in range(2):                 # the bed's vertical force on each hind foot
-            out[s] = out[2 + 3 * s + 2]
-    if not board:
+            hind[s] = vec[s, 2]
+    if not e.step[0].board:
         return
     f6 = np.zeros(6)
     for i in range(cgeom.shape[0]):
-        foot, sign = geom_foot[cgeom[i, 1]], 1.0          # the force on geom 2 is along +normal
+        foot, sign = e.geom_foot[cgeom[i, 1]], 1.0          # the force on geom 2 is along +normal
         if foot < 0:
-            foot, sign = geom_foot[cgeom[i, 0]], -1.0
+            foot, sign = e.geom_foot[cgeom[i, 0]], -1.0
         if foot < 0:
             continue
-        mj_contact_force(mj[S.MJ_MODEL_PTR], mj[S.MJ_DATA_PTR], i, f6.ctypes)
+        STEP.mj_contact_force(mj[0].model_ptr, mj[0].data_ptr, i, f6.ctypes)
         if foot < 2:
-            out[foot] += abs(f6[0] * cframe[i, 2])        # normal force, vertical part
+            hind[foot] += abs(f6[0] * cframe[i, 2])          # normal force, vertical part
         for c in range(3):
-            out[2 + 3 * foot + c] += sign * (f6[0] * cframe[i, c] + f6[1] * cframe[i, 3 + c] + f6[2] * cframe[i, 6 + c])
+            vec[foot, c] += sign * (f6[0] * cframe[i, c] + f6[1] * cframe[i, 3 + c] + f6[2] * cframe[i, 6 + c])
 
 
 @njit(cache=True)
 def _positive(x):
-    """max(x, 0) as ``np.maximum(x, 0.0)`` (NaN stays NaN)."""
+    """max(x, 0) (NaN stays NaN)."""
     return 0.0 if x < 0.0 else x
 
 
 @njit(cache=True)
-def _deepest(el, eli, prm, col, s):
-    """Depth (m) of the lowest element of foot side ``s`` (element-index column ``col``) below the
-    surface (negative above; NaN if any is NaN)."""
+def _deepest(el, surface_z_m, hind, s):
+    """Depth (m) below the surface of the lowest element of hind (``hind``) or fore foot ``s``
+    (negative above; NaN if any is NaN)."""
     deepest, nan = -np.inf, False
     for i in range(el.shape[0]):
-        if eli[i, col] == s:
-            depth = prm[S.P_SURFACE_Z] - el[i, S.EL_WORLD_POS + 2]
+        if (el[i].hind_side if hind else el[i].fore_side) == s:
+            depth = surface_z_m - el[i].world_pos_m[2]
             nan = nan or math.isnan(depth)
             deepest = max(deepest, depth)
     return np.nan if nan else deepest
 
 
 @njit(cache=True)
-def observe(mj, ctl, idx, el, eli, tendons, tni, prm, foot, obs):
-    """The observation (``LizardEnv`` docstring, 67 values) into ``obs``; ``foot`` is the
-    ``foot_forces`` block."""
-    v = K.mj_views(mj)
+def observe(e, mj, el, tn, prm):
+    """The observation (``LizardEnv`` docstring, 67 values) into ``e.obs``."""
+    v, st, obs, b = K.mj_views(mj), e.step[0], e.obs, e.base[0]
     obs[0:5] = v.qpos[2:7]
-    for j in range(N_HINGE):
-        obs[5 + j] = v.qpos[idx[I_HINGE_QPOS + j]]
-        obs[29 + j] = v.qvel[idx[I_HINGE_DOF + j]]
+    n = st.hinge_qpos.shape[0]
+    for j in range(n):
+        obs[5 + j] = v.qpos[st.hinge_qpos[j]]
+        obs[29 + j] = v.qvel[st.hinge_dof[j]]
     obs[23:29] = v.qvel[0:6]
-    weight = ctl[C_WEIGHT_N]
+    weight, z0 = st.weight_N, prm[0].surface_z_m
     for s in range(2):
-        obs[47 + s] = _positive(v.ten_length[tni[s, S.TNI_ID]] - tendons[s, S.TN_SLACK])
-        obs[49 + s] = foot[s] / weight
-        obs[51 + s] = _deepest(el, eli, prm, S.ELI_HIND_SIDE, s)
-    obs[53] = math.sin(ctl[C_PHASE])
-    obs[54] = math.cos(ctl[C_PHASE])
+        obs[47 + s] = _positive(v.ten_length[tn[s].tendon_id] - tn[s].slack_m)
+        obs[49 + s] = b.hind_foot_force_N[s] / weight
+        obs[51 + s] = _deepest(el, z0, True, s)
+    obs[53], obs[54] = math.sin(st.phase_rad), math.cos(st.phase_rad)
     q = v.qpos[3:7]               # the trunk's heading: yaw of its quaternion (w, x, y, z)
     yaw = math.atan2(2.0 * (q[0] * q[3] + q[1] * q[2]), 1.0 - 2.0 * (q[2] * q[2] + q[3] * q[3]))
     c, s_ = math.cos(yaw), math.sin(yaw)
-    for f in range(N_FEET):
-        fx, fy = foot[2 + 3 * f], foot[3 + 3 * f]
+    for f in range(4):
+        fx, fy = b.foot_force_vector_N[f, 0], b.foot_force_vector_N[f, 1]
         obs[55 + 2 * f] = (c * fx + s_ * fy) / weight
         obs[56 + 2 * f] = (c * fy - s_ * fx) / weight
     for s in range(2):
-        obs[63 + s] = foot[2 + 3 * (2 + s) + 2] / weight
-        obs[65 + s] = _deepest(el, eli, prm, S.ELI_FORE_SIDE, s)
+        obs[63 + s] = b.foot_force_vector_N[2 + s, 2] / weight
+        obs[65 + s] = _deepest(el, z0, False, s)
 
 
 @njit(cache=True)
-def base_info(mj, ctl, idx, tendons, tni, prm, foot, info):
-    """The info values of every step and reset (the first INFO_BASE_N entries of ``info``)."""
-    v = K.mj_views(mj)
-    trunk, mass = idx[I_TRUNK], ctl[C_MASS_KG]
-    com = v.subtree_com[trunk]
-    info[0], info[1] = com[0], com[1]
-    info[2:5] = com
-    vcom = v.subtree_linvel[trunk]
-    info[5] = 0.5 * mass * np.dot(vcom, vcom)
-    info[6] = mass * ctl[C_G] * com[2]
-    info[7] = v.energy[0] + v.energy[1]
+def base_info(e, mj, tn, prm):
+    """The info values of every step and reset (``e.base``; the foot forces are ``foot_forces``')."""
+    v, st, b = K.mj_views(mj), e.step[0], e.base[0]
+    com = v.subtree_com[st.trunk]
+    b.x_position, b.y_position = com[0], com[1]
+    b.com_position_m[:] = com
+    vcom = v.subtree_linvel[st.trunk]
+    b.com_kinetic_energy_J = 0.5 * st.mass_kg * np.dot(vcom, vcom)
+    b.com_potential_energy_J = st.mass_kg * st.gravity_m_per_s2 * com[2]
+    b.mechanical_energy_J = v.energy[0] + v.energy[1]
     for s in range(2):
-        x = _positive(v.ten_length[tni[s, S.TNI_ID]] - tendons[s, S.TN_SLACK])
-        info[8 + s] = x
-        info[10 + s] = 0.5 * prm[S.P_K_TENDON] * x * x
-        info[12 + s] = foot[s]
-    info[14] = ctl[C_PHASE]
+        x = _positive(v.ten_length[tn[s].tendon_id] - tn[s].slack_m)
+        b.tendon_stretch_m[s] = x
+        b.tendon_elastic_energy_J[s] = 0.5 * prm[0].tendon_spring_N_per_m * x * x
+    b.cpg_phase_rad = st.phase_rad
 
 
 @njit(cache=True)
-def imitation_error_m2(mj, ctl, idx, imitation):
-    """sum_e |p_e - p^_e(phase)|^2 (m^2, ``imitation.marker_error_m2``): the markers in the trunk
-    frame against the prior's. ``imitation[0]``: each marker's position in its body (bodies at
-    ``idx[I_MARKER:]``); ``imitation[1:]``: ``imitation.reference_table``, linearly interpolated
-    at the oscillator phase."""
-    v = K.mj_views(mj)
-    n_phase = imitation.shape[0] - 1
-    x = (ctl[C_PHASE] % (2 * math.pi)) / (2 * math.pi) * n_phase
+def imitation_error_m2(e, mj):
+    """sum_e |p_e - p^_e(phase)|^2 (m^2): the markers in the trunk frame against the prior's.
+    ``e.imitation[0]``: each marker's position in its body (bodies ``marker_body``);
+    ``e.imitation[1:]``: ``imitation.reference_table``, linearly interpolated at the phase."""
+    v, st, table = K.mj_views(mj), e.step[0], e.imitation
+    n_phase = table.shape[0] - 1
+    x = (st.phase_rad % (2 * math.pi)) / (2 * math.pi) * n_phase
     k0 = int(math.floor(x)) % n_phase
     f = x - math.floor(x)
     k1 = (k0 + 1) % n_phase
-    trunk = idx[I_TRUNK]
-    rot, p0 = v.xmat[trunk], v.xpos[trunk]
+    rot, p0 = v.xmat[st.trunk], v.xpos[st.trunk]
     err = 0.0
-    for m in range(imitation.shape[1]):
-        b, loc = idx[I_MARKER + m], imitation[0, m]
-        d = np.empty(3)
+    d = np.empty(3)
+    for m in range(table.shape[1]):
+        b, loc = st.marker_body[m], table[0, m]
         for r in range(3):     # marker in the world, relative to the trunk origin
             d[r] = (v.xpos[b, r] + v.xmat[b, 3 * r] * loc[0] + v.xmat[b, 3 * r + 1] * loc[1]
                     + v.xmat[b, 3 * r + 2] * loc[2] - p0[r])
         for c in range(3):     # in the trunk frame, against the interpolated reference
             local = rot[c] * d[0] + rot[3 + c] * d[1] + rot[6 + c] * d[2]
-            ref = (1.0 - f) * imitation[1 + k0, m, c] + f * imitation[1 + k1, m, c]
+            ref = (1.0 - f) * table[1 + k0, m, c] + f * table[1 + k1, m, c]
             err += (local - ref) ** 2
     return err
 
 
 @njit(cache=True)
-def reward_terms(mj, a, ctl, idx, info, terms, imitation):
-    """The reward terms (``REWARD_TERMS`` order, ``envs.rewards``) of the step into ``terms``,
-    from the step's CoM velocity and muscle work (``step_info`` wrote them into ``info``).
-    ``imitation``: the imitation term's marker table (``imitation_error_m2``).
-    Returns the reward (their sum, in order) and whether the trunk flipped."""
-    v = K.mj_views(mj)
-    vx, vy = info[INFO_STEP], info[INFO_STEP + 1]
-    pos_J, metabolic_J = info[INFO_STEP + 6], info[INFO_STEP + 8]
-    v_ref, mode = ctl[C_V_REF], ctl[C_REWARD_MODE]
-    if mode == MODE_TARGET_SPEED:
-        fwd = ctl[C_W_FORWARD] * (1.0 - abs(vx - ctl[C_TARGET_SPEED]) / ctl[C_TARGET_SPEED])
-    else:
-        fwd = ctl[C_W_FORWARD] * vx / v_ref
-    cost_J = metabolic_J if ctl[C_METABOLIC] != 0.0 else pos_J
-    ratio = cost_J / ctl[C_DT] / (ctl[C_MASS_KG] * ctl[C_G] * v_ref)     # rewards.muscle_power_ratio
-    if mode == MODE_EFFICIENCY:                                # rewards.cost_muscle_work_efficiency
-        factor = 1.0 + ratio / ctl[C_BASELINE_COT]
-        work = (fwd / factor if fwd >= 0 else fwd * factor) - fwd
-    else:
-        work = -ctl[C_W_WORK] * ratio
-    trunk = idx[I_TRUNK]
-    up_z, ax, ay = v.xmat[trunk, 8], v.xmat[trunk, 0], v.xmat[trunk, 3]   # trunk z axis up; x axis
-    flipped = up_z < ctl[C_FLIP_COS]
-    norm = math.hypot(ax, ay)
-    terms[0], terms[1] = fwd, work
-    terms[2] = -ctl[C_W_LATERAL] * (vy / v_ref) ** 2
-    terms[3] = -ctl[C_W_ACTION] * np.dot(a, a)
-    terms[4] = ctl[C_W_ALIVE]
-    terms[5] = -ctl[C_W_FALL] if flipped else 0.0
-    terms[6] = -ctl[C_W_UPRIGHT] * (1.0 - up_z)
-    terms[7] = 0.0 if norm < 1e-9 else -ctl[C_W_HEADING] * (1.0 - ax / norm)
-    terms[8] = 0.0                                             # rewards.reward_imitation
-    if ctl[C_W_IMITATION] != 0.0:
-        terms[8] = ctl[C_W_IMITATION] * math.exp(-ctl[C_IMITATION_K] * imitation_error_m2(mj, ctl, idx, imitation))
-    reward = 0.0
-    for t in terms:
-        reward += t
-    return reward, flipped
+def reward_inputs(a, e, mj):
+    """What the reward terms read beyond ``info`` (``e.quant``): the trunk's up-axis z and
+    forward-axis x, y components (world), |a|^2, and the imitation markers' error (m^2, when
+    its weight is not 0)."""
+    v, st, q = K.mj_views(mj), e.step[0], e.quant[0]
+    q.up_z, q.forward_axis_x, q.forward_axis_y = v.xmat[st.trunk, 8], v.xmat[st.trunk, 0], v.xmat[st.trunk, 3]
+    q.action_sq_sum = np.dot(a, a)
+    q.imitation_error_m2 = imitation_error_m2(e, mj) if st.imitation else 0.0
 
 
 @njit(cache=True)
-def step_info(mj, ctl, idx, out, lay, led, info):
-    """The step's own info values: CoM velocity over the step (m/s) and every work flow of the
-    step (J: the ledger now minus at the start), per muscle and summed, and the metabolic energy."""
-    v = K.mj_views(mj)
-    com0, led0 = out[lay[L_COM0]:lay[L_COM0] + 3], out[lay[L_LEDGER0]:lay[L_LEDGER0] + led.shape[0]]
-    trunk, j = idx[I_TRUNK], INFO_STEP
+def step_info(e, mj, led):
+    """The step's own info values (``e.info``): CoM velocity over the step (m/s), every work flow
+    of the step (J: the ledger now minus at the step's start), per muscle and summed, and the
+    muscles' metabolic energy."""
+    v, st, i0, l0, l1 = K.mj_views(mj), e.step[0], e.info[0], e.ledger_start[0], led[0]
     for r in range(3):
-        vel = (v.subtree_com[trunk, r] - com0[r]) / ctl[C_DT]
-        info[j + r], info[j + 3 + r] = vel, vel
-    n_m = (led.shape[0] - S.LED_MUSCLE_POS) // 2
-    per = j + INFO_STEP_N
-    for k in range(2 * n_m):
-        info[per + k] = led[S.LED_MUSCLE_POS + k] - led0[S.LED_MUSCLE_POS + k]
-    pos_J, neg_J = _np_sum(info[per:per + n_m]), _np_sum(info[per + n_m:per + 2 * n_m])
-    info[j + 6], info[j + 7] = pos_J, neg_J
-    info[j + 8] = pos_J / ctl[C_POS_EFF] + abs(neg_J) / ctl[C_NEG_EFF]   # rewards.metabolic_energy_J
-    for k, at in enumerate((S.LED_SUBSTRATE, S.LED_SUBSTRATE + 1, S.LED_SUBSTRATE + 2, S.LED_GENERALIZED,
-                            S.LED_TENDON + 1, S.LED_TENDON, S.LED_TENDON + 2, S.LED_TENDON + 3,
-                            S.LED_GENERALIZED + 1)):
-        info[j + 9 + k] = led[at] - led0[at]
+        i0.com_velocity_m_per_s[r] = (v.subtree_com[st.trunk, r] - e.com_start_m[r]) / st.control_dt_s
+    vel = i0.com_velocity_m_per_s
+    i0.x_velocity, i0.y_velocity, i0.z_velocity = vel[0], vel[1], vel[2]
+    pos, neg = i0.work_muscle_positive_per_actuator_J, i0.work_muscle_negative_per_actuator_J
+    for k in range(pos.shape[0]):
+        pos[k] = l1.muscle_positive_J[k] - l0.muscle_positive_J[k]
+        neg[k] = l1.muscle_negative_J[k] - l0.muscle_negative_J[k]
+    i0.work_muscle_positive_J, i0.work_muscle_negative_J = pos.sum(), neg.sum()
+    i0.metabolic_energy_J = metabolic_energy_J(i0.work_muscle_positive_J, i0.work_muscle_negative_J)
+    i0.work_substrate_J = l1.substrate_J - l0.substrate_J
+    i0.work_substrate_hind_J[:] = l1.hind_substrate_J - l0.hind_substrate_J
+    i0.work_contact_J = l1.contact_J - l0.contact_J
+    i0.work_tendon_elastic_J = l1.tendon_elastic_J - l0.tendon_elastic_J
+    i0.work_tendon_loss_J = l1.tendon_loss_J - l0.tendon_loss_J
+    i0.work_tendon_positive_J[:] = l1.tendon_positive_J - l0.tendon_positive_J
+    i0.work_damping_J = l1.damping_J - l0.damping_J
 
 
 @njit(cache=True)
-def finish(mj, a, ctl, idx, out, lay, el, eli, tendons, tni, led, prm, warn, geom_foot, cgeom, cframe, board,
-           imitation):
-    """After the physics: the checks (``check_state``), then the step info, reward terms, foot
-    forces and observation into ``out``, and the observation's and reward's finiteness.
-    Returns (status, reward, flipped)."""
-    status = check_state(mj, ctl, idx, warn)
+def finish(a, e, mj, el, tn, led, prm, cgeom, cframe):
+    """After the physics: the checks (``check_state``), then the step info, the reward's inputs,
+    the foot forces, the observation (OK only if finite) and the base info. Returns the status."""
+    status = check_state(e, mj)
     if status != OK:
-        return status, 0.0, False
-    info = out[lay[L_INFO]:lay[L_COM0]]
-    step_info(mj, ctl, idx, out, lay, led, info)
-    reward, flipped = reward_terms(mj, a, ctl, idx, info, out[lay[L_REWARD]:lay[L_REWARD] + REWARD_N], imitation)
-    foot = out[lay[L_FOOT]:lay[L_N]]
-    foot_forces(mj, el, eli, prm, geom_foot, cgeom, cframe, board, foot)
-    obs = out[lay[L_OBS]:lay[L_OBS] + OBS_N]
-    observe(mj, ctl, idx, el, eli, tendons, tni, prm, foot, obs)
-    if not math.isfinite(reward):
-        return BAD_OUTPUT, reward, flipped
-    for x in obs:
+        return status
+    step_info(e, mj, led)
+    reward_inputs(a, e, mj)
+    foot_forces(e, mj, el, prm, cgeom, cframe)
+    observe(e, mj, el, tn, prm)
+    for x in e.obs:
         if not math.isfinite(x):
-            return BAD_OUTPUT, reward, flipped
-    base_info(mj, ctl, idx, tendons, tni, prm, foot, info)
-    return OK, reward, flipped
+            return BAD_OUTPUT
+    base_info(e, mj, tn, prm)
+    return OK
 
 
 @njit(cache=True)
-def observe_reset(mj, ctl, idx, out, lay, el, eli, tendons, tni, prm, geom_foot, cgeom, cframe, board):
-    """At reset: foot forces, observation and the base info values into ``out``."""
-    foot = out[lay[L_FOOT]:lay[L_N]]
-    foot_forces(mj, el, eli, prm, geom_foot, cgeom, cframe, board, foot)
-    observe(mj, ctl, idx, el, eli, tendons, tni, prm, foot, out[lay[L_OBS]:lay[L_OBS] + OBS_N])
-    base_info(mj, ctl, idx, tendons, tni, prm, foot, out[lay[L_INFO]:lay[L_COM0]])
+def observe_reset(e, mj, el, tn, prm, cgeom, cframe):
+    """At reset: foot forces, observation and the base info values."""
+    foot_forces(e, mj, el, prm, cgeom, cframe)
+    observe(e, mj, el, tn, prm)
+    base_info(e, mj, tn, prm)

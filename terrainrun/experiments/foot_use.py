@@ -23,11 +23,18 @@ from __future__ import annotations
 import argparse
 import math
 
+import gymnasium as gym
 import numpy as np
 
 from terrainrun.analysis.gait import PRIOR_CYCLE_PARTS as GROUPS
 from terrainrun.analysis.gait import prior_cycle_part
+from terrainrun.analysis.metrics import analyse_individual
 from terrainrun.analysis.muscle_costs import MuscleCostMeter, per_metre
+from terrainrun.analysis.recording import record_policy
+from terrainrun.config import check_options
+from terrainrun.envs.registration import PURE_TERRAIN_ENV_ID, TASK_REWARD_AND_PRIOR, course_kwargs
+from terrainrun.model.morphology import sample_individuals
+from terrainrun.training.agents import load_agent
 
 TERRAIN = "solid"
 PRIOR_KEYS = ("cpg_gait", "residual_scale", "cpg_frequency_range")   # the agent's own; the rest is the reward
@@ -38,18 +45,12 @@ WARMUP_S = 0.5
 def run_individual(agent, individual, seed: int, seconds: float):
     """One board rollout: (analysed individual, phase at each stride's touchdown, the prior's duty
     factor, reward sums, fell)."""
-    import gymnasium as gym
-
-    from terrainrun.analysis.metrics import analyse_individual
-    from terrainrun.analysis.recording import record_policy
-    from terrainrun.envs.registration import PURE_TERRAIN_ENV_ID, TASK_REWARD_AND_PRIOR, course_kwargs
-
     reward = {k: v for k, v in TASK_REWARD_AND_PRIOR.items() if k not in PRIOR_KEYS}
     kw = dict(course_kwargs(agent.env_kwargs, TERRAIN), imitation_weight=0.0, **reward)
     kw.update(morphology=individual, randomize_morphology=False)
     env = gym.make(PURE_TERRAIN_ENV_ID[TERRAIN], max_episode_steps=None, **kw)
     lizard = env.unwrapped
-    limits = np.concatenate([lizard.model.actuator_forcerange[:, 1], [lizard.sim.strut_max_force_N] * 2])
+    limits = np.concatenate([lizard.model.actuator_forcerange[:, 1], [lizard.sim.params[0]["strut_max_force_N"]] * 2])
     meter = MuscleCostMeter(limits)
     sums = {"steps": 0, "reward": 0.0, "x_velocity": 0.0, "reward_work": 0.0, "distance_m": 0.0}
 
@@ -75,8 +76,6 @@ def run_individual(agent, individual, seed: int, seconds: float):
 def foot_use(agent, individuals: int, seed: int, seconds: float) -> dict:
     """Stride groups and reward of one agent (``training.agents.Agent``) on the board (module
     docstring)."""
-    from terrainrun.model.morphology import sample_individuals
-
     groups = {g: {k: [] for k in STRIDE_KEYS} for g in GROUPS}
     totals, falls, peak = {}, 0, 0.0
     for k, individual in enumerate(sample_individuals(individuals, seed=seed)):
@@ -121,11 +120,8 @@ def main(argv=None) -> None:
     p.add_argument("--seed", type=int, default=100, help="seed of the individuals and episodes (default 100)")
     p.add_argument("--seconds", type=float, default=4.0, help="seconds per episode (default 4)")
     args = p.parse_args(argv)
-    from terrainrun.cli import checks
-    from terrainrun.training.agents import load_agent
-
-    checks.numbers(args, {"individuals": ("integer", 1, 1000), "seed": ("seed",),
-                          "seconds": ("number", WARMUP_S, 3600, {"lo_open": True, "unit": "s"})})
+    check_options(args, {"individuals": ("integer", 1, 1000), "seed": ("seed",),
+                         "seconds": ("number", WARMUP_S, 3600, {"lo_open": True, "unit": "s"})})
     agents = [load_agent(d) for d in args.agents]          # every directory checked before any run
     for agent in agents:
         print(render(foot_use(agent, args.individuals, args.seed, args.seconds)) + "\n", flush=True)

@@ -24,18 +24,29 @@ The whole config is checked before any job starts (``validate_sweep``: every key
 range, and every morphology of the grid built for every individual; ``check_sweep_inputs``: the
 agent's files, or the training config for each terrain). A job that fails does not stop the
 others: ``run_sweep`` reports each result and each failure (with its error) as it arrives.
+
+Imports kept inside functions: ray (an optional dependency, seconds) in ``run_sweep``;
+``terrainrun.training.train`` (torch and stable-baselines3) and pandas in the jobs and the
+tables: the command line imports this module for ``terrainrun --help``.
 """
 from __future__ import annotations
 
 import dataclasses
 import itertools
+import json
 import math
+import tempfile
 import time
 from pathlib import Path
+
+import gymnasium as gym
 
 from terrainrun.common import is_finite_number
 from terrainrun.config import ConfigError, short_repr
 from terrainrun.envs.registration import PURE_TERRAIN_ENV_ID, course_kwargs
+from terrainrun.model.morphology import MORPHOLOGY_FIELDS, MorphologyError, sample_individuals
+from terrainrun.training.agents import inspect_agent, load_agent
+from terrainrun.training.config import check_env_builds, load_config, load_yaml, validate_block
 
 SWEEP_KEYS = {"kind", "agent", "terrains", "individuals", "individual_seed", "seeds", "morphology",
               "allow_unphysical", "seconds", "n_timesteps", "config", "num_cpus_per_job"}
@@ -52,8 +63,6 @@ KIND_KEYS = {"evaluate": ("agent", "seconds"), "train": ("n_timesteps", "config"
 
 def load_sweep(path: str | Path) -> dict:
     """Read and validate a sweep YAML; errors name the key, the value and what is allowed."""
-    from terrainrun.training.config import load_yaml
-
     raw = load_yaml(path, "sweep config")
     return validate_sweep({} if raw is None else raw, str(path))
 
@@ -117,8 +126,6 @@ def _check_lists(cfg: dict, where: str) -> None:
 
 
 def _check_morphology_fields(cfg: dict, where: str) -> None:
-    from terrainrun.model.morphology import MORPHOLOGY_FIELDS
-
     grid = cfg["morphology"]
     if not isinstance(grid, dict):
         raise _bad(where, "morphology", grid, "a mapping of Morphology field -> list of factors ({} for none)")
@@ -137,8 +144,6 @@ def _check_morphology_fields(cfg: dict, where: str) -> None:
 
 def _check_morphology_grid(cfg: dict, where: str) -> None:
     """Every individual x morphology point builds a valid Morphology (as the jobs will)."""
-    from terrainrun.model.morphology import MorphologyError, sample_individuals
-
     inds = sample_individuals(max(cfg["individuals"]) + 1, seed=cfg["individual_seed"])
     names = sorted(cfg["morphology"])
     for point in itertools.product(*[cfg["morphology"][n] for n in names]):
@@ -187,10 +192,8 @@ def check_sweep_inputs(cfg: dict, where: str = "sweep") -> None:
     model, VecNormalize statistics, manifest) or, for training, each terrain's config block with
     the job's overrides (and the env it builds)."""
     if cfg["kind"] == "evaluate":
-        from terrainrun.training.agents import inspect_agent
         inspect_agent(cfg["agent"])
         return
-    from terrainrun.training.config import check_env_builds, load_config, validate_block
     jobs = expand_jobs(cfg)
     for terrain in cfg["terrains"]:
         env_id = PURE_TERRAIN_ENV_ID[terrain]
@@ -222,7 +225,6 @@ def _scaled(individual, factors: dict, allow_unphysical: bool = False):
 
 
 def _morphology(job: dict):
-    from terrainrun.model.morphology import sample_individuals
     ind = sample_individuals(job["individual"] + 1, seed=job["individual_seed"])[job["individual"]]
     return _scaled(ind, job["morphology_factors"], job.get("allow_unphysical", False))
 
@@ -237,11 +239,8 @@ def _train_block(block: dict, job: dict) -> dict:
 
 
 def _train_job(job: dict) -> dict:
-    import tempfile
-
     import pandas as pd
 
-    from terrainrun.training.config import load_config
     from terrainrun.training.train import read_status, train
     env_id = PURE_TERRAIN_ENV_ID[job["terrain"]]
     block = _train_block(load_config(job["config"], env_id), job)
@@ -257,9 +256,6 @@ def _train_job(job: dict) -> dict:
 
 
 def _evaluate_job(job: dict) -> dict:
-    import gymnasium as gym
-
-    from terrainrun.training.agents import load_agent
     agent = load_agent(job["agent"], log=lambda s: None)     # the driver printed the notice once
     kwargs = dict(course_kwargs(agent.env_kwargs, job["terrain"]), morphology=_morphology(job),
                   randomize_morphology=False)
@@ -267,7 +263,7 @@ def _evaluate_job(job: dict) -> dict:
     try:
         obs, _ = env.reset(seed=job["seed"])
         x0 = env.sim.com()[0]
-        work0 = float(env.sim.ledger.actuator_positive_J.sum())
+        work0 = float(env.sim.ledger[0]["muscle_positive_J"].sum())
         n = max(1, int(round(job["seconds"] / env.dt)))
         fell, steps = False, 0
         for _ in range(n):
@@ -278,7 +274,7 @@ def _evaluate_job(job: dict) -> dict:
                 break
         t = steps * env.dt
         return {"forward_speed_m_per_s": float((env.sim.com()[0] - x0) / t), "simulated_s": t, "fell": fell,
-                "muscle_positive_power_W": float((env.sim.ledger.actuator_positive_J.sum() - work0) / t)}
+                "muscle_positive_power_W": float((env.sim.ledger[0]["muscle_positive_J"].sum() - work0) / t)}
     finally:
         env.close()
 
@@ -345,3 +341,46 @@ def run_sweep(cfg: dict, address: str | None = None, num_cpus: int | None = None
     finally:
         if started_here:
             ray.shutdown()
+
+
+# ---------------------------------------------------------------- the result tables
+def markdown_table(df) -> str:
+    """A pandas DataFrame as a Markdown table (floats to 3 decimals)."""
+    def cell(v):
+        return f"{v:.3f}" if isinstance(v, float) else str(v)
+    lines = ["| " + " | ".join(map(str, df.columns)) + " |", "|" + "---|" * len(df.columns)]
+    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in df.itertuples(index=False)]
+    return "\n".join(lines)
+
+
+class JsonLines:
+    """Append one JSON object per finished job, flushed at once (survives a crash of the driver)."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        path.write_text("")
+
+    def __call__(self, record: dict, ok: bool) -> None:
+        with open(self.path, "a") as fh:
+            fh.write(json.dumps({"status": "ok" if ok else "failed", **record}, default=str) + "\n")
+
+
+def write_tables(out: Path, name: str, cfg: dict, rows: list, failures: list) -> str | None:
+    """``<out>/<name>.json`` (config, rows, failures) and, where a job finished, ``<name>.csv`` and
+    ``<name>.md`` (the measured value's mean over individuals and seeds per grid point); returns
+    that summary as text, or None without rows."""
+    import pandas as pd
+
+    (out / f"{name}.json").write_text(json.dumps({"config": cfg, "rows": rows, "failures": failures},
+                                                 indent=1, default=str) + "\n")
+    if not rows:
+        return None
+    df = pd.DataFrame(rows)
+    df.to_csv(out / f"{name}.csv", index=False)
+    factors = [c for c in df.columns if c.startswith("x_")]
+    value = "forward_speed_m_per_s" if cfg["kind"] == "evaluate" else "final_eval_speed_m_per_s"
+    summary = df.groupby(["terrain", *factors])[value].agg(["mean", "std", "count"]).reset_index()
+    failed = f"; {len(failures)} failed (see {name}.json)" if failures else ""
+    (out / f"{name}.md").write_text(f"# Sweep {name} ({cfg['kind']}, {len(rows)} jobs{failed})\n\n"
+                                    f"{value}, mean over individuals and seeds:\n\n" + markdown_table(summary) + "\n")
+    return summary.to_string(index=False)

@@ -1,28 +1,24 @@
-"""Compiled (numba) twins of the per-substep laws in ``granular.py``, ``tendon.py`` and the work
-bookkeeping of ``LizardSim._substep_numpy``.
+"""The in-place substep drivers: the laws of ``granular.py`` and ``tendon.py`` applied to the
+simulation's named records (``physics.state``), the element kinematics, the work bookkeeping and
+the settlement of a control step, all compiled (numba, cached on disk with ``cache=True``).
 
-The pure NumPy functions are the reference implementation; ``tests/test_kernels.py`` compares
-these kernels with them to 1e-9 from identical states. The kernels exist only for speed: they
-work in place on the simulation's state groups (``physics.state``) and view MuJoCo's own arrays
-through their addresses (``mj_views``), so a call passes a handful of arrays and Python does no
-per-element arithmetic. Each kernel does the same floating-point operations in the same order as
-the code it replaces, so trajectories are bit-identical to the earlier kernels. Compiled on first
-use and cached on disk (``cache=True``).
+The kernels view MuJoCo's own arrays through their addresses (``mj_views``), so a call passes a
+handful of record arrays and Python does no per-element arithmetic. Each law is called, not
+copied: the bed force is ``granular.element_bed_force``, the slider ``tendon.slider_force_N``,
+the strut ``tendon.strut_slack_step``, the spring's energy ``tendon.tendon_elastic_energy_J``.
+``tests/reference_physics.py`` is an independent NumPy implementation of the same step, which
+``tests/test_kernels.py`` compares with these to a stated tolerance.
 """
 from __future__ import annotations
 
-import math
 from collections import namedtuple
 
 import numpy as np
 from numba import carray, njit, types
 from numba.extending import intrinsic
 
-from terrainrun.physics import state as S
-from terrainrun.physics.granular import ELASTIC_DEPTH_M, ELASTIC_SLIP_M, RFT_COEFFS
-
-_C01, _C11, _C_11, _D10 = (RFT_COEFFS[k] for k in ("C01", "C11", "C_11", "D10"))
-_A00, _A10, _B01, _B11, _B_11 = (RFT_COEFFS[k] for k in ("A00", "A10", "B01", "B11", "B_11"))
+from terrainrun.physics import granular as G
+from terrainrun.physics import tendon as T
 
 
 @intrinsic
@@ -35,274 +31,211 @@ def _f64_ptr(typingctx, address):
     return sig, codegen
 
 
-MjViews = namedtuple("MjViews", ["qpos", "qvel", "xpos", "xmat", "xipos", "cvel", "subtree_com", "xfrc",
+MjViews = namedtuple("MjViews", ["qpos", "qvel", "xpos", "xmat", "xipos", "cvel", "subtree_com", "xfrc_applied",
                                  "qfrc_applied", "ten_length", "ten_velocity", "actuator_force",
                                  "qfrc_constraint", "qfrc_damper", "subtree_linvel", "energy", "ctrl",
-                                 "dof_damping", "lengthspring", "gainprm", "biasprm"])
+                                 "dof_damping", "tendon_lengthspring", "actuator_gainprm", "actuator_biasprm"])
 
 
 @njit(cache=True)
 def mj_views(mj):
-    """MjData/MjModel arrays as numpy views of MuJoCo's memory, from the ``mj`` address group."""
-    nq, nv, nb, nt, nu = mj[S.MJ_NQ], mj[S.MJ_NV], mj[S.MJ_NBODY], mj[S.MJ_NTENDON], mj[S.MJ_NU]
+    """MjData/MjModel arrays as numpy views of MuJoCo's memory, from the (1,) ``MJ`` record."""
+    a = mj[0]
+    nq, nv, nb, nt, nu = a.nq, a.nv, a.nbody, a.ntendon, a.nu
     return MjViews(
-        qpos=carray(_f64_ptr(mj[S.MJ_QPOS]), (nq,)), qvel=carray(_f64_ptr(mj[S.MJ_QVEL]), (nv,)),
-        xpos=carray(_f64_ptr(mj[S.MJ_XPOS]), (nb, 3)), xmat=carray(_f64_ptr(mj[S.MJ_XMAT]), (nb, 9)),
-        xipos=carray(_f64_ptr(mj[S.MJ_XIPOS]), (nb, 3)), cvel=carray(_f64_ptr(mj[S.MJ_CVEL]), (nb, 6)),
-        subtree_com=carray(_f64_ptr(mj[S.MJ_SUBTREE_COM]), (nb, 3)),
-        xfrc=carray(_f64_ptr(mj[S.MJ_XFRC]), (nb, 6)),
-        qfrc_applied=carray(_f64_ptr(mj[S.MJ_QFRC_APPLIED]), (nv,)),
-        ten_length=carray(_f64_ptr(mj[S.MJ_TEN_LENGTH]), (nt,)),
-        ten_velocity=carray(_f64_ptr(mj[S.MJ_TEN_VELOCITY]), (nt,)),
-        actuator_force=carray(_f64_ptr(mj[S.MJ_ACT_FORCE]), (nu,)),
-        qfrc_constraint=carray(_f64_ptr(mj[S.MJ_QFRC_CONSTRAINT]), (nv,)),
-        qfrc_damper=carray(_f64_ptr(mj[S.MJ_QFRC_DAMPER]), (nv,)),
-        subtree_linvel=carray(_f64_ptr(mj[S.MJ_SUBTREE_LINVEL]), (nb, 3)),
-        energy=carray(_f64_ptr(mj[S.MJ_ENERGY]), (2,)), ctrl=carray(_f64_ptr(mj[S.MJ_CTRL]), (nu,)),
-        dof_damping=carray(_f64_ptr(mj[S.MJ_DOF_DAMPING]), (nv,)),
-        lengthspring=carray(_f64_ptr(mj[S.MJ_LENGTHSPRING]), (nt, 2)),
-        gainprm=carray(_f64_ptr(mj[S.MJ_GAINPRM]), (nu, 10)), biasprm=carray(_f64_ptr(mj[S.MJ_BIASPRM]), (nu, 10)))
+        qpos=carray(_f64_ptr(a.qpos), (nq,)), qvel=carray(_f64_ptr(a.qvel), (nv,)),
+        xpos=carray(_f64_ptr(a.xpos), (nb, 3)), xmat=carray(_f64_ptr(a.xmat), (nb, 9)),
+        xipos=carray(_f64_ptr(a.xipos), (nb, 3)), cvel=carray(_f64_ptr(a.cvel), (nb, 6)),
+        subtree_com=carray(_f64_ptr(a.subtree_com), (nb, 3)),
+        xfrc_applied=carray(_f64_ptr(a.xfrc_applied), (nb, 6)),
+        qfrc_applied=carray(_f64_ptr(a.qfrc_applied), (nv,)),
+        ten_length=carray(_f64_ptr(a.ten_length), (nt,)),
+        ten_velocity=carray(_f64_ptr(a.ten_velocity), (nt,)),
+        actuator_force=carray(_f64_ptr(a.actuator_force), (nu,)),
+        qfrc_constraint=carray(_f64_ptr(a.qfrc_constraint), (nv,)),
+        qfrc_damper=carray(_f64_ptr(a.qfrc_damper), (nv,)),
+        subtree_linvel=carray(_f64_ptr(a.subtree_linvel), (nb, 3)),
+        energy=carray(_f64_ptr(a.energy), (2,)), ctrl=carray(_f64_ptr(a.ctrl), (nu,)),
+        dof_damping=carray(_f64_ptr(a.dof_damping), (nv,)),
+        tendon_lengthspring=carray(_f64_ptr(a.tendon_lengthspring), (nt, 2)),
+        actuator_gainprm=carray(_f64_ptr(a.actuator_gainprm), (nu, 10)),
+        actuator_biasprm=carray(_f64_ptr(a.actuator_biasprm), (nu, 10)))
 
 
 # ---------------------------------------------------------------------------------------------
-# granular bed (granular.granular_forces)
+# elements and the granular bed
 @njit(cache=True)
-def _element_kinematics(v, el, eli, i):
-    """World position, normal and velocity of element ``i`` into its EL_WORLD_* columns."""
-    b = eli[i, S.ELI_BODY]
+def element_kinematics(v, e):
+    """World position (m), unit normal and velocity (m/s) of element record ``e`` into its
+    ``world_*`` fields: its body's pose, and the body's cvel (angular velocity, linear velocity
+    at the subtree CoM of its root body) carried to the element's centre."""
+    b = e.body
     xpos, xmat = v.xpos, v.xmat
+    p, n = e.pos_local_m, e.normal_local
+    wp, wn, wv = e.world_pos_m, e.world_normal, e.world_vel_m_per_s
     for r in range(3):
-        el[i, S.EL_WORLD_POS + r] = (xpos[b, r] + xmat[b, 3 * r] * el[i, S.EL_POS]
-                                     + xmat[b, 3 * r + 1] * el[i, S.EL_POS + 1]
-                                     + xmat[b, 3 * r + 2] * el[i, S.EL_POS + 2])
-        el[i, S.EL_WORLD_NRM + r] = (xmat[b, 3 * r] * el[i, S.EL_NORMAL] + xmat[b, 3 * r + 1] * el[i, S.EL_NORMAL + 1]
-                                     + xmat[b, 3 * r + 2] * el[i, S.EL_NORMAL + 2])
-    root = eli[i, S.ELI_ROOT]
-    lx = el[i, S.EL_WORLD_POS] - v.subtree_com[root, 0]
-    ly = el[i, S.EL_WORLD_POS + 1] - v.subtree_com[root, 1]
-    lz = el[i, S.EL_WORLD_POS + 2] - v.subtree_com[root, 2]
+        wp[r] = xpos[b, r] + xmat[b, 3 * r] * p[0] + xmat[b, 3 * r + 1] * p[1] + xmat[b, 3 * r + 2] * p[2]
+        wn[r] = xmat[b, 3 * r] * n[0] + xmat[b, 3 * r + 1] * n[1] + xmat[b, 3 * r + 2] * n[2]
+    root = e.root_body
+    lx = wp[0] - v.subtree_com[root, 0]
+    ly = wp[1] - v.subtree_com[root, 1]
+    lz = wp[2] - v.subtree_com[root, 2]
     wx, wy, wz = v.cvel[b, 0], v.cvel[b, 1], v.cvel[b, 2]
-    el[i, S.EL_WORLD_VEL] = v.cvel[b, 3] + wy * lz - wz * ly
-    el[i, S.EL_WORLD_VEL + 1] = v.cvel[b, 4] + wz * lx - wx * lz
-    el[i, S.EL_WORLD_VEL + 2] = v.cvel[b, 5] + wx * ly - wy * lx
+    wv[0] = v.cvel[b, 3] + wy * lz - wz * ly
+    wv[1] = v.cvel[b, 4] + wz * lx - wx * lz
+    wv[2] = v.cvel[b, 5] + wx * ly - wy * lx
 
 
 @njit(cache=True)
-def element_state(mj, el, eli):
-    """World position (m), unit normal and velocity (m/s) of every element (EL_WORLD_* columns)."""
+def element_state(mj, el):
+    """``element_kinematics`` of every element at MuJoCo's current kinematics."""
     v = mj_views(mj)
     for i in range(el.shape[0]):
-        _element_kinematics(v, el, eli, i)
+        element_kinematics(v, el[i])
 
 
 @njit(cache=True)
-def _rft_angles(vx, vy, vz, nx, ny, nz):
-    """RFT attack angle beta and intrusion angle gamma (rad), as ``granular.attack_and_intrusion_angles``."""
-    speed_h = math.hypot(vx, vy)
-    nh = math.hypot(nx, ny)
-    if speed_h > 1e-9:
-        ex, ey = vx / speed_h, vy / speed_h
-    elif nh > 1e-9:
-        ex, ey = nx / nh, ny / nh
-    else:
-        ex, ey = 1.0, 0.0
-    v_r = vx * ex + vy * ey
-    n_r = nx * ex + ny * ey
-    t_r, t_up = nz, -n_r
-    if t_r < 0.0:
-        t_r, t_up = -t_r, -t_up
-    return math.atan2(t_up, t_r), math.atan2(-vz, v_r)
+def _apply_element_wrench(v, e):
+    """Add element ``e``'s bed force and its torque about its body's centre of mass to ``xfrc_applied``."""
+    b = e.body
+    fx, fy, fz = e.force_N[0], e.force_N[1], e.force_N[2]
+    rx = e.world_pos_m[0] - v.xipos[b, 0]
+    ry = e.world_pos_m[1] - v.xipos[b, 1]
+    rz = e.world_pos_m[2] - v.xipos[b, 2]
+    x = v.xfrc_applied
+    x[b, 0] += fx
+    x[b, 1] += fy
+    x[b, 2] += fz
+    x[b, 3] += ry * fz - rz * fy
+    x[b, 4] += rz * fx - rx * fz
+    x[b, 5] += rx * fy - ry * fx
 
 
 @njit(cache=True)
-def _bed_force(el, i, depth, prm):
-    """Bed force (N) on element ``i`` at ``depth`` (m, > 0, inside the bed); updates its memory."""
-    alpha = prm[S.P_ALPHA]
-    horizontal, rft_vertical = prm[S.P_HORIZONTAL] != 0.0, prm[S.P_RFT] != 0.0
-    # RFT scale calibrated on the plate test: alpha / alpha_z(0, pi/2) (granular.rft_zeta_N_per_m3)
-    zeta = alpha / (_A00 + _A10 + _B01 + _B11 + _B_11)
-    yielding = depth >= el[i, S.EL_FRONTIER]
-    front = max(el[i, S.EL_FRONTIER], depth)
-    el[i, S.EL_FRONTIER] = front
-    unload = min(max(1.0 - (front - depth) / ELASTIC_DEPTH_M, 0.0), 1.0)
-    vx, vy, vz = el[i, S.EL_WORLD_VEL], el[i, S.EL_WORLD_VEL + 1], el[i, S.EL_WORLD_VEL + 2]
-    beta = gamma = 0.0
-    if horizontal or rft_vertical:
-        beta, gamma = _rft_angles(vx, vy, vz, el[i, S.EL_WORLD_NRM], el[i, S.EL_WORLD_NRM + 1],
-                                  el[i, S.EL_WORLD_NRM + 2])
-    area = el[i, S.EL_AREA]
-    if rft_vertical:
-        if yielding:
-            az = (_A00 + _A10 * math.cos(2 * beta) + _B01 * math.sin(gamma)
-                  + _B11 * math.sin(2 * beta + gamma) + _B_11 * math.sin(-2 * beta + gamma))
-            el[i, S.EL_COEF_Z] = max(az, 0.0)
-        fz = zeta * depth * area * el[i, S.EL_COEF_Z] * unload
-    else:
-        fz = alpha * depth * area * abs(el[i, S.EL_WORLD_NRM + 2]) * unload
-    fx = fy = 0.0
-    if horizontal:
-        px, py = el[i, S.EL_WORLD_POS], el[i, S.EL_WORLD_POS + 1]
-        if math.isnan(el[i, S.EL_ANCHOR]):
-            el[i, S.EL_ANCHOR], el[i, S.EL_ANCHOR + 1] = px, py
-        ax = (_C01 * math.cos(gamma) + _C11 * math.cos(2 * beta + gamma)
-              + _C_11 * math.cos(-2 * beta + gamma) + _D10 * math.sin(2 * beta))
-        f_max = abs(ax) * zeta * depth * area
-        sx, sy = px - el[i, S.EL_ANCHOR], py - el[i, S.EL_ANCHOR + 1]
-        slip_len = math.hypot(sx, sy)
-        k = f_max / ELASTIC_SLIP_M
-        if k * slip_len > f_max:          # the anchor slides: plastic flow at the cap
-            scale = ELASTIC_SLIP_M / max(slip_len, 1e-300)
-            sx *= scale
-            sy *= scale
-        el[i, S.EL_ANCHOR], el[i, S.EL_ANCHOR + 1] = px - sx, py - sy
-        fx, fy = -k * sx, -k * sy
-    return fx, fy, fz
+def _half_step_power(f, vel):
+    return f[0] * vel[0] + f[1] * vel[1] + f[2] * vel[2]
 
 
 @njit(cache=True)
-def _apply_element_wrench(v, el, eli, i, fx, fy, fz):
-    """Add element ``i``'s force and its torque about its body's centre of mass to ``xfrc``."""
-    b = eli[i, S.ELI_BODY]
-    rx = el[i, S.EL_WORLD_POS] - v.xipos[b, 0]
-    ry = el[i, S.EL_WORLD_POS + 1] - v.xipos[b, 1]
-    rz = el[i, S.EL_WORLD_POS + 2] - v.xipos[b, 2]
-    v.xfrc[b, 0] += fx
-    v.xfrc[b, 1] += fy
-    v.xfrc[b, 2] += fz
-    v.xfrc[b, 3] += ry * fz - rz * fy
-    v.xfrc[b, 4] += rz * fx - rx * fz
-    v.xfrc[b, 5] += rx * fy - ry * fx
-
-
-@njit(cache=True)
-def granular_substep(v, el, eli, prm, led):
-    """Bed forces on every element at the current state, written into ``xfrc`` (zeroed first).
-
-    Updates the elements' frontier/anchor/coefficient in place, writes each force (N) to
-    EL_FORCE, then to EL_PENDING, and books its work (J) over the previous half-step (the pending
-    force) plus this half-step: led[LED_SUBSTRATE] (all elements) and LED_SUBSTRATE + 1 + side
-    (hind-foot elements). The bed spans P_BED_X_MIN <= x <= P_BED_X_MAX. Same mathematics as
-    ``granular.granular_forces``.
-    """
-    half_dt = 0.5 * prm[S.P_DT]
-    v.xfrc[:, :] = 0.0
+def granular_substep(v, el, led, prm):
+    """Bed forces on every element at the current state (``granular.element_bed_force``),
+    written into ``xfrc_applied`` (zeroed first) and into each element's ``force_N``, then its
+    ``pending_force_N``; books their work (J) over the previous half-step (the pending force)
+    plus this half-step into ``substrate_J`` (all elements) and ``hind_substrate_J`` (hind feet).
+    An element without force now or pending (out of the bed) books and applies nothing."""
+    p, book = prm[0], led[0]
+    half_dt = 0.5 * p.timestep_s
+    zeta = G.rft_zeta_N_per_m3(p.alpha, G.RFT_GENERIC)
+    v.xfrc_applied[:, :] = 0.0
     for i in range(el.shape[0]):
-        _element_kinematics(v, el, eli, i)
-        vx, vy, vz = el[i, S.EL_WORLD_VEL], el[i, S.EL_WORLD_VEL + 1], el[i, S.EL_WORLD_VEL + 2]
-        work = half_dt * (el[i, S.EL_PENDING] * vx + el[i, S.EL_PENDING + 1] * vy + el[i, S.EL_PENDING + 2] * vz)
-        fx = fy = fz = 0.0
-        depth = prm[S.P_SURFACE_Z] - el[i, S.EL_WORLD_POS + 2]
-        if depth > 0.0 and prm[S.P_BED_X_MIN] <= el[i, S.EL_WORLD_POS] <= prm[S.P_BED_X_MAX]:
-            fx, fy, fz = _bed_force(el, i, depth, prm)
-        else:                               # out of the bed: its memory is cleared
-            el[i, S.EL_FRONTIER] = 0.0
-            el[i, S.EL_COEF_Z] = 0.0
-            el[i, S.EL_ANCHOR] = np.nan
-            el[i, S.EL_ANCHOR + 1] = np.nan
-        el[i, S.EL_FORCE], el[i, S.EL_FORCE + 1], el[i, S.EL_FORCE + 2] = fx, fy, fz
-        work += half_dt * (fx * vx + fy * vy + fz * vz)
-        led[S.LED_SUBSTRATE] += work
-        side = eli[i, S.ELI_HIND_SIDE]
-        if side >= 0:
-            led[S.LED_SUBSTRATE + 1 + side] += work
-        _apply_element_wrench(v, el, eli, i, fx, fy, fz)
-    el[:, S.EL_PENDING:S.EL_PENDING + 3] = el[:, S.EL_FORCE:S.EL_FORCE + 3]
+        e = el[i]
+        element_kinematics(v, e)
+        G.element_bed_force(e, p, zeta, G.RFT_GENERIC)
+        f, pend, vel = e.force_N, e.pending_force_N, e.world_vel_m_per_s
+        if f[0] == 0.0 and f[1] == 0.0 and f[2] == 0.0 and pend[0] == 0.0 and pend[1] == 0.0 and pend[2] == 0.0:
+            continue
+        work = half_dt * _half_step_power(pend, vel) + half_dt * _half_step_power(f, vel)
+        book.substrate_J += work
+        if e.hind_side >= 0:
+            book.hind_substrate_J[e.hind_side] += work
+        _apply_element_wrench(v, e)
+        for r in range(3):
+            pend[r] = f[r]
 
 
 # ---------------------------------------------------------------------------------------------
-# tendon and strut (tendon.slider_force_N, tendon.strut_slack_step)
+# tendon and strut
 @njit(cache=True)
-def tendon_path_m(v, tn, tni, s):
-    """Path length sum_i r_i theta_i of tendon ``s`` (0 R, 1 L) at the current qpos, m."""
-    path = 0.0
-    for j in range(4):
-        path += tn[s, S.TN_COEF + j] * v.qpos[tni[s, S.TNI_QPOS + j]]
-    return path
+def tendon_path(v, t):
+    """Path length sum_i r_i theta_i of tendon record ``t`` at the current qpos, m."""
+    return T.tendon_path_m(t.moment_arms_m, v.qpos, t.qpos_adr)
 
 
 @njit(cache=True)
-def strut_substep(v, tn, tni, led, prm, first_muscle):
-    """Move each tendon's slack length toward its strut command (before ``mj_step1``, joints
-    fixed) and book the work: the muscle's into the ledger's muscle ``first_muscle + s``, the
-    slider's share into the tendon loss. Same mathematics as ``tendon.strut_slack_step``."""
-    k, f_max, gain, max_step = prm[S.P_K_TENDON], prm[S.P_STRUT_F_MAX], prm[S.P_STRUT_GAIN], prm[S.P_STRUT_MAX_STEP]
-    n_muscles = (led.shape[0] - S.LED_MUSCLE_POS) // 2
+def tendon_paths_m(mj, tn):
+    """Path lengths (m) of the tendons ``tn`` (R, L) at MuJoCo's current qpos."""
+    v = mj_views(mj)
+    out = np.empty(tn.shape[0])
+    for s in range(tn.shape[0]):
+        out[s] = tendon_path(v, tn[s])
+    return out
+
+
+@njit(cache=True)
+def strut_substep(v, tn, led, prm, first_muscle):
+    """Move each tendon's slack length toward its strut command (``tendon.strut_slack_step``,
+    before ``mj_step1``, joints fixed) and book the work: the muscle's into the ledger's muscle
+    ``first_muscle + s``, the slider's share into the tendon loss."""
+    p, book = prm[0], led[0]
     for s in range(2):
-        s0 = tn[s, S.TN_SLACK]
-        L = tendon_path_m(v, tn, tni, s)
-        step = min(max(gain * (tn[s, S.TN_TARGET] - s0), -max_step), max_step)   # bounded strut speed
-        s1 = max(s0 + step, L - f_max / k)                  # the strut yields at f_max
+        t = tn[s]
+        s0 = t.slack_m
+        s1, w, d_el, loss = T.strut_slack_step(tendon_path(v, t), s0, t.target_slack_m, p.strut_gain,
+                                               p.tendon_spring_N_per_m, t.prev_slider_force_N,
+                                               p.strut_max_force_N, p.strut_max_step_m)
         if s1 == s0:
             continue
-        x0 = max(L - s0, 0.0)
-        x1 = max(L - s1, 0.0)
-        d_el = 0.5 * k * (x1 * x1 - x0 * x0)
-        loss = tn[s, S.TN_PREV_F_LOSS] * (s1 - s0)
-        w = d_el - loss
         if w > 0.0:
-            led[S.LED_MUSCLE_POS + first_muscle + s] += w
+            book.muscle_positive_J[first_muscle + s] += w
         else:
-            led[S.LED_MUSCLE_POS + n_muscles + first_muscle + s] += w
-        led[S.LED_TENDON] += loss
-        tn[s, S.TN_PREV_E_EL] += d_el          # the elastic work booked next is the joints' share only
-        tn[s, S.TN_SLACK] = s1
-        v.lengthspring[tni[s, S.TNI_ID], 1] = s1
+            book.muscle_negative_J[first_muscle + s] += w
+        book.tendon_loss_J += loss
+        t.prev_elastic_energy_J += d_el      # the elastic work booked next is the joints' share only
+        t.slack_m = s1
+        v.tendon_lengthspring[t.tendon_id, 1] = s1
 
 
 @njit(cache=True)
-def tendon_substep(v, tn, tni, led, prm):
-    """Tendon slider force into ``qfrc_applied`` (zeroed first) and its work bookkeeping: the
-    ledger's tendon loss, elastic and per-tendon positive work. Stretch = ten_length - slack (m).
-    Same mathematics as ``tendon.slider_force_N``."""
-    k, eta, half_dt = prm[S.P_K_TENDON], prm[S.P_ETA], 0.5 * prm[S.P_DT]
-    apply_loss = prm[S.P_TENDON_LOSS] != 0.0
+def _book_tendon_work(book, s, w_loss, w_el):
+    book.tendon_loss_J += w_loss
+    book.tendon_elastic_J += w_el
+    book.tendon_positive_J[s] += max(w_el + w_loss, 0.0)
+
+
+@njit(cache=True)
+def tendon_substep(v, tn, led, prm):
+    """Tendon slider force (``tendon.slider_force_N``) into ``qfrc_applied`` (zeroed first) and
+    the work bookkeeping: the slider's loss over the previous substep, F (v_prev + v_now) / 2 (half
+    booked last time), the spring's exactly -(E(x_now) - E(x_prev)). Stretch = ten_length - slack (m)."""
+    p, book = prm[0], led[0]
+    k, half_dt = p.tendon_spring_N_per_m, 0.5 * p.timestep_s
     v.qfrc_applied[:] = 0.0
-    kf = prm[S.P_SLIDER_RATIO] * k
     for s in range(2):
-        x = v.ten_length[tni[s, S.TNI_ID]] - tn[s, S.TN_SLACK]
-        xd = v.ten_velocity[tni[s, S.TNI_ID]]
-        xpos = max(x, 0.0)
+        t = tn[s]
+        x = v.ten_length[t.tendon_id] - t.slack_m
+        xd = v.ten_velocity[t.tendon_id]
         f = 0.0
-        if apply_loss:
-            bound = eta * k * xpos
-            trial = kf * (x - tn[s, S.TN_SLIDER_ANCHOR])
-            f = min(max(trial, -bound), bound)
-            tn[s, S.TN_SLIDER_ANCHOR] = x - f / kf
+        if p.tendon_loss:
+            f, t.slider_anchor_m = T.slider_force_N(x, t.slider_anchor_m, k, p.tendon_eta, p.slider_stiffness_ratio)
             if f != 0.0:
                 for j in range(4):
-                    v.qfrc_applied[tni[s, S.TNI_DOF + j]] -= tn[s, S.TN_COEF + j] * f
-        w_loss = -half_dt * (tn[s, S.TN_PREV_F_LOSS] + f) * xd
-        e_el = 0.5 * k * xpos * xpos
-        _book_tendon_work(led, s, w_loss, tn[s, S.TN_PREV_E_EL] - e_el)
-        tn[s, S.TN_PREV_F_LOSS] = f
-        tn[s, S.TN_PREV_E_EL] = e_el
-
-
-@njit(cache=True)
-def _book_tendon_work(led, s, w_loss, w_el):
-    led[S.LED_TENDON] += w_loss
-    led[S.LED_TENDON + 1] += w_el
-    led[S.LED_TENDON + 2 + s] += max(w_el + w_loss, 0.0)
+                    v.qfrc_applied[t.dof[j]] -= t.moment_arms_m[j] * f
+        w_loss = -half_dt * (t.prev_slider_force_N + f) * xd
+        e_el = T.tendon_elastic_energy_J(x, k)
+        _book_tendon_work(book, s, w_loss, t.prev_elastic_energy_J - e_el)
+        t.prev_slider_force_N = f
+        t.prev_elastic_energy_J = e_el
 
 
 # ---------------------------------------------------------------------------------------------
 # work of MuJoCo's own forces over a step
 @njit(cache=True)
-def actuator_work(v, act, act_dof, v0, led, dt):
+def actuator_work(v, act, v0, led, dt):
     """Positive and negative work of each servo over the step: the force MuJoCo integrated,
     F - kv (v1 - v0) with the damping taken implicitly, except for a servo whose force is
     clamped at its limit (no velocity derivative then)."""
-    n_muscles = (led.shape[0] - S.LED_MUSCLE_POS) // 2
+    book = led[0]
     v1 = v.qvel
-    for a in range(act_dof.shape[0]):
-        j = act_dof[a]
-        kv = act[a, S.ACT_KV] if abs(v.actuator_force[a]) < act[a, S.ACT_FMAX] else 0.0
-        f = v.actuator_force[a] - kv * (v1[j] - v0[j])
+    for i in range(act.shape[0]):
+        a = act[i]
+        j = a.dof
+        kv = a.kv if abs(v.actuator_force[i]) < a.force_max_Nm else 0.0
+        f = v.actuator_force[i] - kv * (v1[j] - v0[j])
         w = f * 0.5 * (v0[j] + v1[j]) * dt
         if w > 0.0:
-            led[S.LED_MUSCLE_POS + a] += w
+            book.muscle_positive_J[i] += w
         else:
-            led[S.LED_MUSCLE_POS + n_muscles + a] += w
+            book.muscle_negative_J[i] += w
 
 
 @njit(cache=True)
@@ -316,46 +249,46 @@ def generalized_work(v, v0, led, dt):
         vm = 0.5 * (v0[j] + v1[j])
         wc += v.qfrc_constraint[j] * vm
         wd += (v.qfrc_damper[j] - v.dof_damping[j] * (v1[j] - v0[j])) * vm
-    led[S.LED_GENERALIZED] += wc * dt
-    led[S.LED_GENERALIZED + 1] += wd * dt
+    book = led[0]
+    book.contact_J += wc * dt
+    book.damping_J += wd * dt
 
 
 # ---------------------------------------------------------------------------------------------
 # settling the ledger at the end of a control step
 @njit(cache=True)
-def settle_pending_work(mj, el, eli, tn, tni, led, prm):
+def settle_pending_work(mj, el, tn, led, prm):
     """Book the pending second half-step of work with the current state, so that the ledger is
     exact at this instant: the tendon slider's (its last force with the current stretch rate),
     the springs' (elastic energy now) and the bed's (each element's pending force with its
     current velocity); refreshes the elements' world state. Idempotent until the next substep.
     Call after positions/velocities are brought up to date (``step.finish_step``)."""
     v = mj_views(mj)
-    half = 0.5 * prm[S.P_DT]
-    k = prm[S.P_K_TENDON]
-    for t in range(2):
-        x = v.ten_length[tni[t, S.TNI_ID]] - tn[t, S.TN_SLACK]
+    p, book = prm[0], led[0]
+    half = 0.5 * p.timestep_s
+    for s in range(2):
+        t = tn[s]
+        x = v.ten_length[t.tendon_id] - t.slack_m
         xd = 0.0
         for j in range(4):
-            xd += tn[t, S.TN_COEF + j] * v.qvel[tni[t, S.TNI_DOF + j]]
-        w_loss = -half * tn[t, S.TN_PREV_F_LOSS] * xd
-        xp = max(x, 0.0)
-        e_el = 0.5 * k * xp * xp
-        _book_tendon_work(led, t, w_loss, tn[t, S.TN_PREV_E_EL] - e_el)
-        tn[t, S.TN_PREV_F_LOSS] = 0.0
-        tn[t, S.TN_PREV_E_EL] = e_el
+            xd += t.moment_arms_m[j] * v.qvel[t.dof[j]]
+        w_loss = -half * t.prev_slider_force_N * xd
+        e_el = T.tendon_elastic_energy_J(x, p.tendon_spring_N_per_m)
+        _book_tendon_work(book, s, w_loss, t.prev_elastic_energy_J - e_el)
+        t.prev_slider_force_N = 0.0
+        t.prev_elastic_energy_J = e_el
     for i in range(el.shape[0]):
-        _element_kinematics(v, el, eli, i)
-    if prm[S.P_GRANULAR] != 0.0:
+        element_kinematics(v, el[i])
+    if p.granular:
         for i in range(el.shape[0]):
-            w = half * (el[i, S.EL_PENDING] * el[i, S.EL_WORLD_VEL]
-                        + el[i, S.EL_PENDING + 1] * el[i, S.EL_WORLD_VEL + 1]
-                        + el[i, S.EL_PENDING + 2] * el[i, S.EL_WORLD_VEL + 2])
+            e = el[i]
+            w = half * _half_step_power(e.pending_force_N, e.world_vel_m_per_s)
             if w != 0.0:
-                led[S.LED_SUBSTRATE] += w
-                if eli[i, S.ELI_HIND_SIDE] >= 0:
-                    led[S.LED_SUBSTRATE + 1 + eli[i, S.ELI_HIND_SIDE]] += w
+                book.substrate_J += w
+                if e.hind_side >= 0:
+                    book.hind_substrate_J[e.hind_side] += w
             for r in range(3):
-                el[i, S.EL_PENDING + r] = 0.0
+                e.pending_force_N[r] = 0.0
 
 
 # ---------------------------------------------------------------------------------------------
@@ -370,7 +303,7 @@ def set_swing_servos(mj, act, servo_ids, servo_gains, loaded):
         for j in range(servo_ids.shape[1]):
             a = servo_ids[s, j]
             kp, kv = servo_gains[s, j, 0], servo_gains[s, j, 1]
-            v.gainprm[a, 0] = kp * on
-            v.biasprm[a, 1] = -kp * on
-            v.biasprm[a, 2] = -kv * on
-            act[a, S.ACT_KV] = kv * on
+            v.actuator_gainprm[a, 0] = kp * on
+            v.actuator_biasprm[a, 1] = -kp * on
+            v.actuator_biasprm[a, 2] = -kv * on
+            act[a].kv = kv * on

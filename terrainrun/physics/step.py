@@ -1,11 +1,11 @@
 """The fused control step: ``nsub`` physics substeps (strut, ``mj_step1``, tendon slider, granular
 bed, ``mj_step2``, work bookkeeping) and the end-of-step refresh and settlement in one compiled
-call, on the state groups of ``physics.state``.
+call, on the named records of ``physics.state``.
 
 MuJoCo's own C functions are called from compiled code, so no Python runs between substeps. They
 are bound by symbol name (resolved when the library is loaded), so the compiled step is cached
 on disk like the other kernels; the model and data are passed by their C pointers (the ``mj``
-address group). ``LizardSim._substep_numpy`` is the same computation in NumPy (the reference).
+record). ``tests/reference_physics.py`` is the same computation in NumPy (the test reference).
 """
 from __future__ import annotations
 
@@ -19,7 +19,6 @@ from numba import njit
 from numba import types as nb_types
 
 from terrainrun.physics import kernels as K
-from terrainrun.physics import state as S
 
 
 def _libmujoco_path() -> str:
@@ -51,7 +50,7 @@ mj_contact_force = nb_types.ExternalFunction(
 def refresh_derived(mj):
     """Position- and velocity-derived quantities at the current qpos/qvel, without collision
     detection (as ``LizardSim.refresh_derived``): kinematics, CoM, tendon lengths, energies."""
-    m, d = mj[S.MJ_MODEL_PTR], mj[S.MJ_DATA_PTR]
+    m, d = mj[0].model_ptr, mj[0].data_ptr
     _mj_kinematics(m, d)
     _mj_comPos(m, d)
     _mj_comVel(m, d)
@@ -62,41 +61,50 @@ def refresh_derived(mj):
 
 
 @njit(cache=True)
-def finish_step(mj, el, eli, tn, tni, led, prm):
+def finish_step(mj, el, tn, led, prm):
     """End of a control step: derived quantities at the final state and the ledger settled
     (``kernels.settle_pending_work``), so that observations and work are exact at this instant."""
     refresh_derived(mj)
-    K.settle_pending_work(mj, el, eli, tn, tni, led, prm)
+    K.settle_pending_work(mj, el, tn, led, prm)
 
 
 @njit(cache=True)
-def _substep(mj, v, el, eli, tn, tni, act, act_dof, led, prm, v0):
-    """One physics substep with the strut, the tendon slider, the bed and the work bookkeeping."""
-    m, d = mj[S.MJ_MODEL_PTR], mj[S.MJ_DATA_PTR]
-    dt = prm[S.P_DT]
-    K.strut_substep(v, tn, tni, led, prm, act_dof.shape[0])
+def substep(mj, v, el, tn, act, led, prm, v0):
+    """One physics substep: the struts move the slack lengths, ``mj_step1``, the tendon slider and
+    the bed forces on the fresh kinematics, ``mj_step2``, then the work of MuJoCo's own forces.
+
+    Work of a force over a step of the semi-implicit integrator is F . v_mid dt with v_mid the
+    mean of the velocities before and after the step; for the servo and joint damping, which
+    MuJoCo integrates implicitly, the effective force F0 - kv (v1 - v0) is used. The forces
+    applied here (bed, tendon slider) are constant over the step; their power is
+    F . (v(t_k) + v(t_k+1)) / 2, the second half booked at the next substep (or the settlement).
+    ``v0`` (nv,) is scratch for the velocities at the start of the step.
+    """
+    m, d = mj[0].model_ptr, mj[0].data_ptr
+    p = prm[0]
+    K.strut_substep(v, tn, led, prm, act.shape[0])
     _mj_step1(m, d)
     for j in range(v0.shape[0]):
         v0[j] = v.qvel[j]
-    K.tendon_substep(v, tn, tni, led, prm)
-    if prm[S.P_GRANULAR] != 0.0:
-        K.granular_substep(v, el, eli, prm, led)
+    K.tendon_substep(v, tn, led, prm)
+    if p.granular:
+        K.granular_substep(v, el, led, prm)
     _mj_step2(m, d)
-    K.actuator_work(v, act, act_dof, v0, led, dt)
-    K.generalized_work(v, v0, led, dt)
+    K.actuator_work(v, act, v0, led, p.timestep_s)
+    K.generalized_work(v, v0, led, p.timestep_s)
 
 
 @njit(cache=True)
-def control_step(mj, nsub, settle, el, eli, tn, tni, act, act_dof, led, prm, v0):
-    """Run ``nsub`` substeps exactly as ``LizardSim._substep_numpy``; with ``settle`` then
-    ``finish_step``. Returns the number of substeps run: fewer if the state became non-finite
-    (NaN propagates, so the rest would be wasted; the settlement is skipped then)."""
+def control_step(mj, nsub, settle, el, tn, act, led, prm, v0):
+    """Run ``nsub`` substeps; with ``settle`` then ``finish_step``. Returns the number of
+    substeps run: fewer if the state became non-finite (NaN propagates, so the rest would be
+    wasted; the settlement is skipped then)."""
     v = K.mj_views(mj)
     for s in range(nsub):
-        _substep(mj, v, el, eli, tn, tni, act, act_dof, led, prm, v0)
+        substep(mj, v, el, tn, act, led, prm, v0)
         for j in range(v.qvel.shape[0]):
             if not math.isfinite(v.qvel[j]):
                 return s + 1
     if settle:
-        finish_step(mj, el, eli, tn, tni, led, prm)
+        finish_step(mj, el, tn, led, prm)
     return nsub

@@ -1,4 +1,7 @@
-"""The paper's strut-spring foot tendon (Fig. 7B, Appendix) as pure functions. SI units.
+"""The paper's strut-spring foot tendon (Fig. 7B, Appendix). SI units. The per-substep laws
+(path length, elastic force and energy, the hysteretic slider, the strut's step) are written
+once, as compiled (numba) functions of scalars (or arrays): the simulation's substep
+(``kernels.strut_substep``, ``kernels.tendon_substep``) and the Python rigs call the same code.
 
 Geometry: with the lower-leg muscle strut isometric during stance, the ventral tendon
 from the strut's distal end to the digit tip stretches by dl = sum_i r_i * dtheta_i over the
@@ -22,13 +25,24 @@ acts inside a spring dead band).
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 SLIDER_STIFFNESS_RATIO = 8.0   # slider stiffness / tendon stiffness (sticking branch); R >= 0.23 reachable
 
 
-def tendon_stretch_m(joint_angles_rad, radii_m) -> np.ndarray:
-    """dl = sum_i r_i theta_i (angles measured from the straight touchdown foot)."""
-    return np.tensordot(np.asarray(joint_angles_rad, float), np.asarray(radii_m, float), axes=([-1], [0]))
+@njit(cache=True)
+def tendon_path_m(radii_m, q, adr):
+    """Path length sum_i r_i theta_i (m) over the joints whose angles are ``q[adr[i]]`` (rad)."""
+    path = 0.0
+    for j in range(adr.shape[0]):
+        path += radii_m[j] * q[adr[j]]
+    return path
+
+
+def tendon_stretch_m(joint_angles_rad, radii_m) -> float:
+    """dl = sum_i r_i theta_i (angles measured from the straight touchdown foot), m."""
+    radii = np.asarray(radii_m, float)
+    return tendon_path_m(radii, np.asarray(joint_angles_rad, float), np.arange(len(radii)))
 
 
 def resilience_of_slider(eta: float, slider_stiffness_ratio: float = SLIDER_STIFFNESS_RATIO) -> float:
@@ -63,9 +77,10 @@ def strut_filter_gain(dt_s: float, time_constant_s: float) -> float:
     return 1.0 - float(np.exp(-dt_s / time_constant_s))
 
 
+@njit(cache=True)
 def strut_slack_step(path_length_m, slack0_m, target_m, gain, stiffness_N_per_m, slider_force_N,
-                     max_force_N=np.inf, max_step_m=np.inf):
-    """Move the tendon's slack length toward the strut's command and book the work. SI units.
+                     max_force_N, max_step_m):
+    """Move one tendon's slack length toward the strut's command and book the work. SI units.
 
     The muscle strut (Fig. 7B) and the tendon are in series: the tendon's stretch is
     x = L - s, L = sum r_i theta_i its path over K, A, MP, PP and s the slack length the strut's
@@ -76,16 +91,16 @@ def strut_slack_step(path_length_m, slack0_m, target_m, gain, stiffness_N_per_m,
     The strut is a muscle of finite strength and speed: its length changes by at most
     ``max_step_m`` per step, and where the tendon's elastic tension would exceed ``max_force_N``
     it yields (the slack length rises to L - F_max / k).
-    Returns (s1, strut_work_J, elastic_energy_change_J, loss_J), each per tendon.
+    Returns (s1, strut_work_J, elastic_energy_change_J, loss_J).
     """
-    L = np.asarray(path_length_m, float)
-    s0 = np.asarray(slack0_m, float)
-    step = np.clip(gain * (np.asarray(target_m, float) - s0), -max_step_m, max_step_m)
-    s1 = np.maximum(s0 + step, L - max_force_N / stiffness_N_per_m)
-    d_el = tendon_elastic_energy_J(L - s1, stiffness_N_per_m) - tendon_elastic_energy_J(L - s0, stiffness_N_per_m)
-    f = np.asarray(slider_force_N, float)
-    ds = s1 - s0
-    return s1, d_el - f * ds, d_el, f * ds
+    L, s0, k = path_length_m, slack0_m, stiffness_N_per_m
+    step = min(max(gain * (target_m - s0), -max_step_m), max_step_m)   # bounded strut speed
+    s1 = max(s0 + step, L - max_force_N / k)                          # the strut yields at f_max
+    x0 = max(L - s0, 0.0)
+    x1 = max(L - s1, 0.0)
+    d_el = 0.5 * k * (x1 * x1 - x0 * x0)
+    loss = slider_force_N * (s1 - s0)
+    return s1, d_el - loss, d_el, loss
 
 
 def elastic_stiffness_N_per_m(loading_stiffness_N_per_m: float, resilience: float,
@@ -97,27 +112,32 @@ def elastic_stiffness_N_per_m(loading_stiffness_N_per_m: float, resilience: floa
     return float(loading_stiffness_N_per_m / (1.0 + eta_for_resilience(resilience, slider_stiffness_ratio)))
 
 
+@njit(cache=True)
 def tendon_elastic_force_N(stretch_m, stiffness_N_per_m):
-    return stiffness_N_per_m * np.maximum(np.asarray(stretch_m, float), 0.0)
+    """Elastic tension k max(dl, 0), N (stretch-only spring). Scalars or arrays."""
+    return stiffness_N_per_m * np.maximum(stretch_m, 0.0)
 
 
-def slider_force_N(stretch_m, anchor_m, stiffness_N_per_m, eta,
-                   slider_stiffness_ratio: float = SLIDER_STIFFNESS_RATIO):
-    """Hysteretic (loss) part of the tension, N, and the slider's new anchor, m.
+@njit(cache=True)
+def slider_force_N(stretch_m, anchor_m, stiffness_N_per_m, eta, slider_stiffness_ratio=SLIDER_STIFFNESS_RATIO):
+    """Hysteretic (loss) part of the tension, N, and the slider's new anchor, m: an elasto-
+    plastic slider of stiffness ``slider_stiffness_ratio * k`` bounded by eta k dl+.
 
     Tension adds to the elastic part (positive pulls the tendon shorter). Zero when slack.
+    Scalars or arrays.
     """
-    x = np.asarray(stretch_m, float)
+    x = stretch_m
     kf = slider_stiffness_ratio * stiffness_N_per_m
-    bound = eta * tendon_elastic_force_N(x, stiffness_N_per_m)
-    trial = kf * (x - np.asarray(anchor_m, float))
-    force = np.clip(trial, -bound, bound)
-    new_anchor = x - force / kf
-    return force, new_anchor
+    bound = eta * stiffness_N_per_m * np.maximum(x, 0.0)
+    trial = kf * (x - anchor_m)
+    force = np.minimum(np.maximum(trial, -bound), bound)
+    return force, x - force / kf
 
 
+@njit(cache=True)
 def tendon_elastic_energy_J(stretch_m, stiffness_N_per_m):
-    s = np.maximum(np.asarray(stretch_m, float), 0.0)
+    """Elastic energy 1/2 k max(dl, 0)^2, J. Scalars or arrays."""
+    s = np.maximum(stretch_m, 0.0)
     return 0.5 * stiffness_N_per_m * s * s
 
 

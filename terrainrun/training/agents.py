@@ -56,7 +56,7 @@ def _agent_block(d: Path) -> tuple[str, dict]:
     values refused) and at most a ``seed`` (an integer) beside it; nothing else."""
     from terrainrun.cli.checks import MAX_SEED
     from terrainrun.config import ConfigError, short_repr
-    from terrainrun.training.config import DEFAULTS, MAX_TIMESTEPS, load_yaml_mapping, validate_block
+    from terrainrun.training.config import DEFAULTS, load_yaml_mapping, validate_block
 
     cfg_path = d / "config.yaml"
     if not cfg_path.is_file():
@@ -81,9 +81,7 @@ def _agent_block(d: Path) -> tuple[str, dict]:
     if not isinstance(env_kwargs, dict):
         raise CheckpointError(f"{cfg_path}: key 'env_kwargs' has value {short_repr(env_kwargs, 80)};"
                               " allowed: a mapping")
-    # what the agent runs with is checked; its training length is only a record, which an agent
-    # (e.g. one relabeled by migrate) may lack: the largest allowed stands in for it
-    validate_block(env_ids[0], {"n_timesteps": MAX_TIMESTEPS, **block}, str(cfg_path))
+    validate_block(env_ids[0], block, str(cfg_path))
     return env_ids[0], {**block, "env_kwargs": env_kwargs, "normalize": block.get("normalize", DEFAULTS["normalize"])}
 
 

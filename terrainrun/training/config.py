@@ -31,7 +31,9 @@ that text form (Zoo hands a mapping to PPO as it is, and PPO needs the class).
 ``load_config`` turns the two into the resolved block that ``terrainrun train`` runs and writes to
 a run's ``config.yaml``: Zoo's keys and terrainrun's at the top, the PPO keywords under ``ppo``,
 merged over ``DEFAULTS`` (``validate_block``); ``zoo_hyperparameters`` turns a resolved block back
-into Zoo's block.
+into Zoo's block. An id's terrainrun settings may also hold ``stages:``, a training in several
+stages, each the block with a few keys changed (``training.stages``; ``load_config`` gives the
+block itself).
 
 Validation is semantic, not only by type: every number SB3 needs positive is a finite number > 0
 (``max_grad_norm: -1`` would flip the gradient, ``clip_obs: -1`` would clip every observation to
@@ -174,6 +176,9 @@ FILE_SCHEMA = {**{k: BLOCK_SCHEMA[k] for k in ZOO_KEYS}, **PPO_SCHEMA}
 # terrainrun train's own settings: the file's ``terrainrun:`` mapping, by env id (Zoo never reads it).
 OWN_SECTION = "terrainrun"
 OWN_KEYS = tuple(k for k in BLOCK_SCHEMA if k not in ZOO_KEYS and k != "ppo")
+# ``stages:`` in an id's terrainrun settings: a training in several stages (``training.stages``),
+# which ``load_config`` leaves out (the block is the stages' shared settings)
+STAGES_KEY = "stages"
 ZOO_ACTIVATIONS = {"ReLU": "relu", "Tanh": "tanh", "ELU": "elu"}
 
 
@@ -578,7 +583,8 @@ def _own_settings(data: dict, path: Path) -> dict:
                 raise ConfigError(f"{where_id}: key {key!r} has value {short_repr(value)}, an RL Zoo hyperparameter"
                                   " (Zoo does"
                                   f" not read this section); allowed: in the file's {env_id!r} block")
-        _check(settings, {k: BLOCK_SCHEMA[k] for k in OWN_KEYS}, where_id)
+        _check({k: v for k, v in settings.items() if k != STAGES_KEY}, {k: BLOCK_SCHEMA[k] for k in OWN_KEYS},
+               where_id)
     return own
 
 
@@ -607,7 +613,8 @@ def load_config(path: str | Path, env_id: str) -> dict:
         raise ConfigError(f"{path}: has no block for env id {env_id!r} (it has:"
                           f" {', '.join(k for k in data if k != OWN_SECTION) or 'none'})")
     where = f"{path} [{env_id}]"
-    return validate_block(env_id, resolved_block(env_id, data[env_id], own.get(env_id, {}), where), where)
+    settings = {k: v for k, v in own.get(env_id, {}).items() if k != STAGES_KEY}
+    return validate_block(env_id, resolved_block(env_id, data[env_id], settings, where), where)
 
 
 def zoo_hyperparameters(cfg: dict) -> dict:

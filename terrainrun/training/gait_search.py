@@ -102,6 +102,11 @@ class GaitScore:
     diagonal_deficit: float = 0.0  # mean max(0, DIAGONAL_MARGIN - (LF|RH - RF|RH)), stance fractions
 
 
+# The search's residual noise acts through the prior's residual scale and frequency range: the
+# presets were searched with 0.5 x each joint's half range and +-30% (fitness is speed, not reward)
+SEARCH_ENV_KWARGS = {"residual_scale": 0.5, "cpg_frequency_range": 0.3}
+
+
 def evaluate_gait(gait: dict, terrain: str, seeds=(0, 1, 2), duration_s: float = 2.0,
                   action_noise_std: float = 0.2, flip_penalty_m_per_s: float = 1.0,
                   lateral_penalty: float = 0.5, diagonal_penalty_m_per_s: float = 0.0,
@@ -109,7 +114,7 @@ def evaluate_gait(gait: dict, terrain: str, seeds=(0, 1, 2), duration_s: float =
     """Run the open-loop gait (plus residual noise) for ``duration_s`` on each seed."""
     from terrainrun.analysis.gait_check import gait_check, step_log
     from terrainrun.envs.lizard import LizardEnv
-    kw = dict(terrain=terrain, randomize_morphology=True, cpg_gait=gait)
+    kw = dict(SEARCH_ENV_KWARGS, terrain=terrain, randomize_morphology=True, cpg_gait=gait)
     kw.update(env_kwargs or {})
     env = LizardEnv(**kw)
     fits, speeds, flips, lats, powers, eps, deficits = [], [], [], [], [], [], []
@@ -118,7 +123,7 @@ def evaluate_gait(gait: dict, terrain: str, seeds=(0, 1, 2), duration_s: float =
         rng = np.random.default_rng(10_000 + seed)
         env.reset(seed=int(seed))
         com0 = env.sim.com().copy()
-        work0 = float(env.sim.ledger.actuator_positive_J.sum())
+        work0 = float(env.sim.ledger[0]["muscle_positive_J"].sum())
         flipped, t_end = False, duration_s
         steps = []
         for k in range(n_steps):
@@ -132,7 +137,7 @@ def evaluate_gait(gait: dict, terrain: str, seeds=(0, 1, 2), duration_s: float =
                 break
         com = env.sim.com()
         dx, dy = float(com[0] - com0[0]), float(com[1] - com0[1])
-        power = (float(env.sim.ledger.actuator_positive_J.sum()) - work0) / t_end
+        power = (float(env.sim.ledger[0]["muscle_positive_J"].sum()) - work0) / t_end
         fit = dx / duration_s - lateral_penalty * abs(dy) / duration_s
         if t_end < duration_s:
             fit -= flip_penalty_m_per_s * (1.0 - t_end / duration_s)

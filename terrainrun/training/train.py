@@ -42,6 +42,7 @@ import terrainrun
 from terrainrun.common import to_jsonable
 from terrainrun.config import ConfigError
 from terrainrun.outputs import check_output_dir
+from terrainrun.training import runtime
 from terrainrun.training.callbacks import CheckpointEvery, CriticWarmup, LizardEvalCallback, ProgressBar, StopOnSignal
 from terrainrun.training.checkpoints import (
     CheckpointError,
@@ -128,9 +129,10 @@ def make_envs(env_id: str, cfg: dict, seed: int):
     if subproc:
         with stop_signals_blocked():      # no worker sees a signal before it ignores them
             venv = make_vec_env(functools.partial(_worker_env, env_id), n_envs=cfg["n_envs"], seed=seed,
-                                vec_env_cls=SubprocVecEnv, env_kwargs={**cfg["env_kwargs"], **limit})
+                                vec_env_cls=SubprocVecEnv, env_kwargs={**cfg["env_kwargs"], **limit},
+                                vec_env_kwargs=runtime.subproc_vec_env_kwargs())
     else:
-        venv = make_vec_env(env_id, n_envs=cfg["n_envs"], seed=seed, vec_env_cls=DummyVecEnv,
+        venv = make_vec_env(env_id, n_envs=cfg["n_envs"], seed=seed, vec_env_cls=runtime.InfoCopyDummyVecEnv,
                             env_kwargs={**cfg["env_kwargs"], **limit})
     eval_env = DummyVecEnv([lambda: Monitor(gym.make(env_id, max_episode_steps=cfg["eval_episode_steps"],
                                                      **cfg["env_kwargs"]))])
@@ -156,7 +158,8 @@ def _callbacks(run: Path, cfg: dict, eval_env, total: int, wall_clock_offset_s: 
                                  eval_every_timesteps=cfg["eval_freq"], wall_clock_offset_s=wall_clock_offset_s,
                                  n_eval_episodes=cfg["n_eval_episodes"], deterministic=True, verbose=0)
     stop = StopOnSignal(signals)
-    cbs = [stop, eval_cb, CheckpointEvery(run / "checkpoints", cfg["checkpoint_freq"], clock=eval_cb.wall_clock_s),
+    cbs = [runtime.RolloutUpdateThreads(cfg["torch_threads"]), stop, eval_cb,
+           CheckpointEvery(run / "checkpoints", cfg["checkpoint_freq"], clock=eval_cb.wall_clock_s),
            ProgressBar(total, eval_cb)]
     if cfg["critic_warmup_timesteps"]:
         cbs.insert(0, CriticWarmup(cfg["critic_warmup_timesteps"]))
@@ -466,9 +469,9 @@ def _effective(env_id: str, block: dict, seed) -> dict:
         out["normalize"] = {**_signature_defaults(VecNormalize, NORMALIZE_SCHEMA), **(norm if norm is not True else {})}
     kwargs = out.get("env_kwargs")
     if isinstance(kwargs, dict) and env_id in TASK_KWARGS:
-        from terrainrun.envs.lizard import ENV_SCHEMA, LizardEnv
+        from terrainrun.envs.task import TaskConfig
 
-        env_defaults = _signature_defaults(LizardEnv, ENV_SCHEMA)
+        env_defaults = TaskConfig().kwargs()
         out["env_kwargs"] = json.loads(json.dumps(to_jsonable({**env_defaults, **task_kwargs(env_id, kwargs)})))
     return {"env id": env_id, "seed": seed, **out}
 

@@ -43,7 +43,7 @@ import mujoco
 import numpy as np
 from scipy.optimize import least_squares
 
-from terrainrun.common import GRAVITY_M_PER_S2
+from terrainrun.common import GRAVITY_M_PER_S2, new_figure, save_figure
 from terrainrun.model import constants as C
 from terrainrun.model.morphology import Morphology
 from terrainrun.reference import load_li2012
@@ -103,7 +103,7 @@ class StanceFootRig:
         m.opt.gravity[:] = 0.0
         m.actuator_gainprm[:] = 0.0     # clamped joints need no servo; the ankle has none
         m.actuator_biasprm[:] = 0.0
-        sim.act_kv[:] = 0.0
+        sim.actuators["kv"] = 0.0
         self.foot_geoms = [m.geom(g).id for g in C.hind_foot_geoms("R")]
         for g in range(m.ngeom):        # only the right hind foot touches the board
             if m.geom_bodyid[g] != 0 and g not in self.foot_geoms:
@@ -211,11 +211,12 @@ class StanceFootRig:
         sim.reset_state(q0, np.zeros(m.nv))   # the strut holds the slack length of this posture
         d.mocap_pos[self.pin_mocap] = d.site_xpos[self.site["T"]]
         e = self.load_direction()
-        gain = 1.0 - math.exp(-sim.dt / FORCE_FILTER_S)
+        dt = float(sim.params[0]["timestep_s"])
+        gain = 1.0 - math.exp(-dt / FORCE_FILTER_S)
         f_vec = np.zeros(3)
         rows = []
-        for k in range(int(math.ceil(2.0 * stance_s / sim.dt))):
-            t = k * sim.dt
+        for k in range(int(math.ceil(2.0 * stance_s / dt))):
+            t = k * dt
             f_star = f_max_N * math.sin(math.pi * t / stance_s) if t <= stance_s else 0.0
             d.qpos[self.clamp_q] = q0[self.clamp_q]
             d.qvel[self.clamp_dofs] = 0.0
@@ -264,8 +265,6 @@ def run_stance_foot(morphology: Morphology | None = None, f_max_N: float = F_MAX
 
 
 def plot_stance_foot(result: dict, path) -> None:
-    from terrainrun.common import new_figure, save_figure
-
     fig, (ax, ax2) = new_figure(2)
     s = result["series"]["stance"]
     ax.plot(s["t_s"] * 1e3, s["F_target_N"], "k--", label="F* (applied)")

@@ -22,6 +22,9 @@ data (docs/physics.md: what the toes' inertia does to single presses).
 The limb is anesthetized: its relaxed lower-leg muscle is a spring k_m in series with the
 tendon, k_m derived from the paper's anesthetized ankle stiffness (see ``workloop_rig``); the
 running model keeps the isometric strut (``muscle_stiffness_N_per_m=math.inf`` here).
+
+``matplotlib.ticker`` is imported inside ``plot_workloop`` (matplotlib, about half a second):
+``terrainrun --help`` imports this module through ``terrainrun.validation``.
 """
 from __future__ import annotations
 

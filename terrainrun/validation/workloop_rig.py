@@ -18,7 +18,7 @@ Rig (SI units):
   distal end of an isometric, activated muscle strut (the paper's stance assumption). The
   anesthetized muscle is relaxed and compliant, so here it is a spring k_m in series with the
   tendon k: the rig's tendon (MuJoCo's ``tendon_stiffness`` of foot_tendon_R/L and the slider's
-  ``LizardSim.k_tendon``) is the series system k_eff = k k_m / (k + k_m). k_m is derived, not
+  ``params["tendon_spring_N_per_m"]``) is the series system k_eff = k k_m / (k + k_m). k_m is derived, not
   fitted, from the paper's anesthetized ankle torsional stiffness (Appendix, ~1e-3 Nm/rad):
   k_eff r_A^2 = 1e-3 Nm/rad, i.e. k_eff = 1e-3 / r_A^2 = 640 N/m and
   k_m = k k_eff / (k - k_eff) = 749 N/m for r_A = 1.25 mm, k = 4.4e3 N/m
@@ -106,12 +106,12 @@ class PassiveFootRig:
         k_eff = self.series_stiffness_N_per_m = series_stiffness_N_per_m(self.tendon_stiffness_N_per_m, k_m)
         # the series system's loading stiffness is k_eff; its elastic part (MuJoCo's spring of
         # foot_tendon_R/L and the slider's bound eta k_el dl) k_eff / (1 + eta), as in the model
-        k_el = elastic_stiffness_N_per_m(k_eff, sim.resilience)
-        m.tendon_stiffness[sim.tendon_ids] = k_el
-        sim.k_tendon = k_el
+        k_el = elastic_stiffness_N_per_m(k_eff, sim.morphology.hind_limb_resilience)
+        m.tendon_stiffness[sim.tendons["tendon_id"]] = k_el
+        sim.params[0]["tendon_spring_N_per_m"] = k_el
         m.actuator_gainprm[:] = 0.0
         m.actuator_biasprm[:] = 0.0
-        sim.act_kv[:] = 0.0
+        sim.actuators["kv"] = 0.0
         m.opt.gravity[:] = 0.0
         self.foot_geoms = {m.geom(g).id for g in C.hind_foot_geoms("R")}
         self.floor = m.geom(C.FLOOR_GEOM).id
@@ -187,12 +187,13 @@ class PassiveFootRig:
         travel = self.clearance_m + press_depth_m
         t_turn = travel / speed_m_per_s
         omega = math.pi / t_turn                      # rad/s, one full cosine down and up
-        n = int(math.ceil(2 * t_turn / sim.dt)) + 1
+        dt = float(sim.params[0]["timestep_s"])
+        n = int(math.ceil(2 * t_turn / dt)) + 1
         z0 = self.q0[2]
         cols = {k: np.empty(n) for k in ("t_s", "lift_m", "torque_Nm", "F_z_N", "dtheta_rad",
                                           "tendon_stretch_m", "tendon_tension_N")}
         for k in range(n):
-            t = k * sim.dt
+            t = k * dt
             d.qpos[self.clamp_q] = self.q0[self.clamp_q]
             lift = -0.5 * travel * (1.0 - math.cos(omega * t))
             d.qpos[2] = z0 + lift
