@@ -11,6 +11,7 @@ from terrainrun.analysis import gait, stats
 from terrainrun.analysis.energetics import analyse_energetics, com_energy_J
 from terrainrun.envs.registration import PURE_TERRAIN_ENV_ID
 from terrainrun.reference import load_li2012
+from terrainrun.training.gait_events import contact_events
 
 FS = 500.0
 DT = 1.0 / FS
@@ -55,7 +56,7 @@ def test_touchdown_sequence_with_chatter():
         f[k:k + rng.integers(1, 4)] = bw
     f += rng.normal(0, 0.002 * bw, n)
     t = np.arange(n) * DT
-    td, to = gait.contact_events(t, f, 0.05 * bw, FS)
+    td, to = contact_events(t, f, 0.05 * bw, FS)
     # the threshold crossing of the one-sample ramps: on + 0.05 dt and off + 0.95 dt
     np.testing.assert_allclose(td, t[ons] + 0.05 * DT, atol=0.2 * DT)
     np.testing.assert_allclose(to, t[ons + stance] + 0.95 * DT, atol=0.2 * DT)

@@ -22,9 +22,58 @@ def test_overhead_ratio_has_not_regressed_and_keys_exist():
 
 @pytest.mark.integration
 def test_ppo_throughput_runs_beside_halfcheetah():
-    """One tiny PPO run per env id (n_envs 1 and 2): steps per second, positive, for each."""
-    from terrainrun.bench import PPO_ENV_IDS, measure_ppo
-    res = measure_ppo(n_envs_list=(1, 2), timesteps=512)
+    """One tiny PPO run per env id (n_envs 1 and 2, n_steps cut to 64 and one epoch so it takes
+    seconds): steps per second and the time split, positive, for each; the ratios from them."""
+    from terrainrun.bench import PPO_ENV_IDS, measure_ppo, ppo_ratios
+    res = measure_ppo(n_envs_list=(1, 2), timesteps=512, rounds=1,
+                      ppo_overrides={"n_steps": 64, "batch_size": 64, "n_epochs": 1})
     assert set(res) == set(PPO_ENV_IDS) and "HalfCheetah-v5" in res
     for env_id, per in res.items():
-        assert set(per) == {"1", "2"} and all(v > 0 for v in per.values()), (env_id, per)
+        assert set(per) == {"1", "2"}, (env_id, per)
+        for r in per.values():
+            assert len(r["rounds"]) == 1 and r["steps_per_s"] > 0 and r["env_step_us"] > 0 and r["update_us"] > 0, r
+    ratios = ppo_ratios(res)
+    assert set(ratios["lizard_vs_halfcheetah"]) == set(PPO_ENV_IDS) - {"HalfCheetah-v5"}
+    assert set(ratios["two_envs_vs_one"]) == set(PPO_ENV_IDS)
+
+
+def _fake_ppo(sps: dict) -> dict:
+    """measure_ppo's result shape, each round's steps/s given, the time split made up."""
+    return {e: {n: {"rounds": [{"steps_per_s": v, "env_step_us": 300.0, "rollout_rest_us": 200.0,
+                                "update_us": 400.0} for v in vals], "steps_per_s": sorted(vals)[len(vals) // 2],
+                    "env_step_us": 300.0, "rollout_rest_us": 200.0, "update_us": 400.0}
+                for n, vals in per.items()} for e, per in sps.items()}
+
+
+def test_ppo_ratios_are_taken_per_round_against_their_targets():
+    from terrainrun.bench import PPO_TARGETS, ppo_ratios
+    ppo = _fake_ppo({"terrainrun/LizardSolid-v5": {"1": [900, 1000, 800], "2": [1200, 1100, 1200]},
+                     "HalfCheetah-v5": {"1": [1000, 1000, 1000], "2": [1500, 1000, 1300]}})
+    r = ppo_ratios(ppo)
+    q = r["lizard_vs_halfcheetah"]["terrainrun/LizardSolid-v5"]
+    assert q == pytest.approx({"median": 0.9, "min": 0.8, "max": 1.0, "target": PPO_TARGETS["lizard_vs_halfcheetah"],
+                               "met": True})
+    two = r["two_envs_vs_one"]
+    assert two["terrainrun/LizardSolid-v5"]["median"] == pytest.approx(1200 / 900)   # of 1.33, 1.1, 1.5
+    assert two["HalfCheetah-v5"]["median"] == pytest.approx(1.3) and two["HalfCheetah-v5"]["min"] == 1.0
+    # one env: the lizard's 1111 us per step = 300 env + 811 rest; HalfCheetah's 1000 us / 0.9 leaves 300 for the env
+    b = r["budget"]["terrainrun/LizardSolid-v5 n_envs=1 vs HalfCheetah-v5"]
+    assert b["env_step_us"] == 300.0 and b["max_env_step_us"] == pytest.approx(1e6 / 1000 / 0.9 - (1e6 / 900 - 300))
+
+
+def test_bench_prints_the_cpu_and_both_ratios_with_their_targets(monkeypatch, capsys):
+    import terrainrun.bench as bench
+    from terrainrun.cli.main import main
+    ppo = _fake_ppo({"terrainrun/LizardSolid-v5": {"1": [900], "2": [1000]},
+                     "HalfCheetah-v5": {"1": [1000], "2": [1300]}})
+    machine = {**bench.machine_description(), "load_average_1min_at_start": 2.0}
+    res = {"raw_steps_per_s": {}, "env_steps_per_s": {}, "overhead_ratio": {}, "realtime_factor": {},
+           "halfcheetah_env_steps_per_s": 3e4, "machine": machine,
+           "ppo_settings": bench.ppo_settings(1), "ppo": ppo, "ppo_ratios": bench.ppo_ratios(ppo)}
+    monkeypatch.setattr(bench, "run_bench", lambda **kw: res)
+    assert main(["bench"]) == 0
+    out = capsys.readouterr().out
+    assert f"CPU: {res['machine']['cpu']}" in out and "shared" in out
+    assert "/ HalfCheetah-v5's, one env each, terrainrun/LizardSolid-v5: 0.90 [0.90-0.90] (target >= 0.90: met)" in out
+    assert "two envs / with one env, terrainrun/LizardSolid-v5: 1.11 [1.11-1.11] (target >= 1.20: missed)" in out
+    assert "n_steps 2048 per env, batch 256, 10 epochs" in out and "budget" in out

@@ -112,10 +112,10 @@ def test_reward_equals_sum_of_terms_and_info_speed_matches_com(env_id, mode):
 
 
 def _q(**kw):
-    from terrainrun.envs import rewards as R
-    base = dict(x_velocity=0.0, y_velocity=0.0, muscle_cost_J=0.0, duration_s=0.005, mass_kg=0.011, up_z=1.0,
-                forward_axis_x=1.0, forward_axis_y=0.0, action_sq_sum=0.0, imitation_error_m2=0.0, flipped=False)
-    return R.StepQuantities(**{**base, **kw})
+    base = dict(x_velocity=0.0, y_velocity=0.0, metabolic_energy_J=0.0, work_muscle_positive_J=0.0,
+                control_dt_s=0.005, mass_kg=0.011, up_z=1.0, forward_axis_x=1.0, forward_axis_y=0.0,
+                action_sq_sum=0.0, imitation_error_m2=0.0, flipped=False)
+    return {**base, **kw}
 
 
 def test_heading_cost_is_one_minus_cos_yaw():

@@ -444,11 +444,14 @@ def test_readme_is_a_short_front_door():
 
 
 def test_no_history_narration_outside_the_changelog():
-    files = subprocess.run(["git", "ls-files"], capture_output=True, text=True, cwd=ROOT).stdout.split()
+    files = subprocess.run(["git", "ls-files", "--cached", "--others", "--exclude-standard"], capture_output=True,
+                           text=True, cwd=ROOT).stdout.split()      # new files too; a deleted one is skipped below
     pattern = re.compile(r"\bsessions?\b|\bround [0-9]+\b", re.I)
     offenders = []
     for name in files:
         if name == "CHANGELOG.md" or name.startswith("tests/") or not name.endswith((".md", ".py", ".yaml", ".toml")):
+            continue
+        if not (ROOT / name).is_file():                 # deleted in the working tree, not yet in git
             continue
         for k, line in enumerate((ROOT / name).read_text(errors="replace").splitlines(), 1):
             if pattern.search(line):

@@ -3,7 +3,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from terrainrun.analysis.gait_check import gait_check
+from terrainrun.training.gait_events import gait_check
 
 ENV = SimpleNamespace(dt=0.005)    # control step, s
 W = 0.108

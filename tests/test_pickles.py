@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from terrainrun.envs.registration import ENV_IDS
-from terrainrun.training.checkpoints import CheckpointError, IntegrityError, sha256_file
+from terrainrun.training.files import CheckpointError, IntegrityError, sha256_file
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV_ID = "terrainrun/LizardSolid-v5"
@@ -330,7 +330,7 @@ def test_failed_evaluation_of_the_candidate_leaves_the_old_agent_byte_identical(
 
 
 def test_failed_manifest_write_puts_the_old_agent_back(run, agents, monkeypatch):
-    import terrainrun.training.checkpoints as C
+    import terrainrun.training.files as F
     from terrainrun.training.ship import ship
 
     before = _snapshot(agents)
@@ -338,7 +338,7 @@ def test_failed_manifest_write_puts_the_old_agent_back(run, agents, monkeypatch)
     def disk_full(path, data):
         raise OSError(28, "No space left on device", str(path))
 
-    monkeypatch.setattr(C, "atomic_write_bytes", disk_full)
+    monkeypatch.setattr(F, "atomic_write_bytes", disk_full)
     with pytest.raises(OSError, match="No space left"):
         ship(run, agents, "best", **QUIET)
     assert _snapshot(agents) == before and _leftovers(agents) == []

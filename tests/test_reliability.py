@@ -17,8 +17,9 @@ from terrainrun.config import ConfigError
 from terrainrun.envs.lizard import ENV_SCHEMA
 from terrainrun.envs.registration import ENV_IDS
 from terrainrun.model.morphology import sample_morphology
-from terrainrun.training.checkpoints import CheckpointError, check_model_file, latest_checkpoint
+from terrainrun.training.checkpoints import latest_checkpoint
 from terrainrun.training.config import load_config, validate_block
+from terrainrun.training.files import CheckpointError, check_model_file
 
 IDS = list(ENV_IDS)
 

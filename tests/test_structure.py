@@ -7,16 +7,11 @@ Within the top library layer (analysis, validation, experiments) the packages mu
 each other in a circle either. An import is counted where it is written (``from terrainrun.a
 import b`` is an import of ``terrainrun.a.b`` when that is a module, else of ``terrainrun.a``);
 the package ``__init__`` that Python runs on the way is not.
-
-The edges listed in ``KNOWN_*`` are in files this restructuring did not edit (their owners fix
-them); the strict xfail tests fail as soon as they are gone, so the lists get emptied then.
 """
 from __future__ import annotations
 
 import ast
 from pathlib import Path
-
-import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "terrainrun"
 
@@ -37,18 +32,7 @@ MAX_LINES = 100               # any function or method, from its def to the end 
 MAX_POSITIONAL = 10           # positional arguments of one call (a *args counts as one)
 PARSER_BUILDERS = ("add_parser", "build_parser")
 
-# imports from a higher layer in files not edited by the restructuring (issue 29)
-KNOWN_UPWARD = {
-    ("terrainrun.training.agents", "terrainrun.cli.checks"),            # MAX_SEED: terrainrun.config.MAX_SEED
-    ("terrainrun.training.agents", "terrainrun.analysis.gait"),         # contact_events in run_episode
-    ("terrainrun.training.gait_search", "terrainrun.analysis.gait_check"),
-    ("terrainrun.training.stages", "terrainrun.cli.distill"),           # DEFAULT_TEACHERS: training.card's
-    ("terrainrun.training.stages", "terrainrun.cli.main"),              # build_parser for the distill stage
-}
-# import circles through files not edited by the restructuring: one edge of each, taken out
-KNOWN_CIRCLE_EDGES = KNOWN_UPWARD | {
-    ("terrainrun.training.checkpoints", "terrainrun.training.safeload"),
-}
+
 
 
 def _module_name(path: Path) -> str:
@@ -168,7 +152,7 @@ def test_every_module_has_a_layer():
 
 def test_no_module_imports_from_a_higher_layer():
     lines = {(m, t): ln for m in MODULES for t, ln in _imports(m)}
-    bad = sorted(_upward() - KNOWN_UPWARD)
+    bad = sorted(_upward())
     assert not bad, "imports from a higher layer:\n" + "\n".join(
         f"  {_where(MODULES[m])}:{lines[m, t]}: {m} (layer {_layer(m)}) imports {t} (layer {_layer(t)})"
         for m, t in bad)
@@ -183,24 +167,11 @@ def test_the_packages_of_the_top_library_layer_import_each_other_in_no_circle():
     assert not _circles(packages), f"the packages import each other in a circle: {packages}"
 
 
-@pytest.mark.xfail(strict=True, reason="training/agents.py, training/gait_search.py and training/stages.py (owned "
-                                       "elsewhere) still import from analysis and cli: KNOWN_UPWARD")
-def test_the_known_imports_from_a_higher_layer_are_gone():
-    assert not _upward()
-
-
 # ---------------------------------------------------------------- (b) circles
 def test_no_import_circle_among_the_modules():
-    graph = {m: {t for t in ts if (m, t) not in KNOWN_CIRCLE_EDGES} for m, ts in GRAPH.items()}
-    circles = _circles(graph)
+    circles = _circles(GRAPH)
     assert not circles, "import circles (module- and function-level imports):\n" + "\n".join(
         "  " + " <-> ".join(c) for c in circles)
-
-
-@pytest.mark.xfail(strict=True, reason="training/checkpoints.py <-> training/safeload.py and the circles through "
-                                       "training/stages.py's imports of cli (owned elsewhere): KNOWN_CIRCLE_EDGES")
-def test_the_known_import_circles_are_gone():
-    assert not _circles(GRAPH)
 
 
 # ---------------------------------------------------------------- (c) a thin command line
@@ -231,6 +202,5 @@ def test_no_function_is_longer_than_100_lines():
     assert not _long_functions(), "\n".join(_long_functions())
 
 
-@pytest.mark.xfail(strict=True, reason="envs/lizard.py (owned elsewhere) passes more than 10 positional arguments")
 def test_no_call_passes_more_than_10_positional_arguments():
     assert not _long_calls(), "\n".join(_long_calls())

@@ -74,7 +74,7 @@ def test_task_and_keywords_round_trip_and_cannot_be_mixed():
 
 def test_a_new_reward_term_takes_two_edits(monkeypatch):
     """(1) a ``_reward_<term>`` function in envs.rewards, (2) its scale in RewardScales."""
-    monkeypatch.setattr(R, "_reward_speed_squared", lambda q, cfg, scale, terms: scale * q.x_velocity ** 2,
+    monkeypatch.setattr(R, "_reward_speed_squared", lambda q, cfg, scale, terms: scale * q["x_velocity"] ** 2,
                         raising=False)
     scales_cls = dataclasses.make_dataclass(
         "Scales", [("speed_squared_weight", float, dataclasses.field(default=0.5, metadata={"term": "speed_squared"}))],

@@ -19,12 +19,12 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from terrainrun.analysis.gait_check import PERIOD_TOLERANCE, PERIODIC_FRACTION, gait_check, step_log
 from terrainrun.config import check_options
 from terrainrun.envs.registration import PURE_TERRAIN_ENV_ID, TASK_KWARGS, TERRAIN_ENV_ID, course_kwargs
 from terrainrun.model.morphology import SIZE_CORRELATION, sample_individuals
 from terrainrun.training.agents import load_agent
 from terrainrun.training.card import BlockOf, write_agent_readme
+from terrainrun.training.gait_events import PERIOD_TOLERANCE, PERIODIC_FRACTION, gait_check, step_log
 from terrainrun.training.ship import ship
 
 

@@ -7,7 +7,8 @@ Methods ("Three-dimensional kinematics"), as implemented here:
 * the right hind (RH) foot touches down / takes off when its vertical ground force
   ``foot_force_N[:, 0]`` crosses 5% of body weight, debounced (stances shorter than 10 ms are
   dropped, force drop-outs shorter than 20 ms are bridged) so that contact chatter is ignored;
-  crossing times are interpolated linearly between samples;
+  crossing times are interpolated linearly between samples (``training.gait_events``, which the
+  training's measurements use too);
 * on granular media the paper defined takeoff kinematically, "when the knee began to flex
   following extension" (the hind foot was hidden by grains): the first local maximum of the
   knee angle H-K-A after its post-touchdown minimum; both takeoffs and duty factors are reported,
@@ -44,13 +45,17 @@ import numpy as np
 from scipy.signal import butter, filtfilt
 
 from terrainrun.common import GRAVITY_M_PER_S2
+from terrainrun.training.gait_events import (
+    FORCE_THRESHOLD_BW,
+    MIN_STANCE_S,
+    MIN_SWING_S,
+    contact_events,
+    contact_mask,
+)
 
 G_M_PER_S2 = GRAVITY_M_PER_S2   # the project's one g (terrainrun.common)
 BUTTER_ORDER = 4
 CUTOFF_HZ = 75.0
-FORCE_THRESHOLD_BW = 0.05        # touchdown threshold, fraction of body weight
-MIN_STANCE_S = 0.010             # shorter force bursts are chatter, not a stance
-MIN_SWING_S = 0.020              # shorter force drop-outs are chatter, not a swing
 N_STRIDE_POINTS = 101            # 0, 1, ..., 100 % of the stride
 MIN_KNEE_EXTENSION_RAD = np.radians(5.0)   # extension needed before a knee maximum counts
 KNEE_FLEX_TOL_RAD = np.radians(1.0)        # flexion that confirms the knee "began to flex"
@@ -118,48 +123,6 @@ def lowpass(x: np.ndarray, fs_Hz: float, cutoff_Hz: float = CUTOFF_HZ, order: in
         return x.copy()
     padlen = min(3 * max(len(a), len(b)), x.shape[0] - 1)
     return filtfilt(b, a, x, axis=0, padlen=padlen)
-
-
-def _runs(mask: np.ndarray) -> list[tuple[int, int, bool]]:
-    """(start, stop, value) of the constant runs of a boolean array."""
-    if mask.size == 0:
-        return []
-    edges = np.flatnonzero(np.diff(mask.astype(np.int8))) + 1
-    starts = np.r_[0, edges]
-    stops = np.r_[edges, mask.size]
-    return [(int(a), int(b), bool(mask[a])) for a, b in zip(starts, stops)]
-
-
-def contact_mask(force_N: np.ndarray, threshold_N: float, fs_Hz: float,
-                 min_stance_s: float = MIN_STANCE_S, min_swing_s: float = MIN_SWING_S) -> np.ndarray:
-    """Debounced contact: force > threshold, interior gaps < ``min_swing_s`` bridged, then
-    contacts < ``min_stance_s`` removed."""
-    c = np.asarray(force_N, dtype=float) > threshold_N
-    n_swing, n_stance = int(round(min_swing_s * fs_Hz)), int(round(min_stance_s * fs_Hz))
-    for a, b, v in _runs(c):
-        if not v and a > 0 and b < c.size and b - a < n_swing:
-            c[a:b] = True
-    for a, b, v in _runs(c):
-        if v and b - a < n_stance and a > 0 and b < c.size:
-            c[a:b] = False
-    return c
-
-
-def contact_events(t_s: np.ndarray, force_N: np.ndarray, threshold_N: float, fs_Hz: float,
-                   min_stance_s: float = MIN_STANCE_S, min_swing_s: float = MIN_SWING_S):
-    """Touchdown and takeoff times (s) of a foot from its vertical force, debounced; each
-    time is the threshold crossing interpolated between the two samples around it."""
-    f = np.asarray(force_N, dtype=float)
-    c = contact_mask(f, threshold_N, fs_Hz, min_stance_s, min_swing_s)
-    on = np.flatnonzero(~c[:-1] & c[1:]) + 1
-    off = np.flatnonzero(c[:-1] & ~c[1:]) + 1
-
-    def crossing(i):
-        f0, f1 = f[i - 1], f[i]
-        w = 1.0 if f1 == f0 else float(np.clip((threshold_N - f0) / (f1 - f0), 0.0, 1.0))
-        return t_s[i - 1] + w * (t_s[i] - t_s[i - 1])
-
-    return np.array([crossing(i) for i in on]), np.array([crossing(i) for i in off])
 
 
 def resample(t_s: np.ndarray, x: np.ndarray, t0: float, t1: float, n: int = N_STRIDE_POINTS) -> np.ndarray:

@@ -16,8 +16,8 @@ from terrainrun.cli import checks
 from terrainrun.envs.registration import TERRAIN_ENV_ID
 from terrainrun.outputs import check_output_dir
 from terrainrun.training.agents import inspect_agent
-from terrainrun.training.card import DEFAULT_TEACHERS
 from terrainrun.training.config import load_config
+from terrainrun.training.stages import DEFAULT_TEACHERS
 
 
 def add_parser(sub) -> None:

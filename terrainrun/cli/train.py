@@ -164,4 +164,17 @@ def _run_stages(args, signals) -> int:
         for line in describe(family, plan(family, stages, out), out, skipped):
             print(line)
         return 0
-    return run_stages(family, stages, out, signals=signals)
+    return run_stages(family, stages, out, signals=signals, run_distill=_run_distill)
+
+
+def _run_distill(argv: list[str]) -> None:
+    """A distill stage's command (``terrainrun distill ...``: ``training.stages.stage_command``),
+    parsed by ``terrainrun distill``'s parser and run as the command line runs it."""
+    import argparse
+
+    from terrainrun.cli import distill as distill_cmd
+
+    parser = argparse.ArgumentParser(prog="terrainrun")
+    distill_cmd.add_parser(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(argv[1:])
+    args.func(args)

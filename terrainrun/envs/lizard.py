@@ -272,6 +272,7 @@ class LizardEnv(gym.Env, EzPickle):
         self._duty_factor = float(gait_df if t.prior.cpg_duty_factor is None else t.prior.cpg_duty_factor)
         self._reward_scales = t.reward.scales.by_term()
         self._reward_functions = R.term_functions(self._reward_scales)
+        self._flip_cos = t.control.flip_cos_threshold
         self.base_morphology = morphology_checked(t.body.morphology)
         # the episode's ground (model.terrains): fixed by the keywords, or (terrain="multi") drawn
         # by the course at each reset; the model built before the first reset is the board's
@@ -334,6 +335,8 @@ class LizardEnv(gym.Env, EzPickle):
                                        self._duty_factor, SWING_LOAD_THRESHOLD_BW)
         self.phase = phase
         self._init_qpos = standing_qpos(self.sim)
+        self._reader = SS.OutputReader(self._arrays)
+        self._mass_kg = float(self._arrays.step[0]["mass_kg"])
         st = self._arrays.step[0]
         self._hinge_qpos, self._hinge_dof = st["hinge_qpos"].copy(), st["hinge_dof"].copy()
         if self._renderer is not None:
@@ -469,6 +472,8 @@ class LizardEnv(gym.Env, EzPickle):
             return self._unstable_step(self._unstable_cause(status))
         info = self._step_info()
         reward, reward_info = self._get_rew(info)
+        for key in SS.QUANT_NAMES:
+            del info[key]
         if not math.isfinite(reward):
             return self._unstable_step(f"non-finite reward {reward!r} ({reward_info})")
         obs = self._get_obs()
@@ -515,7 +520,8 @@ class LizardEnv(gym.Env, EzPickle):
         d = self.sim.data
         if self.sim.terrain == "granular" or d.ncon == 0:
             return _NO_CONTACTS
-        return d.contact.geom.copy(), d.contact.frame.copy()
+        c = d.contact
+        return c.geom.copy(), c.frame.copy()
 
     def _get_obs(self) -> np.ndarray:
         """The observation the step (or reset) computed (``step_kernels.observe``), a copy."""
@@ -523,28 +529,19 @@ class LizardEnv(gym.Env, EzPickle):
 
     def _get_rew(self, info: dict) -> tuple[float, dict]:
         """(reward, reward_info): the named terms (``envs.rewards``) times their scales, and their sum."""
-        terms = R.reward_terms(self._quantities(info), self.task.reward, self._reward_functions, self._reward_scales)
+        terms = R.reward_terms(info, self.task.reward, self._reward_functions, self._reward_scales)
         return sum(terms.values()), terms
 
-    def _quantities(self, info: dict) -> R.StepQuantities:
-        q, cfg = self._arrays.quant[0], self.task.reward
-        cost = info["metabolic_energy_J"] if cfg.muscle_cost == "metabolic" else info["work_muscle_positive_J"]
-        return R.StepQuantities(info["x_velocity"], info["y_velocity"], cost, info["control_dt_s"], info["mass_kg"],
-                                float(q["up_z"]), float(q["forward_axis_x"]), float(q["forward_axis_y"]),
-                                float(q["action_sq_sum"]), float(q["imitation_error_m2"]), info["flipped"])
-
-    def _base_info(self) -> dict:
-        st = self._arrays.step[0]
-        out = SS.base_info(self._arrays)
-        out.update(time_s=self.time_s, mass_kg=float(st["mass_kg"]), control_dt_s=float(st["control_dt_s"]),
-                   course=self.course, transition_distance_m=self.transition_distance_m)
+    def _base_info(self, *groups: str) -> dict:
+        out = self._reader.read("base", *groups)
+        out.update(time_s=self.time_s, mass_kg=self._mass_kg, control_dt_s=self.dt, course=self.ground.course,
+                   transition_distance_m=getattr(self.ground, "distance_m", None))
         return out
 
     def _step_info(self) -> dict:
-        out = self._base_info()
-        out.update(SS.step_info(self._arrays))
-        flipped = float(self._arrays.quant[0]["up_z"]) < self.task.control.flip_cos_threshold
-        out.update(sim_unstable=False, unstable_cause=None, flipped=flipped)
+        """The step's info, and the reward's inputs (``quant``), which ``step`` takes out of it."""
+        out = self._base_info("info", "quant")
+        out.update(sim_unstable=False, unstable_cause=None, flipped=out["up_z"] < self._flip_cos)
         return out
 
     def _unstable_cause(self, status: int) -> str:

@@ -22,15 +22,15 @@ reward_work = r - v/v_ref (<= 0), so the reward is their sum exactly.
 r = 1 - |v - v_t| / v_t.
 
 Each term is a ``_reward_<term>(q, cfg, scale, terms)`` function of the step's quantities ``q``
-(``StepQuantities``), the reward config and the term's scale (``task.RewardScales``, the field
-whose ``term`` is <term>); ``terms`` holds the terms already computed (the efficiency form's
-work term divides the forward term). ``reward_terms`` finds them by name, in the scales' order,
-so a new term is two edits: its function here and its scale in ``task.RewardScales``.
+(the step's ``info``, with the keys listed below), the reward config and the term's scale
+(``task.RewardScales``, the field whose ``term`` is <term>); ``terms`` holds the terms already
+computed (the efficiency form's work term divides the forward term). ``reward_terms`` finds them
+by name, in the scales' order, so a new term is two edits: its function here and its scale in
+``task.RewardScales``.
 """
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 from numba import njit
 
@@ -69,26 +69,20 @@ def efficiency_work_term(forward_term: float, power_ratio: float, baseline_cot: 
     return total - forward_term
 
 
-class StepQuantities(NamedTuple):
-    """What the terms read, for one control step (SI units)."""
-    x_velocity: float          # CoM forward speed over the step, m/s
-    y_velocity: float          # CoM sideways speed, m/s
-    muscle_cost_J: float       # metabolic energy or positive work of the step (``muscle_cost``), J
-    duration_s: float          # the control step, s
-    mass_kg: float
-    up_z: float                # the trunk's up axis, world z component
-    forward_axis_x: float      # the trunk's forward axis, world x and y components
-    forward_axis_y: float
-    action_sq_sum: float       # |a|^2 of the clipped action
-    imitation_error_m2: float  # sum_e |p_e - p^_e|^2 of the imitation markers, m^2
-    flipped: bool              # the trunk's up axis below flip_cos_threshold
+# What the terms read, per control step (``info``'s keys, SI units): "x_velocity", "y_velocity"
+# (CoM, m/s), "metabolic_energy_J" / "work_muscle_positive_J" (the muscle cost, J),
+# "control_dt_s", "mass_kg", and the step's reward inputs ``envs.step_state.QUANT``: "up_z" (the
+# trunk's up axis, world z), "forward_axis_x", "forward_axis_y" (its forward axis, world x, y),
+# "action_sq_sum" (|a|^2 of the clipped action), "imitation_error_m2" (sum_e |p_e - p^_e|^2 of
+# the imitation markers, m^2), and "flipped".
+MUSCLE_COST_KEY = {"metabolic": "metabolic_energy_J", "positive_work": "work_muscle_positive_J"}
 
 
 def _reward_forward(q, cfg, scale, terms):
     """Forward CoM speed in units of v_ref, or (``target_speed``) 1 - |v - v_t| / v_t."""
     if cfg.reward_mode == "target_speed":
-        return scale * (1.0 - abs(q.x_velocity - cfg.target_speed_m_per_s) / cfg.target_speed_m_per_s)
-    return scale * q.x_velocity / V_REF_M_PER_S
+        return scale * (1.0 - abs(q["x_velocity"] - cfg.target_speed_m_per_s) / cfg.target_speed_m_per_s)
+    return scale * q["x_velocity"] / V_REF_M_PER_S
 
 
 def _reward_work(q, cfg, scale, terms):
@@ -96,7 +90,7 @@ def _reward_work(q, cfg, scale, terms):
     (``additive``), 0 otherwise."""
     if cfg.reward_mode in ("forward", "target_speed"):
         return 0.0
-    ratio = muscle_power_ratio(q.muscle_cost_J, q.duration_s, q.mass_kg)
+    ratio = muscle_power_ratio(q[MUSCLE_COST_KEY[cfg.muscle_cost]], q["control_dt_s"], q["mass_kg"])
     if cfg.reward_mode == "efficiency":
         return efficiency_work_term(terms["reward_forward"], ratio, cfg.work_baseline_cot)
     return -scale * ratio
@@ -104,11 +98,11 @@ def _reward_work(q, cfg, scale, terms):
 
 def _reward_lateral(q, cfg, scale, terms):
     """Sideways CoM speed, (v_y / v_ref)^2 (run straight)."""
-    return -scale * (q.y_velocity / V_REF_M_PER_S) ** 2
+    return -scale * (q["y_velocity"] / V_REF_M_PER_S) ** 2
 
 
 def _reward_action(q, cfg, scale, terms):
-    return -scale * q.action_sq_sum
+    return -scale * q["action_sq_sum"]
 
 
 def _reward_alive(q, cfg, scale, terms):
@@ -117,19 +111,19 @@ def _reward_alive(q, cfg, scale, terms):
 
 def _reward_fall(q, cfg, scale, terms):
     """On the step the trunk flips."""
-    return -scale if q.flipped else 0.0
+    return -scale if q["flipped"] else 0.0
 
 
 def _reward_upright(q, cfg, scale, terms):
     """1 - cos(trunk tilt)."""
-    return -scale * (1.0 - q.up_z)
+    return -scale * (1.0 - q["up_z"])
 
 
 def _reward_heading(q, cfg, scale, terms):
     """1 - cos yaw, yaw the heading of the trunk's forward axis on the ground relative to +x (0
     along +x, 2 backwards); an axis straight up or down (no heading) costs nothing."""
-    norm = math.hypot(q.forward_axis_x, q.forward_axis_y)
-    return 0.0 if norm < 1e-9 else -scale * (1.0 - q.forward_axis_x / norm)
+    norm = math.hypot(q["forward_axis_x"], q["forward_axis_y"])
+    return 0.0 if norm < 1e-9 else -scale * (1.0 - q["forward_axis_x"] / norm)
 
 
 def _reward_imitation(q, cfg, scale, terms):
@@ -138,7 +132,7 @@ def _reward_imitation(q, cfg, scale, terms):
     error (m) at which it is 1/e (``envs.imitation``)."""
     if scale == 0.0:
         return 0.0
-    return scale * math.exp(-q.imitation_error_m2 / (len(MARKER_SITES) * cfg.imitation_length_scale_m ** 2))
+    return scale * math.exp(-q["imitation_error_m2"] / (len(MARKER_SITES) * cfg.imitation_length_scale_m ** 2))
 
 
 def term_functions(scales_by_term: dict) -> dict:
@@ -152,7 +146,7 @@ def term_functions(scales_by_term: dict) -> dict:
     return found
 
 
-def reward_terms(q: StepQuantities, cfg, functions: dict, scales: dict) -> dict:
+def reward_terms(q: dict, cfg, functions: dict, scales: dict) -> dict:
     """{"reward_<term>": value} in the scales' order (the reward is their sum, in this order)."""
     terms = {}
     for (name, fn), scale in zip(functions.items(), scales.values()):

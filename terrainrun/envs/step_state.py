@@ -90,10 +90,10 @@ def build_arrays(task, sim, gait, frequency_Hz: float, duty_factor: float, swing
     imitation = np.zeros((1 + IM.N_PHASE, len(IM.MARKER_SITES), 3))
     step[0]["marker_body"], imitation[0] = IM.marker_bodies(m)
     n_muscles = sim.ledger.dtype["muscle_positive_J"].shape[0]
+    base, info, quant = output_records(n_muscles)
     fore, hind = sim.geom_fore_side, sim.geom_hind_side
     return EnvArrays(step=step, cmd=cmd, gait_coef=gait.coef, gait_limb=gait.limb, obs=np.zeros(OBS_SIZE),
-                     base=np.zeros(1, BASE_INFO), info=np.zeros(1, step_info_dtype(n_muscles)),
-                     quant=np.zeros(1, QUANT), com_start_m=np.zeros(3), ledger_start=np.zeros_like(sim.ledger),
+                     base=base, info=info, quant=quant, com_start_m=np.zeros(3), ledger_start=np.zeros_like(sim.ledger),
                      imitation=imitation, geom_foot=np.where(fore >= 0, 2 + fore, hind).astype(np.int64),
                      swing_servo_ids=sim.swing_servo_ids, swing_servo_gains=sim.swing_servo_gains,
                      warning_number=sim.data.warning.number)
@@ -139,15 +139,58 @@ def set_imitation_reference(e: EnvArrays, model, gait, duty_factor: float) -> No
     e.imitation[1:] = IM.reference_table(model, gait, duty_factor, e.cmd["lo_rad"], e.cmd["hi_rad"], IM.N_PHASE)
 
 
+def output_records(n_muscles: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The (1,) BASE_INFO, step-info and QUANT records as consecutive views of one float64 buffer
+    (``OutputReader`` reads all three from one copy)."""
+    dtypes = (BASE_INFO, step_info_dtype(n_muscles), QUANT)
+    sizes = [d.itemsize // 8 for d in dtypes]
+    flat = np.zeros(sum(sizes))
+    bounds = np.cumsum([0] + sizes)
+    return tuple(flat[lo:hi].view(d) for d, lo, hi in zip(dtypes, bounds[:-1], bounds[1:]))
+
+
 # ------------------------------------------------------------------ reading the outputs
-BASE_KEYS = BASE_INFO.names
+class OutputReader:
+    """The base info, the step's info and the reward's inputs as dicts (scalars as floats, arrays as
+    arrays) from one copy of the float64 buffer the three records share (``output_records``)."""
+
+    def __init__(self, e: EnvArrays):
+        flat = e.base.base if e.base.base is not None else e.base
+        self.flat = flat.view(np.float64)
+        if not (e.info.base is flat and e.quant.base is flat):
+            raise TypeError("OutputReader needs the records of output_records (views of one buffer)")
+        self.groups = {}
+        at = 0
+        for name, rec in (("base", e.base), ("info", e.info), ("quant", e.quant)):
+            self.groups[name] = _fields(rec.dtype, at)
+            at += rec.dtype.itemsize // 8
+
+    def read(self, *groups: str) -> dict:
+        flat = self.flat.copy()
+        values = flat.tolist()
+        out = {}
+        for g in groups:
+            scalars, arrays = self.groups[g]
+            for name, at in scalars:
+                out[name] = values[at]
+            for name, lo, hi, shape in arrays:
+                out[name] = flat[lo:hi] if len(shape) == 1 else flat[lo:hi].reshape(shape)
+        return out
 
 
-def base_info(e: EnvArrays) -> dict:
-    """The info of every step and reset (copies; arrays as arrays, scalars as floats)."""
-    return dict(zip(BASE_KEYS, e.base.copy()[0].item()))
+def _fields(dtype: np.dtype, start: int) -> tuple[list, list]:
+    """(scalars [(name, index)], arrays [(name, lo, hi, shape)]) of a float64 record at ``start``."""
+    if any(dtype.fields[n][0].base != np.float64 for n in dtype.names) or dtype.itemsize % 8:
+        raise TypeError(f"{dtype} is not a float64 record")
+    scalars, arrays = [], []
+    for name in dtype.names:
+        ft, offset = dtype.fields[name][:2]
+        at = start + offset // 8
+        if ft.shape:
+            arrays.append((name, at, at + int(np.prod(ft.shape)), ft.shape))
+        else:
+            scalars.append((name, at))
+    return scalars, arrays
 
 
-def step_info(e: EnvArrays) -> dict:
-    """The step's own info (CoM velocity, work of every flow over the step)."""
-    return dict(zip(e.info.dtype.names, e.info.copy()[0].item()))
+QUANT_NAMES = QUANT.names       # the reward's inputs: read with the info, not part of it

@@ -55,7 +55,7 @@ from terrainrun.experiments.morphology import agent_sweep
 from terrainrun.model.morphology import sample_individuals
 from terrainrun.outputs import check_output_dir
 from terrainrun.training import agents as training_agents
-from terrainrun.training.checkpoints import CheckpointError
+from terrainrun.training.files import CheckpointError
 
 AGENT_DIRS = {t: env_id.split("/")[-1] for t, env_id in PURE_TERRAIN_ENV_ID.items()}
 TRANSITION_DIR = TERRAIN_ENV_ID["transition"].split("/")[-1]

@@ -13,7 +13,9 @@ import numpy as np
 
 from terrainrun.common import GRAVITY_M_PER_S2
 from terrainrun.envs.registration import ENV_IDS
-from terrainrun.training.checkpoints import CheckpointError, check_model_file, load_vecnormalize_stats
+from terrainrun.training.checkpoints import load_vecnormalize_stats
+from terrainrun.training.files import CheckpointError, check_model_file
+from terrainrun.training.gait_events import FORCE_THRESHOLD_BW, contact_events
 
 
 @dataclass
@@ -54,8 +56,7 @@ def _agent_block(d: Path) -> tuple[str, dict]:
     """(env id, block) of an agent's config.yaml, checked as training checks it: one env id block
     (``validate_block``: unknown keys, wrong types, e.g. ``normalize: "no"``, and out-of-range
     values refused) and at most a ``seed`` (an integer) beside it; nothing else."""
-    from terrainrun.cli.checks import MAX_SEED
-    from terrainrun.config import ConfigError, short_repr
+    from terrainrun.config import MAX_SEED, ConfigError, short_repr
     from terrainrun.training.config import DEFAULTS, load_yaml_mapping, validate_block
 
     cfg_path = d / "config.yaml"
@@ -322,10 +323,8 @@ def run_episode(agent: Agent, seconds: float, seed: int, env_id: str | None = No
             break
     t = steps * dt
     env.close()
-    from terrainrun.analysis.gait import contact_events  # debounced, as the report does
-
-    times = np.arange(1, steps + 1) * dt
-    td, _ = contact_events(times, np.array(forces), 0.05 * info["mass_kg"] * GRAVITY_M_PER_S2, 1.0 / dt)
+    times = np.arange(1, steps + 1) * dt       # touchdowns debounced, as the report's strides
+    td, _ = contact_events(times, np.array(forces), FORCE_THRESHOLD_BW * info["mass_kg"] * GRAVITY_M_PER_S2, 1.0 / dt)
     touchdowns = len(td)
     stride_hz = (len(td) - 1) / (td[-1] - td[0]) if len(td) >= 2 else float("nan")
     return {"seconds": t, "fell": fell, "mean_forward_speed_m_per_s": (info["x_position"] - x0) / t,

@@ -17,7 +17,8 @@ from pathlib import Path
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
-from terrainrun.training.checkpoints import atomic_write_json, save_checkpoint
+from terrainrun.training.checkpoints import save_checkpoint
+from terrainrun.training.files import atomic_write_json
 from terrainrun.training.signals import SignalStop
 
 EVAL_FIELDS = ("timesteps", "wall_clock_s", "mean_reward", "std_reward", "mean_forward_speed_m_per_s",

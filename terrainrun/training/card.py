@@ -20,13 +20,10 @@ import yaml
 from terrainrun.envs.registration import ENV_IDS, task_kwargs
 from terrainrun.training.agents import loading_snippet
 from terrainrun.training.config import load_yaml_mapping, validate_block
-from terrainrun.training.stages import stages_command
+from terrainrun.training.stages import DEFAULT_TEACHERS, stages_command
 from terrainrun.versions import package_versions
 
 BlockOf = Callable[[list, str], dict]    # (a current_command, env id) -> the training block it trains with
-# The shipped specialists: ``terrainrun distill``'s default teachers, which a distilled agent's
-# restated command names.
-DEFAULT_TEACHERS = {"solid": "agents/LizardSolid-v5", "granular": "agents/LizardGranular-v5"}
 # An agent made in several stages (fine-tuned from another agent) has one command that runs all
 # of them on the current id: the stages of the training file in STAGES_CONFIGS that has stages for
 # its id (training.stages.stages_command; its card's command).
@@ -273,7 +270,7 @@ def write_agent_readme(agent_dir: Path, res: dict, shown_as: Path | None = None,
                      f" {e['periodic']} ({f2('stride_regularity')}) | {f2('duty_factor_RH')} |"
                      f" {f2('diagonal_overlap')} / {f2('lateral_overlap')} | {f2('hind_phase_lag_stride_fraction')} |"
                      f" {f2('stride_period_s', '.3f')} |")
-    lines += ["", "Gait check (`terrainrun.analysis.gait_check.gait_check`, debounced foot contacts > 5% body weight):"
+    lines += ["", "Gait check (`terrainrun.training.gait_events.gait_check`, debounced foot contacts > 5% body weight):"
               " periodic = at least 70% of right-hind touchdown intervals within 30% of their median (regularity ="
               " that fraction); a diagonal gait has the left fore foot in stance with the right hind more often than"
               " the right fore (LF / RF columns); LH lag 0.5 = hind feet alternate.", "",

@@ -12,6 +12,9 @@ checks the files' structure (a truncated or corrupt checkpoint is skipped, as ab
 with the restricted unpickler of ``training.safeload`` and compares their hashes: a complete file
 whose hash differs, or a pickle naming code (``__reduce__``), is an ``IntegrityError`` that stops
 the resume with one line naming the file; it is not skipped.
+
+The errors, the file hashes and the write-then-rename writes are ``training.files``'s, which
+``training.safeload`` uses too (it imports nothing from here).
 """
 from __future__ import annotations
 
@@ -20,29 +23,20 @@ import json
 import os
 import pickle
 import re
-import zipfile
 from pathlib import Path
+
+from terrainrun.training.files import (
+    CheckpointError,
+    IntegrityError,
+    atomic_write_bytes,
+    atomic_write_json,
+    sha256_file,
+    tmp_name,
+)
 
 LATEST = "latest_checkpoint.json"
 TAG = re.compile(r"^checkpoint_(\d+)\.zip$")
-TEMP = re.compile(r"^\..+\.tmp\d+(\.zip|\.npz)?$")      # what _atomic_write_* leave behind when killed
-
-
-class CheckpointError(RuntimeError):
-    """A checkpoint is missing, truncated or corrupt."""
-
-
-class IntegrityError(RuntimeError):
-    """A complete file differs from the sha256 its run recorded, or a pickle in it names code:
-    never skipped or loaded (not a CheckpointError, which resume skips)."""
-
-
-def sha256_file(path: str | Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
+TEMP = re.compile(r"^\..+\.tmp\d+(\.zip|\.npz)?$")      # what files.atomic_write_* leave behind when killed
 
 
 def file_hashes(*paths) -> dict[str, str]:
@@ -84,31 +78,10 @@ def no_hash_notice(record: Path, log=None) -> None:
         " are read as data only (no code in them runs), not checked for changes", log)
 
 
-def _tmp_name(path: Path, suffix: str = "") -> Path:
-    return path.with_name(f".{path.stem if suffix else path.name}.tmp{os.getpid()}{suffix}")
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    path = Path(path)
-    tmp = _tmp_name(path)
-    try:
-        with open(tmp, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-
-
-def atomic_write_json(path: Path, obj) -> None:
-    atomic_write_bytes(path, (json.dumps(obj, indent=2) + "\n").encode())
-
-
 def atomic_save_model(model, path: Path) -> None:
     """``model.save`` to a temp zip, then rename: a crash leaves the previous file intact."""
     path = Path(path)
-    tmp = _tmp_name(path, ".zip")
+    tmp = tmp_name(path, ".zip")
     try:
         model.save(tmp)
         os.replace(tmp, path)
@@ -238,24 +211,6 @@ def check_checkpoint(meta: dict, need_vecnormalize: bool, log=None) -> None:
         files.append(meta["vecnormalize"])
     if not verify_recorded(files, meta.get("sha256"), checkpoint_record(meta)):
         no_hash_notice(checkpoint_record(meta), log)
-
-
-def check_model_file(path: str | Path) -> None:
-    """Raise CheckpointError unless ``path`` is a complete SB3 zip archive."""
-    path = Path(path)
-    if not path.is_file():
-        raise CheckpointError(f"model file {str(path)!r} does not exist")
-    try:
-        with zipfile.ZipFile(path) as zf:
-            bad = zf.testzip()
-            names = set(zf.namelist())
-    except (zipfile.BadZipFile, OSError, EOFError) as err:
-        raise CheckpointError(f"model file {str(path)!r} is truncated or corrupt: {err}") from err
-    if bad is not None:
-        raise CheckpointError(f"model file {str(path)!r} is corrupt (member {bad!r} fails its CRC)")
-    if "data" not in names or "policy.pth" not in names:
-        raise CheckpointError(f"model file {str(path)!r} is truncated or corrupt, or not a stable-baselines3"
-                              f" model (members {sorted(names)})")
 
 
 def load_vecnormalize_stats(path: str | Path):

@@ -13,7 +13,7 @@ survives exploration noise:
 
 the last term (off by default) asks for the diagonal coordination ``terrainrun evaluate`` checks:
 LF|RH and RF|RH are the fractions of right-hind stance during which the left and the right fore
-foot are in stance (``analysis.gait_check``); a gait with no right-hind stance pays the full
+foot are in stance (``training.gait_events``); a gait with no right-hind stance pays the full
 ``DIAGONAL_MARGIN + 1``. Speed alone found a granular prior whose fore feet are not diagonal.
 
 each episode run with Gaussian residual actions (std ``action_noise_std``, the scale PPO
@@ -112,8 +112,8 @@ def evaluate_gait(gait: dict, terrain: str, seeds=(0, 1, 2), duration_s: float =
                   lateral_penalty: float = 0.5, diagonal_penalty_m_per_s: float = 0.0,
                   env_kwargs: dict | None = None) -> GaitScore:
     """Run the open-loop gait (plus residual noise) for ``duration_s`` on each seed."""
-    from terrainrun.analysis.gait_check import gait_check, step_log
     from terrainrun.envs.lizard import LizardEnv
+    from terrainrun.training.gait_events import gait_check, step_log
     kw = dict(SEARCH_ENV_KWARGS, terrain=terrain, randomize_morphology=True, cpg_gait=gait)
     kw.update(env_kwargs or {})
     env = LizardEnv(**kw)

@@ -20,7 +20,7 @@ import re
 from pathlib import Path
 
 from terrainrun.common import notice_once
-from terrainrun.training.checkpoints import CheckpointError, atomic_write_bytes, sha256_file  # noqa: F401
+from terrainrun.training.files import CheckpointError, atomic_write_bytes, sha256_file
 
 MANIFEST = "SHA256SUMS"
 NORMALIZATION = "normalization.json"

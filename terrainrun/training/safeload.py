@@ -40,7 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from terrainrun.common import is_finite_number
-from terrainrun.training.checkpoints import CheckpointError, IntegrityError, sha256_file
+from terrainrun.training.files import CheckpointError, IntegrityError, atomic_write_json, check_model_file, sha256_file
 
 NORMALIZATION = "normalization.json"
 NORMALIZATION_FORMAT = "terrainrun-normalization-1"
@@ -220,8 +220,6 @@ def check_sb3_zip(path: str | Path) -> dict:
     the zip is not a complete SB3 model. Field names that would replace one of PPO's methods
     (``PPO.load`` sets every field on the model) are refused too."""
     from stable_baselines3 import PPO
-
-    from terrainrun.training.checkpoints import check_model_file
 
     path = Path(path)
     check_model_file(path)
@@ -415,8 +413,6 @@ def normalization_record(vn, source: Path | None = None) -> dict:
 def write_normalization(agent_dir: str | Path, vn=None) -> Path:
     """Write ``<agent_dir>/normalization.json`` from its vecnormalize.pkl (or from ``vn``, that
     file's statistics); returns its path."""
-    from terrainrun.training.checkpoints import atomic_write_json
-
     agent_dir = Path(agent_dir)
     source = agent_dir / "vecnormalize.pkl"
     vn = vn if vn is not None else load_vecnormalize(source)

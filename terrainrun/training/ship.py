@@ -7,7 +7,7 @@ SHA256SUMS lines; a failure leaves the old agent and the manifest as they were.
 
 ``terrainrun.training.train`` (torch and stable-baselines3, seconds) is imported inside
 :func:`ship`: the command line imports this module for ``check_which``.
-``checkpoints.atomic_write_bytes`` is looked up on its module at each call (the tests replace it).
+``files.atomic_write_bytes`` is looked up on its module at each call (the tests replace it).
 """
 from __future__ import annotations
 
@@ -20,18 +20,17 @@ import sys
 import threading
 from pathlib import Path
 
-from terrainrun.training import checkpoints
+from terrainrun.training import files
 from terrainrun.training.agents import load_agent, version_notice
 from terrainrun.training.checkpoints import (
-    IntegrityError,
     checkpoint_candidates,
     checkpoint_record,
     file_hashes,
     load_vecnormalize_stats,
     no_hash_notice,
-    sha256_file,
     verify_recorded,
 )
+from terrainrun.training.files import IntegrityError, sha256_file
 from terrainrun.training.manifest import MANIFEST, manifest_text
 from terrainrun.training.safeload import check_sb3_zip, load_state_dict, write_normalization
 
@@ -137,7 +136,7 @@ def _swap_in(staged: Path, dest: Path) -> None:
         if had_old:
             os.rename(dest, backup)
         os.rename(staged, dest)
-        checkpoints.atomic_write_bytes(manifest, text)
+        files.atomic_write_bytes(manifest, text)
     except BaseException:
         if not os.path.lexists(staged) and os.path.lexists(dest):      # the new agent was moved in
             os.rename(dest, staged)
@@ -147,7 +146,7 @@ def _swap_in(staged: Path, dest: Path) -> None:
             if old_text is None:
                 manifest.unlink()
             else:
-                checkpoints.atomic_write_bytes(manifest, old_text)
+                files.atomic_write_bytes(manifest, old_text)
         raise
     if had_old:
         _remove(backup, dest.parent)

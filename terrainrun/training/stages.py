@@ -46,7 +46,7 @@ from pathlib import Path
 import yaml
 
 from terrainrun.common import is_finite_number
-from terrainrun.config import ConfigError, Setting, check_settings, int_in, short_repr
+from terrainrun.config import MAX_SEED, ConfigError, Setting, check_settings, int_in, short_repr
 from terrainrun.training.config import (
     FILE_SCHEMA,
     OWN_KEYS,
@@ -59,7 +59,6 @@ from terrainrun.training.config import (
     validate_block,
 )
 
-MAX_SEED = 2**31 - 1
 MAX_STAGES = 64
 NAME = re.compile(r"^[a-z0-9][a-z0-9_]{0,63}$")
 WHICH = re.compile(r"^(best|final|checkpoint_[0-9]+)$")
@@ -73,6 +72,9 @@ def _window(v) -> bool:
             and v[0] < v[1])
 
 
+# The shipped specialists: ``terrainrun distill``'s default teachers (what a distill stage checks
+# when it names none, and what a distilled agent's restated command names: training.card).
+DEFAULT_TEACHERS = {"solid": "agents/LizardSolid-v5", "granular": "agents/LizardGranular-v5"}
 # ``terrainrun distill``'s options (cli.distill), with its limits
 DISTILL_SCHEMA = {
     "iterations": int_in(1, 100),
@@ -324,7 +326,6 @@ def plan(family: Family, stages: list[Stage], out: Path) -> list[Planned]:
     """Check everything the stages need before any of them runs, and say what each will do: its
     env builds, its inputs exist (teachers, the agent it starts from: made by an earlier stage of
     this call or already in ``out``), and a run already in ``out`` has the stage's settings."""
-    from terrainrun.cli.distill import DEFAULT_TEACHERS
     from terrainrun.training.agents import inspect_agent
     from terrainrun.training.config import check_env_builds, load_config
 
@@ -480,10 +481,12 @@ def _stop_signals_as_usual(signals):
             signal.signal(sig, old)
 
 
-def run_stages(family: Family, stages: list[Stage], out: Path, signals=None, log=None) -> int:
+def run_stages(family: Family, stages: list[Stage], out: Path, signals=None, log=None, run_distill=None) -> int:
     """Run ``stages`` of ``family`` in order into ``out`` (``plan`` first: nothing runs unless all
     of them can); 0 when all are done, 130 when a signal stopped one (run the command again to
-    resume)."""
+    resume). ``run_distill(argv)`` runs a distill stage's one-stage command (``stage_command``:
+    ``terrainrun distill ...``) as the command line does; the command line passes it in (the
+    library does not import the command line), and a distill stage to run needs it."""
     from terrainrun.outputs import check_output_dir
     from terrainrun.training.runlock import RunLock
     from terrainrun.training.signals import SignalStop, say
@@ -495,12 +498,15 @@ def run_stages(family: Family, stages: list[Stage], out: Path, signals=None, log
     again = sequence_command(family, out) if len(stages) > 1 else shlex.join(stage_command(family, stages[0], out))
     with signals:
         planned = plan(family, stages, out)
+        if run_distill is None and any(p.stage.kind == "distill" and p.state != "finished" for p in planned):
+            raise ValueError("run_stages: a distill stage is to run and no run_distill was given; allowed: the"
+                             " command line's (terrainrun train --config FILE --stages)")
         out.mkdir(parents=True, exist_ok=True)
         with RunLock(out):
             for p in planned:
                 if signals.received is not None:
                     return _stopped(log, p.stage, again)
-                code = _run_one(family, p, out, signals, log)
+                code = _run_one(family, p, out, signals, log, run_distill)
                 if code:
                     return _stopped(log, p.stage, again)
                 if not (p.agent / "model.zip").is_file():
@@ -519,7 +525,7 @@ def _stopped(log, stage: Stage, again: str) -> int:
     return 130
 
 
-def _run_one(family: Family, p: Planned, out: Path, signals, log) -> int:
+def _run_one(family: Family, p: Planned, out: Path, signals, log, run_distill) -> int:
     from terrainrun.training.train import read_status, resume, train
 
     s = p.stage
@@ -528,13 +534,10 @@ def _run_one(family: Family, p: Planned, out: Path, signals, log) -> int:
         log(f"{head}: finished ({p.detail}): skipped")
         return 0
     if s.kind == "distill":
-        from terrainrun.cli.main import build_parser
-
         argv = stage_command(family, s, out)
         log(f"{head}: {shlex.join(argv)}")
-        args = build_parser().parse_args(argv[1:])
         with _stop_signals_as_usual(signals):
-            args.func(args)
+            run_distill(argv)
         return 0
     command = stage_command(family, s, out)
     if p.state == "resume":
