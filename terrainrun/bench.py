@@ -179,33 +179,38 @@ def _spread(values, target: float) -> dict:
             "met": statistics.median(values) >= target}
 
 
+def _budget(rounds, reference_rounds, target: float) -> dict:
+    """The longest vec env step (us per env step) that meets ``target`` x the reference's steps/s
+    with the rest of PPO (policy, buffer, update) as measured, per round, and the measured one."""
+    most = [1e6 / ref["steps_per_s"] / target - (1e6 / r["steps_per_s"] - r["env_step_us"])
+            for r, ref in zip(rounds, reference_rounds)]
+    return {"env_step_us": statistics.median(r["env_step_us"] for r in rounds),
+            "max_env_step_us": statistics.median(most)}
+
+
 def ppo_ratios(ppo: dict) -> dict:
     """The targets of issue 29 from one ``measure_ppo`` result, each ratio taken per round (the
     numbers of a round ran minutes apart at most) and summarized as median, min and max:
-    ``lizard_vs_halfcheetah`` (a lizard id's steps/s / HalfCheetah-v5's, one env each, target
-    PPO_TARGETS's) and ``two_envs_vs_one`` (every id), and the env step budgets they imply
-    (``budget``: the longest vec env step per env step, as PPO sees it, that meets each target with
-    the rest of PPO as measured, against the measured one)."""
+    ``lizard_vs_halfcheetah`` (a lizard id's steps/s / HalfCheetah-v5's, one env each) and
+    ``two_envs_vs_one`` (every id), against ``PPO_TARGETS``; and, for each lizard id, the env step
+    each target implies (``budget``: the longest vec env step per env step, as PPO sees it, that
+    meets it with the rest of PPO as measured, against the measured one)."""
     lizard_target, two_target = PPO_TARGETS["lizard_vs_halfcheetah"], PPO_TARGETS["two_envs_vs_one"]
     out = {"lizard_vs_halfcheetah": {}, "two_envs_vs_one": {}, "budget": {}}
     hc = ppo.get(HALFCHEETAH, {}).get("1")
     for env_id, per in ppo.items():
-        one = per.get("1")
+        one, two = per.get("1"), per.get("2")
         if one is None:
             continue
         if hc is not None and env_id != HALFCHEETAH:
             out["lizard_vs_halfcheetah"][env_id] = _spread(
                 [a["steps_per_s"] / b["steps_per_s"] for a, b in zip(one["rounds"], hc["rounds"])], lizard_target)
-            rest = 1e6 / one["steps_per_s"] - one["env_step_us"]
-            out["budget"][f"{env_id} n_envs=1 vs {HALFCHEETAH}"] = {
-                "env_step_us": one["env_step_us"], "max_env_step_us": 1e6 / hc["steps_per_s"] / lizard_target - rest}
-        two = per.get("2")
+            out["budget"][f"{env_id} n_envs=1 vs {HALFCHEETAH}"] = _budget(one["rounds"], hc["rounds"], lizard_target)
         if two is not None:
             out["two_envs_vs_one"][env_id] = _spread(
                 [a["steps_per_s"] / b["steps_per_s"] for a, b in zip(two["rounds"], one["rounds"])], two_target)
-            rest = 1e6 / two["steps_per_s"] - two["env_step_us"]
-            out["budget"][f"{env_id} n_envs=2 vs n_envs=1"] = {
-                "env_step_us": two["env_step_us"], "max_env_step_us": 1e6 / one["steps_per_s"] / two_target - rest}
+            if env_id != HALFCHEETAH:
+                out["budget"][f"{env_id} n_envs=2 vs n_envs=1"] = _budget(two["rounds"], one["rounds"], two_target)
     return out
 
 
@@ -215,7 +220,7 @@ def ppo_report_lines(res: dict) -> list[str]:
     lines = [f"PPO with the shipped settings of {s['source']}: n_steps {s['n_steps']} per env, batch {s['batch_size']},"
              f" {s['n_epochs']} epochs, net_arch {s['net_arch']}, VecNormalize {s['normalize']};",
              f"  torch threads: rollout {s['rollout_threads']}, update {s['update_threads']};"
-             f" n_envs 1: {s['vec_env_1']}, n_envs > 1: {s['vec_env_n']}; {HALFCHEETAH} with the same settings",
+             f" vec env: {s['vec_env']}; {HALFCHEETAH} with the same settings",
              f"  {s['rounds']} interleaved rounds, median [min-max]; the last three columns in us per env step",
              f"{'env':34s}{'n_envs':>7s}{'steps/s':>20s}{'vec env step':>14s}{'rest of rollout':>17s}{'update':>9s}"]
     for env_id, per in ppo.items():
@@ -240,14 +245,17 @@ def ppo_settings(rounds: int) -> dict:
     from terrainrun.training import runtime
 
     cfg = shipped_ppo_config(PPO_SETTINGS_ID)
-    subproc = f"SubprocVecEnv ({runtime.SUBPROC_START_METHOD})"
+    n = runtime.IN_PROCESS_MAX_ENVS
+    vec_env = ", ".join(f"n_envs {k}: {runtime.in_process_vec_env_cls({**cfg, 'n_envs': k}).__name__}"
+                        for k in range(1, n + 1))
+    if cfg["vec_env"] == "subproc":
+        vec_env += f", more: SubprocVecEnv ({runtime.SUBPROC_START_METHOD})"
     return {"source": f"{SHIPPED_PPO_CONFIG.parent.parent.name}/{SHIPPED_PPO_CONFIG.parent.name}/"
                       f"{SHIPPED_PPO_CONFIG.name} {PPO_SETTINGS_ID}",
             **{k: cfg["ppo"][k] for k in ("n_steps", "batch_size", "n_epochs", "learning_rate")},
             "net_arch": cfg["policy_kwargs"].get("net_arch"), "normalize": cfg["normalize"],
             "rollout_threads": runtime.ROLLOUT_THREADS, "update_threads": cfg["torch_threads"],
-            "vec_env_1": runtime.InfoCopyDummyVecEnv.__name__,
-            "vec_env_n": subproc if cfg["vec_env"] == "subproc" else runtime.InfoCopyDummyVecEnv.__name__,
+            "vec_env": vec_env,
             "rounds": rounds}
 
 

@@ -112,7 +112,8 @@ def test_nan_action_error_names_the_source():
 
 # ---------------------------------------------------------------- training
 OWN_KEYS = ("eval_freq", "n_eval_episodes", "eval_episode_steps", "checkpoint_freq")
-TINY = {"n_timesteps": 1024, "n_envs": 2, "normalize": {"gamma": 0.98},
+# 3 envs: subprocess workers (up to training.runtime.IN_PROCESS_MAX_ENVS step in the main process)
+TINY = {"n_timesteps": 1024, "n_envs": 3, "normalize": {"gamma": 0.98},
         "policy_kwargs": {"net_arch": {"pi": [16], "vf": [16]}},
         "ppo": {"n_steps": 128, "batch_size": 64, "n_epochs": 1},
         "eval_freq": 100000, "n_eval_episodes": 1, "eval_episode_steps": 20, "checkpoint_freq": 256}

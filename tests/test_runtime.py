@@ -1,6 +1,7 @@
 """training.runtime: the vec env without the info deepcopy gives what SB3's DummyVecEnv gives, and
 PPO's rollout and update run with the torch threads and distribution validation it sets."""
 import numpy as np
+import pytest
 import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
@@ -92,3 +93,61 @@ def test_subprocess_envs_start_with_forkserver_and_the_training_module_preloaded
     monkeypatch.setattr(multiprocessing, "set_forkserver_preload", got.append)
     assert runtime.subproc_vec_env_kwargs() == {"start_method": runtime.SUBPROC_START_METHOD}
     assert got == ([list(runtime.FORKSERVER_PRELOAD)] if runtime.SUBPROC_START_METHOD == "forkserver" else [])
+
+
+def test_up_to_two_envs_step_in_this_process():
+    cfg = {"vec_env": "subproc", "n_envs": 1}
+    assert [runtime.uses_subprocesses({**cfg, "n_envs": n}) for n in (1, 2, 3)] == [False, False, True]
+    assert not runtime.uses_subprocesses({"vec_env": "dummy", "n_envs": 8})
+    assert runtime.in_process_vec_env_cls({"vec_env": "subproc", "n_envs": 2}) is runtime.SubprocEquivalentVecEnv
+    assert runtime.in_process_vec_env_cls({"vec_env": "subproc", "n_envs": 1}) is runtime.InfoCopyDummyVecEnv
+    assert runtime.in_process_vec_env_cls({"vec_env": "dummy", "n_envs": 2}) is runtime.InfoCopyDummyVecEnv
+
+
+@pytest.mark.integration
+def test_two_envs_give_the_same_steps_in_this_process_as_in_subprocesses():
+    """What training's subprocess workers make (train._worker_env) and the in-process envs that
+    stand in for them, same seeds: equal observations, rewards (float64 both) and episode ends over
+    resets (a drawn individual each)."""
+    import functools
+
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    from terrainrun.training.train import _worker_env
+
+    kw = {"env_kwargs": {"randomize_morphology": True, "max_episode_steps": 5}, "n_envs": 2, "seed": 7}
+    sub = make_vec_env(functools.partial(_worker_env, ENV_ID), vec_env_cls=SubprocVecEnv,
+                       vec_env_kwargs=runtime.subproc_vec_env_kwargs(), **kw)
+    local = make_vec_env(ENV_ID, vec_env_cls=runtime.in_process_vec_env_cls({"vec_env": "subproc", "n_envs": 2}), **kw)
+    try:
+        np.testing.assert_array_equal(sub.reset(), local.reset())
+        for a in np.random.default_rng(1).uniform(-0.3, 0.3, (12, 2) + sub.action_space.shape).astype(np.float32):
+            (o1, r1, d1, _), (o2, r2, d2, _) = sub.step(a), local.step(a)
+            np.testing.assert_array_equal(o1, o2)
+            np.testing.assert_array_equal(r1, r2)
+            np.testing.assert_array_equal(d1, d2)
+            assert r1.dtype == r2.dtype == np.float64
+    finally:
+        sub.close()
+        local.close()
+
+
+def test_training_with_the_runtime_gives_the_same_policy_as_plain_sb3():
+    """The runtime changes speed, not numbers: the same PPO on SB3's DummyVecEnv and on
+    InfoCopyDummyVecEnv with RolloutUpdateThreads ends with identical parameters."""
+    def trained(vec_cls, callback):
+        venv = make_vec_env(ENV_ID, n_envs=1, seed=0, vec_env_cls=vec_cls, env_kwargs={"max_episode_steps": 40})
+        model = PPO("MlpPolicy", venv, n_steps=64, batch_size=32, n_epochs=2, seed=0, device="cpu",
+                    policy_kwargs={"net_arch": [16]})
+        model.learn(128, callback=callback)
+        venv.close()
+        return [p.detach().clone() for p in model.policy.parameters()]
+
+    threads = torch.get_num_threads()
+    try:
+        torch.set_num_threads(1)
+        ref = trained(DummyVecEnv, None)
+        fast = trained(runtime.InfoCopyDummyVecEnv, runtime.RolloutUpdateThreads(update_threads=1))
+    finally:
+        torch.set_num_threads(threads)
+    assert all(torch.equal(a, b) for a, b in zip(ref, fast))

@@ -93,3 +93,11 @@ def test_a_scale_without_a_term_function_is_refused():
         bases=(RewardScales,), frozen=True)
     with pytest.raises(KeyError, match="_reward_nothing"):
         LizardEnv(task=TaskConfig(reward=RewardConfig(scales=scales_cls())))
+
+
+def test_a_new_scale_is_a_keyword_with_the_weights_range(monkeypatch):
+    """The scale's field is all the schema needs: gym.make takes it, checked as every weight is."""
+    import terrainrun.envs.task as T
+    assert all(T.ENV_SCHEMA[f.name] is T.ENV_SCHEMA["fall_penalty"] for f in dataclasses.fields(RewardScales))
+    with pytest.raises(ConfigError, match="upright_cost_weight"):
+        LizardEnv(upright_cost_weight=-1.0)

@@ -155,7 +155,8 @@ def test_run_that_trained_but_lost_its_checkpoints_is_not_restarted(tmp_path):
 def test_subprocess_env_workers_ignore_the_stop_signals():
     from terrainrun.training.train import make_envs
 
-    cfg = {**TINY, "n_envs": 2, "vec_env": "subproc", "env_kwargs": {}, "episode_steps": None}
+    # 3 envs: up to training.runtime.IN_PROCESS_MAX_ENVS (2) step in this process whatever vec_env says
+    cfg = {**TINY, "n_envs": 3, "vec_env": "subproc", "env_kwargs": {}, "episode_steps": None}
     venv, eval_env = make_envs(ENV_ID, cfg, 0)
     try:
         for proc in venv.venv.processes:
@@ -169,7 +170,8 @@ def test_subprocess_env_workers_ignore_the_stop_signals():
 
 
 # ---------------------------------------------------------------- a real training process
-BLOCK = {"n_timesteps": 1024, "n_envs": 2, "vec_env": "subproc", "normalize": {"gamma": 0.98},
+# 3 envs, so that they run in subprocesses (training.runtime.IN_PROCESS_MAX_ENVS)
+BLOCK = {"n_timesteps": 1024, "n_envs": 3, "vec_env": "subproc", "normalize": {"gamma": 0.98},
          "policy_kwargs": {"net_arch": {"pi": [16], "vf": [16]}},
          "ppo": {"n_steps": 128, "batch_size": 64, "n_epochs": 1},
          "eval_freq": 100000, "n_eval_episodes": 1, "eval_episode_steps": 5, "checkpoint_freq": 256}

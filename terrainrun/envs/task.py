@@ -67,17 +67,8 @@ ENV_SCHEMA: dict[str, Setting] = {
                                lambda v: v is None or (is_finite_number(v) and 0 < v < 1)),
     "residual_scale": number_in(0, 10, "x each joint's half range", lo_open=True),
     "reward_mode": one_of(*REWARD_MODES),
-    "forward_reward_weight": _WEIGHT,
-    "work_cost_weight": _WEIGHT,
     "work_baseline_cot": number_in(0, 100, lo_open=True),
     "muscle_cost": one_of(*MUSCLE_COSTS),
-    "lateral_cost_weight": _WEIGHT,
-    "action_cost_weight": _WEIGHT,
-    "alive_reward": _WEIGHT,
-    "fall_penalty": _WEIGHT,
-    "upright_cost_weight": _WEIGHT,
-    "heading_cost_weight": _WEIGHT,
-    "imitation_weight": _WEIGHT,
     # from 1 um: below it 1 / (10 sigma^2) leaves the floats (a tiny sigma underflows to 0)
     "imitation_length_scale_m": number_in(1e-6, 1, "m (rms marker error at which the term is 1/e of its weight)"),
     "target_speed_m_per_s": number_in(0, 5, "m/s (the animal's top speed is about 5 m/s)", lo_open=True),
@@ -204,6 +195,10 @@ class RewardScales:
     def by_term(self) -> dict[str, float]:
         """{term: scale} in the order the terms are summed."""
         return {f.metadata["term"]: float(getattr(self, f.name)) for f in dataclasses.fields(self)}
+
+
+# every scale is a keyword: a weight, dimensionless, per control step
+ENV_SCHEMA.update({f.name: _WEIGHT for f in dataclasses.fields(RewardScales)})
 
 
 @dataclass(frozen=True)

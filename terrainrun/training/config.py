@@ -120,7 +120,11 @@ BLOCK_SCHEMA = {
     "n_eval_episodes": positive_int(MAX_EVAL_EPISODES),
     "eval_episode_steps": positive_int(MAX_EPISODE_STEPS, "(control steps)"),
     "checkpoint_freq": positive_int(MAX_TIMESTEPS, "(steps)"),
-    "vec_env": Setting(str, "'subproc' or 'dummy'", lambda v: v in ("subproc", "dummy")),
+    # "subproc": more than runtime.IN_PROCESS_MAX_ENVS (2) envs in subprocesses; up to 2 step in this
+    # process with the same numbers (float64 rewards, as SubprocVecEnv's), which on 2 cores is faster
+    # (docs/performance.md). "dummy": every env in this process.
+    "vec_env": Setting(str, "'subproc' (subprocesses above 2 envs; up to 2 in this process, the same numbers)"
+                       " or 'dummy' (all in this process)", lambda v: v in ("subproc", "dummy")),
     "torch_threads": positive_int(MAX_THREADS),
     "critic_warmup_timesteps": Setting(int, "an integer in [0, 1e12] (steps that train only the critic; 0: none)",
                                        lambda v: not isinstance(v, bool) and 0 <= v <= MAX_TIMESTEPS),

@@ -16,15 +16,22 @@ same PPO, on the same numbers (docs/performance.md, "PPO", has the measurements 
   only raises, it never changes a number. A non-finite policy output still stops the run, in the
   env's action check (``LizardEnv.step`` raises on NaN or infinite actions). Restored at the end
   of ``learn``.
-- **One env: ``InfoCopyDummyVecEnv``**, SB3's DummyVecEnv without the deepcopy of the info dicts on
-  every step (40 us of the lizard's 44-key info against 5 us of HalfCheetah's): each step's info
-  is a new dict from the env (its arrays are views of a per-step copy), so a shallow copy of each
-  dict gives the same values.
-- **Several envs in subprocesses: start method ``forkserver``** (SB3's default; ``fork`` copies a
-  process that already runs torch), with terrainrun's training module preloaded in the fork
-  server, so each worker is a fork of a process that has imported torch, SB3 and the env instead
-  of importing them itself. The workers run no torch or BLAS thread of their own (their extra
-  threads used 0-3 of 370 CPU ticks, measured), so they need no thread pinning.
+- **Up to ``IN_PROCESS_MAX_ENVS`` (2) envs step in this process** (``uses_subprocesses``), whatever
+  ``vec_env`` says: on the 2-core machine two in-process envs gave 1.3x one env's PPO steps/s
+  (one batched policy forward per two env steps) and two subprocess envs 0.7-1.0x (two pipe round
+  trips and three processes on two cores for every step, measured idle and shared). The envs,
+  their seeds and the reward dtype (``SubprocEquivalentVecEnv``) are the same either way, so the
+  numbers are.
+- **In-process envs: ``InfoCopyDummyVecEnv``**, SB3's DummyVecEnv without the deepcopy of the info
+  dicts on every step (40 us of the lizard's 44-key info against 5 us of HalfCheetah's): each
+  step's info is a new dict from the env (its arrays are views of a per-step copy), so a shallow
+  copy of each dict gives the same values.
+- **More envs, with ``vec_env: subproc``, in subprocesses: start method ``forkserver``** (SB3's
+  default; ``fork`` copies a process that already runs torch), with terrainrun's training module
+  preloaded in the fork server, so each worker is a fork of a process that has imported torch,
+  SB3 and the env instead of importing them itself (2 workers ready in ~4 s instead of 6-14 s on
+  the shared machine; ``fork``: ~2 s). The workers run no torch or BLAS thread of their own (their
+  extra threads used 0-3 of 370 CPU ticks, measured), so they need no thread pinning.
 """
 from __future__ import annotations
 
@@ -36,6 +43,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 ROLLOUT_THREADS = 1
+IN_PROCESS_MAX_ENVS = 2
 SUBPROC_START_METHOD = "forkserver"
 FORKSERVER_PRELOAD = ("terrainrun.training.train",)
 
@@ -56,6 +64,26 @@ class InfoCopyDummyVecEnv(DummyVecEnv):
             self._save_obs(i, obs)
         return (self._obs_from_buf(), np.copy(self.buf_rews), np.copy(self.buf_dones),
                 [dict(info) for info in self.buf_infos])
+
+
+class SubprocEquivalentVecEnv(InfoCopyDummyVecEnv):
+    """``InfoCopyDummyVecEnv`` that returns the rewards as float64, as ``SubprocVecEnv`` does
+    (DummyVecEnv's buffer is float32): envs a config gives ``vec_env: subproc`` that step in this
+    process give the same numbers as in subprocesses, VecNormalize's return statistics included."""
+
+    def __init__(self, env_fns):
+        super().__init__(env_fns)
+        self.buf_rews = np.zeros((self.num_envs,), dtype=np.float64)
+
+
+def in_process_vec_env_cls(cfg: dict):
+    """The vec env class of a training block whose envs step in this process."""
+    return SubprocEquivalentVecEnv if cfg["vec_env"] == "subproc" and cfg["n_envs"] > 1 else InfoCopyDummyVecEnv
+
+
+def uses_subprocesses(cfg: dict) -> bool:
+    """Whether a training block's envs step in subprocesses (``SubprocVecEnv``) or in this process."""
+    return cfg["vec_env"] == "subproc" and cfg["n_envs"] > IN_PROCESS_MAX_ENVS
 
 
 def subproc_vec_env_kwargs() -> dict:

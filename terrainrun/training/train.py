@@ -123,7 +123,7 @@ def _worker_env(env_id: str, **kwargs):
 
 
 def make_envs(env_id: str, cfg: dict, seed: int):
-    subproc = cfg["vec_env"] == "subproc" and cfg["n_envs"] > 1
+    subproc = runtime.uses_subprocesses(cfg)
     # episode_steps: gym.make's time limit of the training episodes (truncation: PPO bootstraps)
     limit = {} if cfg["episode_steps"] is None else {"max_episode_steps": cfg["episode_steps"]}
     if subproc:
@@ -132,7 +132,7 @@ def make_envs(env_id: str, cfg: dict, seed: int):
                                 vec_env_cls=SubprocVecEnv, env_kwargs={**cfg["env_kwargs"], **limit},
                                 vec_env_kwargs=runtime.subproc_vec_env_kwargs())
     else:
-        venv = make_vec_env(env_id, n_envs=cfg["n_envs"], seed=seed, vec_env_cls=runtime.InfoCopyDummyVecEnv,
+        venv = make_vec_env(env_id, n_envs=cfg["n_envs"], seed=seed, vec_env_cls=runtime.in_process_vec_env_cls(cfg),
                             env_kwargs={**cfg["env_kwargs"], **limit})
     eval_env = DummyVecEnv([lambda: Monitor(gym.make(env_id, max_episode_steps=cfg["eval_episode_steps"],
                                                      **cfg["env_kwargs"]))])
