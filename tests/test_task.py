@@ -2,6 +2,7 @@
 before any work, and a reward term added in two edits."""
 from __future__ import annotations
 
+import copy
 import dataclasses
 
 import gymnasium as gym
@@ -80,6 +81,7 @@ def test_a_new_reward_term_takes_two_edits(monkeypatch):
         "Scales", [("speed_squared_weight", float, dataclasses.field(default=0.5, metadata={"term": "speed_squared"}))],
         bases=(RewardScales,), frozen=True)
     env = LizardEnv(task=TaskConfig(reward=RewardConfig(scales=scales_cls())))
+    assert copy.deepcopy(env).task == env.task               # a copy is rebuilt from the task itself
     env.reset(seed=0)
     _, reward, _, _, info = env.step(np.zeros(15))
     assert info["reward_speed_squared"] == pytest.approx(0.5 * info["x_velocity"] ** 2, rel=1e-12)
@@ -101,3 +103,13 @@ def test_a_new_scale_is_a_keyword_with_the_weights_range(monkeypatch):
     assert all(T.ENV_SCHEMA[f.name] is T.ENV_SCHEMA["fall_penalty"] for f in dataclasses.fields(RewardScales))
     with pytest.raises(ConfigError, match="upright_cost_weight"):
         LizardEnv(upright_cost_weight=-1.0)
+
+
+def test_a_task_given_as_dataclasses_is_checked_as_keywords_are():
+    from terrainrun.envs.task import PriorConfig, TerrainConfig
+    with pytest.raises(ConfigError, match="'alpha' has value -5.0"):
+        LizardEnv(task=TaskConfig(terrain=TerrainConfig(alpha=-5.0)))
+    with pytest.raises(ConfigError, match="'cpg_gait'"):
+        LizardEnv(task=TaskConfig(prior=PriorConfig(cpg_gait={"frequency_Hz": 5.0})))
+    with pytest.raises(ConfigError, match="control steps per cycle"):
+        LizardEnv(task=TaskConfig(prior=PriorConfig(cpg_frequency_Hz=29.0, cpg_frequency_range=0.9)))

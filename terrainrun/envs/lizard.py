@@ -33,8 +33,6 @@ from terrainrun.model.morphology import Morphology, sample_morphology
 from terrainrun.model.terrains import MultiTerrainCourse, terrain_from_kwargs
 from terrainrun.sim import LizardSim, standing_qpos
 
-REWARD_TERMS = tuple(f"reward_{t}" for t in TaskConfig().reward.scales.by_term())
-
 
 def _short(value, n: int = 120) -> str:
     return short_repr(value, n)
@@ -260,8 +258,10 @@ class LizardEnv(gym.Env, EzPickle):
                               " either a task or keywords (task.kwargs() gives the keywords)")
         if task is not None and not isinstance(task, TaskConfig):
             raise ConfigError(f"LizardEnv: key 'task' has value {_short(task)}; allowed: a TaskConfig or None")
+        if task is not None:
+            task.check()
         self.task = task if task is not None else TaskConfig.from_kwargs(**kwargs)
-        EzPickle.__init__(self, **self.task.kwargs())
+        EzPickle.__init__(self, task=self.task)      # a copy is rebuilt from the same task
         t = self.task
         self.frame_skip = int(t.control.frame_skip)
         self.dt = t.control.timestep_s * self.frame_skip

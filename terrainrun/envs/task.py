@@ -263,9 +263,12 @@ class TaskConfig:
         """The task of ``LizardEnv(**kwargs)``: every keyword checked (``ENV_SCHEMA``; an unknown
         key raises), then the combinations (``check_joint_settings``), before anything is built."""
         check_settings(kwargs, ENV_SCHEMA, where)
-        load_gait_checked(kwargs.get("cpg_gait", PriorConfig.cpg_gait), where)
-        morphology_checked(kwargs.get("morphology"), where)
-        check_joint_settings(kwargs, where)
+        task = cls._from_checked(kwargs)
+        task.check_combinations(where)
+        return task
+
+    @classmethod
+    def _from_checked(cls, kwargs: dict) -> TaskConfig:
         parts = {}
         for name, section in SECTIONS.items():
             values = {k: kwargs[k] for k in SECTION_KEYS[name] if k in kwargs}
@@ -275,6 +278,20 @@ class TaskConfig:
                 values["scales"] = scales
             parts[name] = section(**values)
         return cls(**parts)
+
+    def check(self, where: str = "LizardEnv") -> None:
+        """Every field in its range (``ENV_SCHEMA``; the scales of a ``RewardScales`` subclass as
+        weights too), then the combinations: a task built as dataclasses is checked as its keywords are."""
+        schema = {**ENV_SCHEMA, **{f.name: _WEIGHT for f in dataclasses.fields(self.reward.scales)}}
+        check_settings(self.kwargs(), schema, where)
+        self.check_combinations(where)
+
+    def check_combinations(self, where: str = "LizardEnv") -> None:
+        """The gait and the morphology resolve, and the settings possible together (``check_joint_settings``)."""
+        kw = self.kwargs()
+        load_gait_checked(kw["cpg_gait"], where)
+        morphology_checked(kw["morphology"], where)
+        check_joint_settings(kw, where)
 
     def kwargs(self) -> dict:
         """The flat keywords (``LizardEnv(**task.kwargs())`` is this task)."""
