@@ -155,10 +155,10 @@ class OutputReader:
     arrays) from one copy of the float64 buffer the three records share (``output_records``)."""
 
     def __init__(self, e: EnvArrays):
-        flat = e.base.base if e.base.base is not None else e.base
-        self.flat = flat.view(np.float64)
-        if not (e.info.base is flat and e.quant.base is flat):
+        flat = e.base.base                 # the buffer the three records view
+        if flat is None or not (e.info.base is flat and e.quant.base is flat):
             raise TypeError("OutputReader needs the records of output_records (views of one buffer)")
+        self.flat = flat
         self.groups = {}
         at = 0
         for name, rec in (("base", e.base), ("info", e.info), ("quant", e.quant)):
