@@ -27,11 +27,15 @@ PPO_ENV_IDS = (*PURE_TERRAIN_ENV_ID.values(), HALFCHEETAH)
 SHIPPED_PPO_CONFIG = Path(__file__).resolve().parents[1] / "configs" / "ppo" / "lizard.yaml"
 PPO_SETTINGS_ID = PURE_TERRAIN_ENV_ID["solid"]
 PPO_TARGETS = {"lizard_vs_halfcheetah": 0.9, "two_envs_vs_one": 1.2}
+# Gymnasium's own MuJoCo envs, measured as the lizard is (env step / frame_skip over their model's
+# raw mj_step): what the overhead ratio of a well-kept Python env is on the same CPU.
+GYMNASIUM_REFERENCE_IDS = (HALFCHEETAH, "Ant-v5", "Hopper-v5")
 
 
-def _raw_substep_s(terrain: str, n: int) -> float:
-    """Seconds per ``mj_step`` of the compiled lizard model, no Python in the loop (granular law off)."""
-    sim = LizardSim(terrain=terrain)
+def _raw_substep_s(terrain: str, n: int, actuation: str = "servo") -> float:
+    """Seconds per ``mj_step`` of the compiled lizard model with ``actuation``'s actuators (a
+    muscle model's activations integrated too), no Python in the loop (granular law off)."""
+    sim = LizardSim(terrain=terrain, actuation=actuation)
     sim.reset_state(standing_qpos(sim), np.zeros(sim.model.nv))
     sim.data.qvel[0] = 0.5
     mujoco.mj_step(sim.model, sim.data, nstep=50)
@@ -51,7 +55,7 @@ def _env_step_s(env, n: int, rng) -> float:
     return (time.perf_counter() - t) / n
 
 
-def measure_env(rounds: int = 5, env_steps: int = 400, raw_steps: int = 4000) -> dict:
+def measure_env(rounds: int = 5, env_steps: int = 400, raw_steps: int = 4000, gymnasium_steps: int = 1000) -> dict:
     rng = np.random.default_rng(0)
     out = {}
     for env_id in ENV_IDS:
@@ -59,10 +63,11 @@ def measure_env(rounds: int = 5, env_steps: int = 400, raw_steps: int = 4000) ->
         env = gym.make(env_id)
         frame_skip = env.unwrapped.frame_skip
         dt = env.unwrapped.dt
+        actuation = env.unwrapped.task.body.actuation
         _env_step_s(env, 20, rng)               # warm-up (compiled kernels load from cache)
         raw, stepped = [], []
         for _ in range(rounds):
-            raw.append(_raw_substep_s(terrain, raw_steps))
+            raw.append(_raw_substep_s(terrain, raw_steps, actuation))
             stepped.append(_env_step_s(env, env_steps, rng))
         r, e = statistics.median(raw), statistics.median(stepped)
         out[env_id] = {"raw_steps_per_s": 1.0 / r, "env_steps_per_s": 1.0 / e,
@@ -70,15 +75,40 @@ def measure_env(rounds: int = 5, env_steps: int = 400, raw_steps: int = 4000) ->
                        "frame_skip": frame_skip}
         env.close()
     try:
-        hc = gym.make("HalfCheetah-v5")
-        _env_step_s(hc, 50, rng)
-        out["halfcheetah_env_steps_per_s"] = 1.0 / statistics.median(
-            [_env_step_s(hc, 1000, rng) for _ in range(rounds)])
-        hc.close()
+        out["gymnasium"] = {env_id: _measure_gymnasium(env_id, rounds, rng, gymnasium_steps, raw_steps)
+                            for env_id in GYMNASIUM_REFERENCE_IDS}
+        out["halfcheetah_env_steps_per_s"] = out["gymnasium"][HALFCHEETAH]["env_steps_per_s"]
     except Exception as err:  # gymnasium[mujoco] assets missing
-        out["halfcheetah_env_steps_per_s"] = None
+        out["gymnasium"], out["halfcheetah_env_steps_per_s"] = {}, None
         out["halfcheetah_error"] = repr(err)
     return out
+
+
+def _measure_gymnasium(env_id: str, rounds: int, rng, env_steps: int = 1000, raw_steps: int = 4000) -> dict:
+    """A Gymnasium MuJoCo env's steps/s and overhead ratio, measured as ``measure_env`` measures the
+    lizard's (raw: ``mj_step`` of its model from a reset state, no Python in the loop)."""
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    model, frame_skip = env.unwrapped.model, env.unwrapped.frame_skip
+    start = env.unwrapped.data.qpos.copy()
+
+    def raw() -> float:
+        data = mujoco.MjData(model)
+        data.qpos[:] = start
+        mujoco.mj_step(model, data, nstep=50)
+        t = time.perf_counter()
+        mujoco.mj_step(model, data, nstep=raw_steps)
+        return (time.perf_counter() - t) / raw_steps
+
+    _env_step_s(env, 50, rng)
+    raws, steps = [], []
+    for _ in range(rounds):
+        raws.append(raw())
+        steps.append(_env_step_s(env, env_steps, rng))
+    env.close()
+    r, e = statistics.median(raws), statistics.median(steps)
+    return {"raw_steps_per_s": 1.0 / r, "env_steps_per_s": 1.0 / e, "overhead_ratio": (e / frame_skip) / r,
+            "frame_skip": frame_skip}
 
 
 class _PhaseClock:
@@ -288,6 +318,8 @@ def run_bench(rounds: int = 5, ppo: bool = True, ppo_timesteps: int = 2048, ppo_
         "overhead_ratio": {k: v["overhead_ratio"] for k, v in env.items() if k in ENV_IDS},
         "realtime_factor": {k: v["realtime_factor"] for k, v in env.items() if k in ENV_IDS},
         "halfcheetah_env_steps_per_s": env["halfcheetah_env_steps_per_s"],
+        "gymnasium": env["gymnasium"],
+        **({"halfcheetah_error": env["halfcheetah_error"]} if "halfcheetah_error" in env else {}),
         "frame_skip": {k: v["frame_skip"] for k, v in env.items() if k in ENV_IDS},
         "machine": machine,
         "rounds": rounds,

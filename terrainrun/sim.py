@@ -50,17 +50,18 @@ class LizardSim:
     (N/m^3), ``granular_horizontal`` and ``granular_model`` ("paper" or "rft", see
     ``physics.granular``) configure the bed, ``tendon_loss`` the tendon's hysteretic slider;
     ``actuation`` "servo" (position servos) or "muscle" (muscle pairs with activation dynamics,
-    ``model.muscles``) drives the joints."""
+    ``model.muscles``, behind reflexes of ``reflex_gain`` x the servos' kp and kv) drives the joints."""
 
     def __init__(self, morphology: Morphology | None = None, terrain: str | Ground = "solid", timestep_s: float = 5e-4,
                  *, alpha: float = G.ALPHA_GLASS_BEADS_N_PER_M3, granular_horizontal: bool = True,
                  granular_model: str = "paper", tendon_loss: bool = True, transition_x_m: float = 0.5,
-                 transition_order: str = "solid_to_granular", model_edit=None, actuation: str = "servo"):
+                 transition_order: str = "solid_to_granular", model_edit=None, actuation: str = "servo",
+                 reflex_gain: float = MU.REFLEX_GAIN):
         if granular_model not in G.GRANULAR_MODELS:
             raise ValueError(f"granular_model has value {granular_model!r}; allowed: {G.GRANULAR_MODELS}")
         self.morphology = morphology or Morphology()
         self.terrain = terrain.name if isinstance(terrain, Ground) else terrain
-        self.actuation = actuation
+        self.actuation, self.reflex_gain = actuation, reflex_gain
         self.spec: LizardSpec = build_lizard(self.morphology, terrain, timestep_s, transition_x_m=transition_x_m,
                                              transition_order=transition_order, actuation=actuation)
         self.model = compile_lizard(self.spec, model_edit)   # model_edit: see compile_lizard
@@ -141,7 +142,7 @@ class LizardSim:
             name = m.joint(joints[i]).name[:-2]              # "hip_add_R" -> "hip_add"
             act[i]["mass_kg"] = MU.muscle_mass_kg(tau_max[i], MU.fibre_length_rad(JOINT_RANGE[name]))
             if muscle[i]:
-                kp = ACTUATOR_GAINS[name][0] * gain_scale(self.morphology)
+                kp = ACTUATOR_GAINS[name][0] * gain_scale(self.morphology) * self.reflex_gain
                 act[i]["kp_Nm_per_rad"], act[i]["kv_Nms_per_rad"] = kp, kp * SERVO_TIME_CONSTANT_S
         self.swing_servo_ids = np.array([[m.actuator(C.actuator(j, s)).id for j in C.SWING_SERVOS]
                                          for s in C.SIDES], dtype=np.int64)          # (2, 3)

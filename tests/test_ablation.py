@@ -12,7 +12,7 @@ from terrainrun.config import ConfigError
 from terrainrun.experiments import ablation as A
 from terrainrun.training.files import CheckpointError, IntegrityError
 
-ENV_ID = "terrainrun/LizardSolid-v6"
+ENV_ID = "terrainrun/LizardSolid-v7"
 
 
 def _ind(**values):
@@ -105,15 +105,15 @@ def test_a_missing_directory_and_an_ambiguous_out_directory_are_named(tmp_path):
     with pytest.raises(CheckpointError, match="does not exist"):
         A.main([str(tmp_path / "missing")])
     for n in (1, 2):
-        (tmp_path / "out" / "ppo" / f"LizardSolid-v6_{n}").mkdir(parents=True)
-        (tmp_path / "out" / "ppo" / f"LizardSolid-v6_{n}" / "config.yaml").write_text("{}")
+        (tmp_path / "out" / "ppo" / f"LizardSolid-v7_{n}").mkdir(parents=True)
+        (tmp_path / "out" / "ppo" / f"LizardSolid-v7_{n}" / "config.yaml").write_text("{}")
     with pytest.raises(CheckpointError, match="has no config.yaml and 2 runs under ppo/.*allowed: an agent"):
         A.policy_dir(tmp_path / "out")
 
 
 @pytest.fixture(scope="module")
 def tiny_model(tmp_path_factory):
-    """An untrained PPO zip for the v6 muscle lizard (nothing is trained)."""
+    """An untrained PPO zip for the v7 muscle lizard (nothing is trained)."""
     import gymnasium as gym
     from stable_baselines3 import PPO
 
@@ -125,8 +125,8 @@ def tiny_model(tmp_path_factory):
 
 
 def _run_dir(tmp_path, model, hashes=True):
-    """``<tmp>/out/ppo/LizardSolid-v6_1/`` laid out as a finished run (no normalization)."""
-    run = tmp_path / "out" / "ppo" / "LizardSolid-v6_1"
+    """``<tmp>/out/ppo/LizardSolid-v7_1/`` laid out as a finished run (no normalization)."""
+    run = tmp_path / "out" / "ppo" / "LizardSolid-v7_1"
     run.mkdir(parents=True)
     (run / "model.zip").write_bytes(model.read_bytes())
     block = {"n_timesteps": 1, "normalize": False, "env_kwargs": {"actuation": "muscle", "muscle_cost": "metabolic"}}
@@ -201,3 +201,21 @@ def test_an_imitating_run_is_its_own_arm():
     base = {"actuation": "muscle", "muscle_cost": "force_aware", "path": "r", "individuals": [{"fell": False}]}
     rows = arms([{**base, "seed": 11}, {**base, "seed": 11, "imitation": "hind_foot x 0.1"}])
     assert [r["arm"] for r in rows] == ["muscle / force_aware", "muscle / force_aware, imitating hind_foot x 0.1"]
+
+
+def test_priors_with_other_keywords_are_their_own_arms_named_by_them():
+    from terrainrun.experiments.ablation import arms, prior_policy
+    p = prior_policy("muscle", {"reflex_gain": 1.0})
+    assert p.variant == "reflex_gain=1.0" and p.agent.env_kwargs == {"reflex_gain": 1.0, "actuation": "muscle"}
+    base = {"actuation": "muscle", "muscle_cost": "force_aware", "seed": None, "open_loop": True,
+            "path": "open-loop prior, muscle", "individuals": [{"fell": False}]}
+    rows = arms([{**base, "variant": "reflex_gain=1.0"}, base])
+    assert [r["arm"] for r in rows] == ["open-loop prior, muscle", "open-loop prior, muscle (reflex_gain=1.0)"]
+
+
+def test_prior_keywords_are_checked_before_any_run():
+    from terrainrun.experiments.ablation import prior_policy
+    with pytest.raises(ConfigError, match="key 'reflex_gain' has value 3.0 with 'actuation' 'servo'"):
+        prior_policy("servo", {"reflex_gain": 3.0})
+    with pytest.raises(SystemExit):
+        A.main(["--prior-env-kwargs", "reflex_gain=2", "x"])        # without --prior

@@ -8,13 +8,13 @@ import pytest
 
 from terrainrun.envs import animal_gait as ag
 from terrainrun.envs import cpg
-from terrainrun.envs.registration import TASK_KWARGS, V6_KWARGS
+from terrainrun.envs.registration import MUSCLE_KWARGS, MUSCLE_VERSION, TASK_KWARGS
 from terrainrun.envs.task import TaskConfig
 from terrainrun.model.builder import JOINT_RANGE, SERVO_RANGE_INSET_RAD
 from terrainrun.reference import load_li2012
 
 
-@pytest.mark.parametrize("version", ["v5", "v6"])
+@pytest.mark.parametrize("version", ["v5", MUSCLE_VERSION])
 def test_every_task_uses_one_prior_and_one_reward(version):
     course = {"terrain", "transition_order", "transition_distance_m", "course_weights",
               "transition_distance_range_m"}      # where the lizard runs, not how it is rewarded
@@ -22,9 +22,10 @@ def test_every_task_uses_one_prior_and_one_reward(version):
     shared = [{k: v for k, v in gym.make(env_id).unwrapped.task.kwargs().items() if k not in course}
               for env_id in ids]
     assert len(shared) == 4 and all(s == shared[0] for s in shared)
-    cost = "force_aware" if version == "v6" else "metabolic"
-    assert shared[0]["muscle_cost"] == cost and shared[0]["cpg_gait"] == "animal_lifted_refined"
-    own = set(V6_KWARGS) if version == "v6" else set()      # v6: the muscles and the force-aware cost
+    muscles = version == MUSCLE_VERSION
+    assert shared[0]["muscle_cost"] == ("force_aware" if muscles else "metabolic")
+    assert shared[0]["cpg_gait"] == "animal_lifted_refined" and shared[0]["reflex_gain"] == 2.0
+    own = set(MUSCLE_KWARGS) if muscles else set()      # the muscles and their cost
     assert all(set(TASK_KWARGS[i]) <= course | own for i in ids)      # the ids set only where the lizard runs
 
 

@@ -12,7 +12,10 @@ REGRESSION_BOUND = 5.0
 
 
 def test_overhead_ratio_has_not_regressed_and_keys_exist():
-    res = measure_env(rounds=3, env_steps=150, raw_steps=1500)
+    res = measure_env(rounds=3, env_steps=150, raw_steps=1500, gymnasium_steps=150)
+    assert set(res["gymnasium"]) == {"HalfCheetah-v5", "Ant-v5", "Hopper-v5"}      # measured the same way
+    for g in res["gymnasium"].values():
+        assert g["overhead_ratio"] > 0 and g["env_steps_per_s"] > 0 and g["frame_skip"] >= 1, g
     for env_id in ENV_IDS:
         r = res[env_id]
         assert set(r) >= {"raw_steps_per_s", "env_steps_per_s", "overhead_ratio", "realtime_factor"}
@@ -69,11 +72,14 @@ def test_bench_prints_the_cpu_and_both_ratios_with_their_targets(monkeypatch, ca
     machine = {**bench.machine_description(), "load_average_1min_at_start": 2.0}
     res = {"raw_steps_per_s": {}, "env_steps_per_s": {}, "overhead_ratio": {}, "realtime_factor": {},
            "halfcheetah_env_steps_per_s": 3e4, "machine": machine,
+           "gymnasium": {"Ant-v5": {"raw_steps_per_s": 2e4, "env_steps_per_s": 2.5e3, "overhead_ratio": 1.6,
+                                    "frame_skip": 5}},
            "ppo_settings": bench.ppo_settings(1), "ppo": ppo, "ppo_ratios": bench.ppo_ratios(ppo)}
     monkeypatch.setattr(bench, "run_bench", lambda **kw: res)
     assert main(["bench"]) == 0
     out = capsys.readouterr().out
     assert f"CPU: {res['machine']['cpu']}" in out and "shared" in out
+    assert "Ant-v5 (Gymnasium)" in out and "1.60" in out
     assert "/ HalfCheetah-v5's, one env each, terrainrun/LizardSolid-v5: 0.90 [0.90-0.90] (target >= 0.90: met)" in out
     assert "two envs / with one env, terrainrun/LizardSolid-v5: 1.11 [1.11-1.11] (target >= 1.20: missed)" in out
     assert "n_steps 2048 per env, batch 256, 10 epochs" in out and "budget" in out

@@ -7,14 +7,13 @@ import sys
 import gymnasium as gym
 import numpy as np
 import pytest
+from env_ids import TESTED_IDS
 from gymnasium.utils.env_checker import check_env as gym_check_env
-
-from terrainrun.envs.registration import ENV_IDS
 
 # floats through SIMD, BLAS and libm: .ci/run runs these again with numpy's CPU dispatch reduced
 pytestmark = pytest.mark.numerics
 
-IDS = list(ENV_IDS)
+IDS = TESTED_IDS
 
 
 @pytest.mark.parametrize("env_id", IDS)
@@ -208,13 +207,14 @@ def test_render_rgb_array_headless():
     assert frame.shape == (48, 64, 3) and frame.std() > 0
 
 
-@pytest.mark.parametrize("old", ["v0", "v1", "v2", "v3", "v4"])
+@pytest.mark.parametrize("old", ["v0", "v1", "v2", "v3", "v4", "v6"])
 @pytest.mark.parametrize("name", ["LizardSolid", "LizardGranular", "LizardTransition", "LizardMultiTerrain"])
 def test_old_ids_raise_an_error_naming_the_newest(name, old):
     """v1 changed the foot (strut, not servo); v2 the prior (the animal's, shared) and the reward
     (metabolic cost, shared); v3 the prior's swing (the whole foot lifted), so the actions mean
     something else; v4 the individuals ``randomize_morphology`` draws (one size factor); v5 the
     observation (the ground-force vectors of all four feet and the fore feet's depth); v6 the
-    actuators (muscles) and the cost (force-aware). v5 stays registered: the shipped agents run on it."""
-    with pytest.raises(gym.error.DeprecatedEnv, match=f"terrainrun/{name}-v6"):
+    actuators (muscles) and the cost (force-aware); v7 the reflex gains and the prior. v5 stays
+    registered: the shipped agents run on it."""
+    with pytest.raises(gym.error.DeprecatedEnv, match=f"terrainrun/{name}-v7"):
         gym.make(f"terrainrun/{name}-{old}")

@@ -131,3 +131,35 @@ def test_refine_with_a_clearance_share_never_scores_a_dragging_swing(monkeypatch
     assert out["refine"]["swing_clearance_m"] >= floor - 1e-12
     with pytest.raises(ValueError, match="min_clearance_share has value 1.5"):
         gs.refine(base, {}, generations=1, min_clearance_share=1.5)
+
+
+def test_touchdowns_per_cycle_counts_each_rise_of_the_load_over_the_phases_advance():
+    load = [0, 0, 0.3, 0.4, 0.01, 0.2, 0, 0, 0.5, 0.04, 0.06, 0.0]    # body weights; rises at 2, 5, 8, 10
+    phase = np.linspace(0.0, 4 * np.pi, len(load)) % (2 * np.pi)     # two cycles, wrapped
+    assert gs.touchdowns_per_cycle(load, phase) == pytest.approx(4 / 2)
+    assert gs.touchdowns_per_cycle(load, phase, threshold_bw=0.35) == pytest.approx(2 / 2)
+    assert np.isnan(gs.touchdowns_per_cycle(load, np.zeros(len(load))))
+
+
+def test_the_touchdown_penalty_subtracts_its_weight_times_the_deviation(monkeypatch):
+    rates = iter([1.5, 1.0, float("nan"), 0.5])       # per episode: |r - 1| = 0.5, 0, 1 (no cycle), 0.5
+
+    def fake_episode(env, seed, n_steps, action_noise_std):
+        return 0.0, next(rates)
+
+    monkeypatch.setattr(gs, "_episode", fake_episode)
+    got = gs.reward_fitness(cpg.load_gait("animal_lifted_refined"), {}, seeds=(1, 2), touchdown_penalty=0.2)
+    assert got == pytest.approx(-0.2 * (0.5 + 0 + 1 + 0.5) / 4)
+
+
+def test_refine_task_takes_the_ids_keywords_and_refuses_the_ones_it_sets():
+    from terrainrun.cli.gait_search import refine_task
+    from terrainrun.config import ConfigError
+    task = refine_task("terrainrun/LizardMultiTerrain-v7", {"reflex_gain": 3.0})
+    assert task["actuation"] == "muscle" and task["muscle_cost"] == "force_aware" and task["reflex_gain"] == 3.0
+    assert "terrain" not in task and "cpg_gait" not in task and "course_weights" not in task
+    assert "actuation" not in refine_task(None, {})            # the class default: servos
+    with pytest.raises(ConfigError, match="key 'terrain' has value 'granular'"):
+        refine_task(None, {"terrain": "granular"})
+    with pytest.raises(ConfigError, match="reflex_gain"):
+        refine_task(None, {"reflex_gain": 3.0})           # servos have no reflex

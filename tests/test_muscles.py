@@ -1,6 +1,6 @@
-"""Muscle actuation (``actuation="muscle"``, v6) and the activation heat: the model's muscle pairs,
+"""Muscle actuation (``actuation="muscle"``, v7) and the activation heat: the model's muscle pairs,
 the reflex, MuJoCo's activation dynamics and force-velocity curve as ``model.muscles`` states them,
-the heat law, the ledger, the force-aware cost and the v6 observation. Expected values are written
+the heat law, the ledger, the force-aware cost and the v7 observation. Expected values are written
 from the formulas of the docstrings, not taken from the code under test."""
 import math
 
@@ -50,12 +50,30 @@ def test_the_reflex_sets_the_excitations_of_the_pair(sim):
     jnt = sim.model.joint("hip_flex_R")
     q = float(sim.data.qpos[jnt.qposadr[0]])
     sim.actuators["target_rad"][[up, down]] = q + 0.1
-    kp = ACTUATOR_GAINS["hip_flex"][0]        # the mean animal: scale 1
+    kp = ACTUATOR_GAINS["hip_flex"][0] * MU.REFLEX_GAIN       # the mean animal: mass scale 1
     tau_max = ACTUATOR_GAINS["hip_flex"][1]
     sim.control_step(1)
     assert sim.data.ctrl[up] == pytest.approx(min(kp * 0.1 / tau_max, 1.0), rel=1e-9)   # qvel 0 at the start
     assert sim.data.ctrl[down] == 0.0
     assert sim.actuators[up]["kv_Nms_per_rad"] == pytest.approx(kp * SERVO_TIME_CONSTANT_S)
+
+
+@pytest.mark.parametrize("gain", [0.5, 3.0])
+def test_reflex_gain_scales_the_servos_kp_and_kv(gain):
+    sim = LizardSim(terrain="solid", actuation="muscle", reflex_gain=gain)
+    for joint in MU.MUSCLE_JOINTS:
+        a = sim.actuators[_muscle(sim, joint, "L", "down")]
+        assert a["kp_Nm_per_rad"] == pytest.approx(gain * ACTUATOR_GAINS[joint][0], rel=1e-12)
+        assert a["kv_Nms_per_rad"] == pytest.approx(gain * ACTUATOR_GAINS[joint][0] * SERVO_TIME_CONSTANT_S, rel=1e-12)
+
+
+def test_a_reflex_gain_without_muscles_is_refused_naming_both_keys():
+    from terrainrun.config import ConfigError
+    with pytest.raises(ConfigError, match="key 'reflex_gain' has value 3.*'actuation' 'servo'"):
+        gym.make("terrainrun/LizardSolid-v5", reflex_gain=3.0)
+    with pytest.raises(ConfigError, match="reflex_gain"):
+        gym.make("terrainrun/LizardSolid-v7", reflex_gain=0.0)
+    assert gym.make("terrainrun/LizardSolid-v5", reflex_gain=MU.REFLEX_GAIN).unwrapped.sim.actuation == "servo"
 
 
 def test_activation_follows_mujocos_first_order_dynamics(sim):
@@ -125,8 +143,8 @@ def test_the_ledger_charges_each_muscle_its_heat_at_its_activation(sim):
     assert got[sim.actuators["reflex"]].sum() > 0.0
 
 
-@pytest.mark.parametrize("env_id", ["terrainrun/LizardSolid-v6", "terrainrun/LizardGranular-v6"])
-def test_v6_observation_holds_the_activations_and_the_reward_charges_the_heat(env_id):
+@pytest.mark.parametrize("env_id", ["terrainrun/LizardSolid-v7", "terrainrun/LizardGranular-v7"])
+def test_v7_observation_holds_the_activations_and_the_reward_charges_the_heat(env_id):
     env = gym.make(env_id)
     obs, _ = env.reset(seed=3)
     lizard = env.unwrapped
@@ -150,7 +168,7 @@ def test_v6_observation_holds_the_activations_and_the_reward_charges_the_heat(en
 def test_bad_actuation_is_refused_naming_the_key():
     from terrainrun.config import ConfigError
     with pytest.raises(ConfigError, match="actuation.*'servo', 'muscle'"):
-        gym.make("terrainrun/LizardSolid-v6", actuation="hill")
+        gym.make("terrainrun/LizardSolid-v7", actuation="hill")
 
 
 def test_a_servo_model_is_unchanged_by_the_muscle_option():
@@ -161,8 +179,8 @@ def test_a_servo_model_is_unchanged_by_the_muscle_option():
                         rel_tol=1e-6)
 
 
-@pytest.mark.parametrize("env_id", ["terrainrun/LizardSolid-v6", "terrainrun/LizardGranular-v6"])
-def test_v6_joints_stay_within_their_ranges_under_bang_bang_actions(env_id):
+@pytest.mark.parametrize("env_id", ["terrainrun/LizardSolid-v7", "terrainrun/LizardGranular-v7"])
+def test_v7_joints_stay_within_their_ranges_under_bang_bang_actions(env_id):
     """Every hinge, sampled at every substep, within 0.05 rad of its range (the stiff limits'
     design bound, tests/test_foot.py) under full actions of random sign, new every 1, 2 or 5
     control steps (in a diagnostic run v5's ankle went up to 0.2 rad past its limit on the bed under such actions)."""

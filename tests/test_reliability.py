@@ -10,18 +10,18 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import yaml
+from env_ids import TESTED_IDS
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from terrainrun.config import ConfigError
 from terrainrun.envs.lizard import ENV_SCHEMA
-from terrainrun.envs.registration import ENV_IDS
 from terrainrun.model.morphology import sample_morphology
 from terrainrun.training.checkpoints import latest_checkpoint
 from terrainrun.training.config import load_config, validate_block
 from terrainrun.training.files import CheckpointError, check_model_file
 
-IDS = list(ENV_IDS)
+IDS = TESTED_IDS
 
 
 # ---------------------------------------------------------------- configuration

@@ -17,10 +17,11 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
+from env_ids import TESTED_IDS
 
 import terrainrun  # noqa: F401  (registers the ids)
 from terrainrun.envs.lizard import COURSES
-from terrainrun.envs.registration import ENV_IDS, TASK_KWARGS
+from terrainrun.envs.registration import TASK_KWARGS
 from terrainrun.model.builder import (
     CLIP_FAR_M,
     CLIP_NEAR_M,
@@ -41,7 +42,7 @@ BLACK_LEVEL = 10                  # a pixel is black when every channel is below
 MULTI = "terrainrun/LizardMultiTerrain-v5"
 TRANSITION = "terrainrun/LizardTransition-v5"
 
-CASES = ([(env_id, {}) for env_id in ENV_IDS]
+CASES = ([(env_id, {}) for env_id in TESTED_IDS]
          + [(TRANSITION, {"transition_order": order}) for order in TRANSITION_ORDERS
             if order != TASK_KWARGS[TRANSITION]["transition_order"]]
          + [(MULTI, {"course_weights": {course: 1.0}}) for course in COURSES])

@@ -13,7 +13,7 @@ import terrainrun  # noqa: F401
 from terrainrun.config import ConfigError
 from terrainrun.envs import rewards as R
 from terrainrun.envs.lizard import LizardEnv
-from terrainrun.envs.registration import TASK_KWARGS, V6_KWARGS
+from terrainrun.envs.registration import MUSCLE_KWARGS, MUSCLE_VERSION, TASK_KWARGS
 from terrainrun.envs.task import ENV_SCHEMA, SECTION_KEYS, RewardConfig, RewardScales, TaskConfig
 
 SOLID = "terrainrun/LizardSolid-v5"
@@ -35,7 +35,7 @@ def test_the_class_defaults_are_the_registered_solid_task():
 def test_registration_passes_only_terrain_keywords():
     terrain_keys = set(SECTION_KEYS["terrain"])
     for env_id, kwargs in TASK_KWARGS.items():
-        own = set(V6_KWARGS) if env_id.endswith("-v6") else set()     # v6: muscles and the force-aware cost
+        own = set(MUSCLE_KWARGS) if env_id.endswith(f"-{MUSCLE_VERSION}") else set()   # the muscles and their cost
         assert set(kwargs) - own <= terrain_keys and own <= set(kwargs), env_id
         assert gym.spec(env_id).kwargs == kwargs
 

@@ -59,7 +59,11 @@ def run(args) -> int:
     for k in res["raw_steps_per_s"]:
         print(f"{k:32s}{res['raw_steps_per_s'][k]:15.0f}{res['env_steps_per_s'][k]:13.0f}"
               f"{res['overhead_ratio'][k]:10.2f}{res['realtime_factor'][k]:12.2f}")
-    print(f"HalfCheetah-v5 env steps/s: {res['halfcheetah_env_steps_per_s']}")
+    for k, g in res["gymnasium"].items():        # Gymnasium's own envs, measured the same way
+        print(f"{k + ' (Gymnasium)':32s}{g['raw_steps_per_s']:15.0f}{g['env_steps_per_s']:13.0f}"
+              f"{g['overhead_ratio']:10.2f}{'':>12s}")
+    if not res["gymnasium"]:
+        print(f"Gymnasium's MuJoCo envs not measured: {res.get('halfcheetah_error')}")
     for line in ppo_report_lines(res) if "ppo" in res else ():
         print(line)
     return 0

@@ -5,10 +5,13 @@ import json
 from pathlib import Path
 
 from terrainrun.cli import checks
+from terrainrun.config import ConfigError
 from terrainrun.envs import cpg
-from terrainrun.envs.registration import TASK_REWARD_AND_PRIOR
+from terrainrun.envs.registration import ENV_IDS, TASK_REWARD_AND_PRIOR, course_kwargs, task_kwargs
+from terrainrun.envs.task import TaskConfig
 from terrainrun.outputs import check_output_file
 from terrainrun.training import gait_search as gs
+from terrainrun.training.config import parse_env_kwargs
 
 
 def add_parser(sub) -> None:
@@ -33,6 +36,14 @@ def add_parser(sub) -> None:
     p.add_argument("--min-swing-clearance", type=float, default=0.0, metavar="SHARE",
                    help="--refine only: keep at least SHARE (0..1) of the start's swing clearance of the whole"
                         " hind foot (animal_gait.swing_clearance_m; default 0: no constraint)")
+    p.add_argument("--env", choices=list(ENV_IDS), default=None,
+                   help="--refine only: the task whose keywords (actuation, muscle cost, ...; not its terrain or"
+                        " gait) the refinement runs on (default: LizardEnv's defaults, the v5 task)")
+    p.add_argument("--env-kwargs", nargs="*", action="extend", metavar="KEY=VALUE",
+                   help="--refine only: override those keywords (repeatable; each key once)")
+    p.add_argument("--touchdown-penalty", type=float, default=0.0,
+                   help="--refine only: reward per step per unit of |right-hind touchdowns per oscillator cycle - 1|"
+                        " (a second landing in a cycle; default 0: off)")
     p.add_argument("--out", required=True, help="gait JSON to write (history beside it)")
     p.set_defaults(func=run)
 
@@ -42,12 +53,14 @@ def run(args) -> int:
                           "sigma0": ("number", 0, 10, {"lo_open": True}), "seed": ("seed",),
                           "episodes": ("integer", 1, 1000), "duration_s": ("number", 0.05, 600, {"unit": "s"}),
                           "action_noise_std": ("number", 0, 10), "diagonal_penalty": ("number", 0, 1000),
-                          "min_swing_clearance": ("number", 0, 1)})
+                          "min_swing_clearance": ("number", 0, 1), "touchdown_penalty": ("number", 0, 1000)})
     check_output_file(args.out, "--out", (".json",))      # the history and the plot go beside it
     if args.refine:
         return _refine(args)
-    if args.min_swing_clearance:
-        raise ValueError(f"--min-swing-clearance has value {args.min_swing_clearance!r}; allowed only with --refine")
+    for flag, value in (("--min-swing-clearance", args.min_swing_clearance), ("--env", args.env),
+                        ("--env-kwargs", args.env_kwargs), ("--touchdown-penalty", args.touchdown_penalty)):
+        if value:
+            raise ValueError(f"{flag} has value {value!r}; allowed only with --refine")
     if args.terrain is None:
         raise ValueError("--terrain is required for the speed search (allowed: solid, granular); or give --refine")
     start = _load_start(args.start)
@@ -68,10 +81,11 @@ def run(args) -> int:
 def _refine(args) -> int:
     """``--refine``: CMA-ES on the task reward (both terrains) around the --start gait."""
     base = _load_start(args.start)
-    task = {k: v for k, v in TASK_REWARD_AND_PRIOR.items() if k != "cpg_gait"}
+    task = refine_task(args.env, parse_env_kwargs(args.env_kwargs))
     gait = gs.refine(base, task, generations=args.generations, popsize=args.popsize or 10, seed=args.seed,
                      episodes=args.episodes, min_clearance_share=args.min_swing_clearance,
-                     log=lambda s: print(s, flush=True))
+                     log=lambda s: print(s, flush=True), touchdown_penalty=args.touchdown_penalty,
+                     duration_s=args.duration_s)
     history = gait["refine"].pop("history")
     gait["refine"]["history_holdout"] = [round(r["holdout"], 4) for r in history]
     Path(args.out).write_text(json.dumps(gait, indent=1))
@@ -79,6 +93,23 @@ def _refine(args) -> int:
     print(f"selected generation {r['selected_generation']}: held-out reward per step"
           f" {r['start_holdout_reward_per_step']:+.4f} -> {r['holdout_reward_per_step']:+.4f} -> {args.out}")
     return 0
+
+
+def refine_task(env_id: str | None, overrides: dict) -> dict:
+    """The keywords the refinement runs the gait with: the task's prior and reward keywords, then
+    ``env_id``'s (less its terrain's and its gait), then ``overrides``; checked before any run."""
+    task = {k: v for k, v in TASK_REWARD_AND_PRIOR.items() if k != "cpg_gait"}
+    if env_id is not None:
+        task.update(course_kwargs(task_kwargs(env_id), "solid"))
+        task.pop("terrain")
+        task.pop("cpg_gait", None)
+    for key in ("terrain", "cpg_gait", "randomize_morphology", "morphology"):
+        if key in overrides:
+            raise ConfigError(f"--env-kwargs key {key!r} has value {overrides[key]!r}; allowed: any LizardEnv keyword"
+                              " but terrain, cpg_gait, morphology and randomize_morphology (the refinement sets them)")
+    task.update(overrides)
+    TaskConfig.from_kwargs("gait-search --refine", terrain="solid", **task)
+    return task
 
 
 def _load_start(spec: str) -> dict:

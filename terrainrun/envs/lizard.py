@@ -92,7 +92,7 @@ class LizardEnv(gym.Env, EzPickle):
     load at the previous step (swing); servo targets stay 0.1 rad inside each joint's range.
 
     ## Observation space
-    ``Box(-inf, inf, (67,), float64)`` (with ``actuation="muscle"``, v6: ``(91,)``, the 24 muscle
+    ``Box(-inf, inf, (67,), float64)`` (with ``actuation="muscle"``, v7: ``(91,)``, the 24 muscle
     activations in the model's actuator order appended at 67-90):
 
     | index | observation | unit |
@@ -130,7 +130,7 @@ class LizardEnv(gym.Env, EzPickle):
     * ``reward_work`` with P the muscle cost per second of all actuators and struts: the metabolic
       power P+/0.25 + |P-|/1.2 (``muscle_cost="metabolic"``, default; Margaria 1968) or the positive
       mechanical power P+ (``"positive_work"``), or the force-aware metabolic power (``"force_aware"``,
-      v6): Margaria's plus every actuator's activation-maintenance heat h_AM m a^0.6 (Umberger et al.
+      v7): Margaria's plus every actuator's activation-maintenance heat h_AM m a^0.6 (Umberger et al.
       2003, ``physics.muscle_heat``; a servo at a = |tau| / tau_max, a strut at tension / strength),
       and c = P / (m g 1.1 m/s) its cost of transport;
       ``work_baseline_cot`` defaults to 4.5, the minimum metabolic cost of transport of an 11 g
@@ -217,8 +217,14 @@ class LizardEnv(gym.Env, EzPickle):
     ``TypeError`` rather than return a copy that silently lost the state.
 
     ## Version history
-    * v6 (``terrainrun/Lizard*-v6``; ``actuation="muscle"``, ``muscle_cost="force_aware"`` over v5's
-      keywords): muscles. Hip adduction and flexion, knee, shoulder adduction and flexion and elbow
+    * v7 (``terrainrun/Lizard*-v7``; ``actuation="muscle"``, ``muscle_cost="force_aware"`` over
+      v5's keywords): v6's muscles with reflexes of twice the servos' gains (``reflex_gain``; at
+      the servos' gains the open-loop prior barely moves on the board,
+      ``model.muscles.REFLEX_GAIN``). Observation, action space, prior and cost are v6's. v6 is
+      deprecated; its task is v5's keywords with ``actuation="muscle"``,
+      ``muscle_cost="force_aware"`` and ``reflex_gain=1`` (``registration.MUSCLE_V6_KWARGS``, the
+      ablation of docs/training.md).
+    * v6: muscles. Hip adduction and flexion, knee, shoulder adduction and flexion and elbow
       are each driven by a pair of MuJoCo muscle actuators (one toward each end of the range) with
       activation dynamics (7 ms rising, 12 ms falling, Marsh & Bennett 1986) and force-length-
       velocity curves (zero force at 16 optimal fibre lengths per second, Johnston & Gleeson 1984),
@@ -323,7 +329,7 @@ class LizardEnv(gym.Env, EzPickle):
         tr = self.task.terrain
         self.sim = LizardSim(morph, self.ground, self.task.control.timestep_s, alpha=tr.alpha,
                              granular_horizontal=tr.granular_horizontal, granular_model=tr.granular_model,
-                             actuation=self.task.body.actuation)
+                             actuation=self.task.body.actuation, reflex_gain=self.task.body.reflex_gain)
         self.morphology = morph
         names = list(C.COMMANDS)
         self._reference_gait = (cpg.ReferenceGait(names) if self._gait is None else cpg.FourierGait(names, self._gait))

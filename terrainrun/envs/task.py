@@ -19,7 +19,7 @@ from terrainrun.config import ConfigError, Setting, boolean, check_settings, int
 from terrainrun.envs import cpg
 from terrainrun.envs.rewards import METABOLIC_BASELINE_COT, MUSCLE_COSTS, REWARD_MODES
 from terrainrun.model.morphology import MAX_CLIP_SD, MAX_SD_SCALE, SIZE_CORRELATION, Morphology, MorphologyError
-from terrainrun.model.muscles import ACTUATIONS
+from terrainrun.model.muscles import ACTUATIONS, REFLEX_GAIN
 from terrainrun.model.terrains import (  # noqa: F401  (the terrain's names, importable from the task)
     COURSES,
     DEFAULT_TRANSITION_RANGE_M,
@@ -53,6 +53,7 @@ ENV_SCHEMA: dict[str, Setting] = {
     "morphology": Setting((Morphology, dict, type(None)), "a Morphology, a mapping of Morphology fields, or None"),
     "randomize_morphology": boolean(),
     "actuation": one_of(*ACTUATIONS),
+    "reflex_gain": number_in(0, 100, "x the v5 servo's kp and kv (muscle actuation)", lo_open=True),
     "morphology_clip_sd": number_in(0, MAX_CLIP_SD, "sd of Table 1", lo_open=True),
     "morphology_size_correlation": number_in(0, 1, "(correlation of any two Table 1 dimensions)", hi_open=True),
     "morphology_sd_scale": number_in(0, MAX_SD_SCALE, "times Table 1's sd (spread before the clip)", lo_open=True),
@@ -110,6 +111,13 @@ def check_control_rate(timestep_s: float, frame_skip: int, frequency_Hz: float, 
             + ", or a lower cpg_frequency_Hz / cpg_frequency_range)")
 
 
+def check_reflex_gain(actuation: str, reflex_gain: float, where: str) -> None:
+    if actuation != "muscle" and reflex_gain != REFLEX_GAIN:
+        raise ConfigError(f"{where}: key 'reflex_gain' has value {short_repr(reflex_gain, 80)} with 'actuation'"
+                          f" {actuation!r}, which has no reflex (the value would be ignored); allowed: the default"
+                          f" {REFLEX_GAIN:g}, or actuation='muscle'")
+
+
 def check_fixed_morphology(morphology, randomize_morphology, where: str) -> None:
     if morphology is not None and randomize_morphology:
         raise ConfigError(f"{where}: key 'morphology' has value {short_repr(morphology, 80)} with"
@@ -125,6 +133,7 @@ def check_joint_settings(kwargs: dict, where: str = "LizardEnv") -> None:
     ``morphology`` with ``randomize_morphology`` (each reset would draw another individual)."""
     kw = {**TaskConfig().kwargs(), **kwargs}
     check_fixed_morphology(kw["morphology"], kw["randomize_morphology"], where)
+    check_reflex_gain(kw["actuation"], kw["reflex_gain"], where)
     check_terrain_keys(kw["terrain"], kw, where)
     if kw["action_mode"] == "cpg_residual":
         f = kw["cpg_frequency_Hz"]
@@ -161,13 +170,14 @@ class BodyConfig:
     ``morphology_sd_scale``, clipped at ``morphology_clip_sd`` sd, dimensions correlated by
     ``morphology_size_correlation``); its joints driven by ``actuation`` "servo" (ideal position
     servos, v5) or "muscle" (muscle pairs with activation dynamics and force-velocity limits
-    behind a stretch reflex, ``model.muscles``, v6)."""
+    behind a stretch reflex of ``reflex_gain`` x the servo's gains, ``model.muscles``, v7)."""
     morphology: Morphology | dict | None = None
     randomize_morphology: bool = False
     morphology_clip_sd: float = 2.0
     morphology_size_correlation: float = SIZE_CORRELATION
     morphology_sd_scale: float = 1.0
     actuation: str = "servo"
+    reflex_gain: float = REFLEX_GAIN
 
 
 @dataclass(frozen=True)

@@ -46,11 +46,12 @@ from terrainrun.model.muscles import ACTUATIONS
 from terrainrun.outputs import check_output_file
 from terrainrun.training.agents import load_agent, version_notice
 from terrainrun.training.checkpoints import no_hash_notice, verify_recorded
+from terrainrun.training.config import parse_env_kwargs
 from terrainrun.training.files import CheckpointError
 
 TERRAIN = "solid"
 TERRAINS = ("solid", "granular")
-PRIOR_ENV_ID = "terrainrun/LizardSolid-v6"   # the open-loop prior's (--prior)
+PRIOR_ENV_ID = "terrainrun/LizardSolid-v7"   # the open-loop prior's (--prior)
 # per-individual key -> the report's key (mean over the strides used)
 REPORT_KEYS = {"heel_load_share_midstance": "heel_load_share_midstance",
                "touchdown_foot_angle_deg": "touchdown_foot_angle_deg", "E_storage": "E_storage",
@@ -75,6 +76,7 @@ class Policy:
     muscle_cost: str
     open_loop: bool = False    # the prior alone (zero residual), not a trained policy
     imitation: str = ""        # its imitation term ("hind_foot x 0.1"; "": none)
+    variant: str = ""          # a prior's keywords over its id's ("reflex_gain=1"; "": none)
 
 
 class _ZeroResidual:
@@ -88,13 +90,18 @@ class _ZeroResidual:
         return np.zeros(self.shape, np.float32)
 
 
-def prior_policy(actuation: str) -> Policy:
-    """The open-loop prior of ``PRIOR_ENV_ID`` with ``actuation`` (its muscle cost the id's)."""
+def prior_policy(actuation: str, env_kwargs: dict | None = None) -> Policy:
+    """The open-loop prior of ``PRIOR_ENV_ID`` with ``actuation`` and ``env_kwargs`` over the
+    id's keywords (its muscle cost the id's unless they set one); the keywords are checked here."""
     from terrainrun.envs.registration import task_kwargs
+    from terrainrun.envs.task import TaskConfig
 
-    kw = {**task_kwargs(PRIOR_ENV_ID), "actuation": actuation}
-    return Policy(_ZeroResidual(PRIOR_ENV_ID, {"actuation": actuation}), Path(f"open-loop prior, {actuation}"), None,
-                  actuation, kw["muscle_cost"], open_loop=True)
+    own = {**(env_kwargs or {}), "actuation": actuation}
+    kw = task_kwargs(PRIOR_ENV_ID, own)
+    TaskConfig.from_kwargs("ablation --prior-env-kwargs", **kw)
+    variant = ", ".join(f"{k}={v if not isinstance(v, dict) else 'a mapping'}" for k, v in (env_kwargs or {}).items())
+    return Policy(_ZeroResidual(PRIOR_ENV_ID, own), Path(f"open-loop prior, {actuation}"), None,
+                  actuation, kw["muscle_cost"], open_loop=True, variant=variant)
 
 
 def policy_dir(path: str | Path) -> Path:
@@ -227,7 +234,7 @@ def run_policy(policy: Policy, individuals: int, seed: int, seconds: float, warm
             for k, ind in enumerate(sample_individuals(individuals, seed=seed))]
     return {"path": str(policy.path), "env_id": policy.agent.env_id, "actuation": policy.actuation,
             "muscle_cost": policy.muscle_cost, "seed": policy.seed, "open_loop": policy.open_loop,
-            "imitation": policy.imitation, "individuals": inds}
+            "imitation": policy.imitation, "variant": policy.variant, "individuals": inds}
 
 
 # ---------------------------------------------------------------- arms
@@ -254,14 +261,16 @@ def arms(results: list) -> list:
     seeds, the statistics over all its individuals and per seed (seeds in order)."""
     groups: dict = {}
     for r in results:
-        key = (bool(r.get("open_loop")), r["actuation"], r["muscle_cost"], r.get("imitation") or "")
+        key = (bool(r.get("open_loop")), r["actuation"], r["muscle_cost"], r.get("imitation") or "",
+               r.get("variant") or "")
         groups.setdefault(key, []).append(r)
     out = []
-    for key in sorted(groups, key=lambda a: (a[0], a[3], _rank(ACTUATIONS, a[1]), _rank(MUSCLE_COSTS, a[2]))):
-        prior, act, cost, imitation = key
+    for key in sorted(groups, key=lambda a: (a[0], a[3], _rank(ACTUATIONS, a[1]), _rank(MUSCLE_COSTS, a[2]), a[4])):
+        prior, act, cost, imitation, variant = key
         runs = sorted(groups[key], key=lambda r: (r["seed"] is None, r["seed"] or 0, r["path"]))
         name = f"open-loop prior, {act}" if prior else f"{act} / {cost}" + (f", imitating {imitation}" if imitation
                                                                              else "")
+        name += f" ({variant})" if variant else ""
         out.append({"arm": name, "actuation": act, "muscle_cost": cost, "open_loop": prior,
                     "seeds": [r["seed"] for r in runs],
                     "stats": column_stats([i for r in runs for i in r["individuals"]]),
@@ -336,6 +345,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--prior", action="append", default=[], choices=ACTUATIONS, metavar="ACTUATION",
                    help=f"also measure the open-loop prior (zero residual) of {PRIOR_ENV_ID} with this actuation"
                         f" ({', '.join(ACTUATIONS)}; repeatable)")
+    p.add_argument("--prior-env-kwargs", nargs="*", action="extend", default=[], metavar="KEY=VALUE",
+                   help="with --prior: keywords over the id's for the priors (e.g. reflex_gain=1; each key once)")
     p.add_argument("--terrain", default=TERRAIN, choices=TERRAINS, help="where to run (default solid)")
     p.add_argument("--combine", action="store_true",
                    help="render one table from earlier --json files (same options) instead of measuring")
@@ -353,6 +364,9 @@ def parse_args(argv=None) -> argparse.Namespace:
         check_output_file(args.json, "--json", (".json",))
     if not args.policies and not args.prior:
         p.error("give at least one RUN_OR_AGENT_DIR or --prior ACTUATION")
+    if args.prior_env_kwargs and not args.prior:
+        p.error(f"--prior-env-kwargs has value {args.prior_env_kwargs!r}; allowed only with --prior")
+    args.prior_env_kwargs = parse_env_kwargs(args.prior_env_kwargs)
     return args
 
 
@@ -362,7 +376,7 @@ def main(argv=None) -> None:
         doc = combine([json.loads(Path(f).read_text()) for f in args.policies])
     else:
         policies = [load_policy(d) for d in args.policies]      # every directory checked before any run
-        policies += [prior_policy(a) for a in args.prior]
+        policies += [prior_policy(a, args.prior_env_kwargs) for a in args.prior]
         doc = ablation(policies, args.individuals, args.seed, args.seconds, args.warmup, args.terrain)
     print(render(doc), flush=True)
     if args.json is not None:

@@ -1,4 +1,4 @@
-"""Muscle actuation (``actuation="muscle"``, the v6 lizard): each servoed joint (hip adduction and
+"""Muscle actuation (``actuation="muscle"``, the v7 lizard): each servoed joint (hip adduction and
 flexion, knee, shoulder adduction and flexion, elbow) is driven by a pair of MuJoCo ``muscle``
 actuators, one pulling the joint toward each end of its range, with MuJoCo's activation dynamics
 and force-length-velocity curves; the policy's targets reach them through a stretch reflex.
@@ -12,7 +12,7 @@ excitation (``ctrl``) at every substep from its reflex (``physics.kernels.muscle
 
 **What the policy controls.** As in v5, each joint's target angle (the prior's plus the
 residual). The reflex turns it into excitations: tau = kp (target - q) - kv qdot (the v5
-servo's gains, ``body.ACTUATOR_GAINS`` and ``SERVO_TIME_CONSTANT_S``), u_up = clip(tau /
+servo's gains, ``body.ACTUATOR_GAINS`` and ``SERVO_TIME_CONSTANT_S``, times ``reflex_gain``), u_up = clip(tau /
 tau_max, 0, 1) for the muscle that turns the joint toward its upper limit and u_down =
 clip(-tau / tau_max, 0, 1) for its antagonist, tau_max the v5 servo's force limit. The joint's
 torque is then what the muscles make: activation a(t) follows u with MuJoCo's first-order
@@ -66,6 +66,13 @@ MUSCLE_DENSITY_KG_PER_M3 = 1060.0
 # The strut's fibres (the lower-leg muscle in series with the foot tendon), m: ~1 cm (as
 # ``body.STRUT_MAX_SPEED_M_PER_S`` assumes).
 STRUT_FIBRE_LENGTH_M = 0.01
+# The stretch reflex's gains (``reflex_gain``), x the v5 servo's kp and kv: tuned, not measured in
+# an animal. At the servo's gains (v6) activation dynamics leave a joint lagging its target, and the
+# open-loop prior barely runs on the board (0.14 +- 0.24 m/s); of the gains 1, 1.5, 2, 3 and 5, x2
+# gives the fastest prior on the bed and, with x5, on the board, and the cheapest (force-aware J/m)
+# on both (docs/physics.md, "Reflex gain", by ``experiments.ablation --prior muscle
+# --prior-env-kwargs reflex_gain=G``).
+REFLEX_GAIN = 2.0
 
 
 def muscle_name(joint: str, side: str, direction: str) -> str:

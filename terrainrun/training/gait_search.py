@@ -30,9 +30,11 @@ from pathlib import Path
 
 import numpy as np
 
+from terrainrun.common import GRAVITY_M_PER_S2
 from terrainrun.envs import cpg
 from terrainrun.model import builder
 from terrainrun.model import constants as C
+from terrainrun.training.gait_events import FORCE_THRESHOLD_BW
 
 FREQ_BOUNDS_HZ = (4.0, 12.0)
 DUTY_BOUNDS = (0.3, 0.7)
@@ -300,36 +302,63 @@ def _refined(base: dict, x: np.ndarray) -> dict:
     return {"frequency_Hz": base["frequency_Hz"], "duty_factor": base["duty_factor"], "joints": joints}
 
 
+def touchdowns_per_cycle(load_bw, phase_rad, threshold_bw: float = FORCE_THRESHOLD_BW) -> float:
+    """Touchdowns (the load, body weights, rising above ``threshold_bw``) per oscillator cycle
+    (the unwrapped phase's advance, rad, over 2 pi), from per-control-step samples; NaN if the
+    phase did not advance."""
+    on = np.asarray(load_bw, float) > threshold_bw
+    touchdowns = int(np.count_nonzero(on[1:] & ~on[:-1]))
+    phase = np.unwrap(np.asarray(phase_rad, float))
+    cycles = (phase[-1] - phase[0]) / (2.0 * math.pi) if phase.size else 0.0
+    return touchdowns / cycles if cycles > 0 else float("nan")
+
+
+def _episode(env, seed: int, n_steps: int, action_noise_std: float) -> tuple[float, float]:
+    """One open-loop episode: its summed reward (an early end scores 0 after it) and its
+    right-hind touchdowns per oscillator cycle."""
+    rng = np.random.default_rng(20_000 + seed)
+    env.reset(seed=int(seed))
+    total, load, phase = 0.0, [], []
+    for _ in range(n_steps):
+        a = np.zeros(env.action_space.shape)
+        a[:-1] = rng.normal(0.0, action_noise_std, env.action_space.shape[0] - 1)
+        _, r, term, _, info = env.step(a)
+        total += r
+        load.append(info["hind_foot_force_N"][0] / (info["mass_kg"] * GRAVITY_M_PER_S2))
+        phase.append(info["cpg_phase_rad"])
+        if term:
+            break
+    return total, touchdowns_per_cycle(load, phase)
+
+
 def reward_fitness(gait: dict, task: dict, seeds, duration_s: float = 2.0, action_noise_std: float = 0.2,
-                   terrains=("solid", "granular")) -> float:
+                   terrains=("solid", "granular"), touchdown_penalty: float = 0.0) -> float:
     """Mean reward per control step of the open-loop gait (plus residual noise) on each terrain,
-    with the task's reward keywords (``task``, e.g. ``TASK_KWARGS`` of an id without terrain);
-    an episode that ends early scores 0 for its remaining steps."""
+    with the task's keywords (``task``, e.g. ``TASK_KWARGS`` of an id without terrain); an
+    episode that ends early scores 0 for its remaining steps. Minus ``touchdown_penalty``
+    (reward per step) x the mean over episodes of |right-hind touchdowns per cycle - 1| (a
+    second landing in a cycle, or none; an episode whose phase did not advance pays 1)."""
     from terrainrun.envs.lizard import LizardEnv
-    total, n = 0.0, 0
+    total, n, deviations = 0.0, 0, []
     for terrain in terrains:
         env = LizardEnv(**{**task, "terrain": terrain, "cpg_gait": gait, "randomize_morphology": True})
         n_steps = int(round(duration_s / env.dt))
         for seed in seeds:
-            rng = np.random.default_rng(20_000 + seed)
-            env.reset(seed=int(seed))
-            for _ in range(n_steps):
-                a = np.zeros(env.action_space.shape)
-                a[:-1] = rng.normal(0.0, action_noise_std, env.action_space.shape[0] - 1)
-                _, r, term, _, _ = env.step(a)
-                total += r
-                if term:
-                    break
+            reward, rate = _episode(env, seed, n_steps, action_noise_std)
+            total += reward
             n += n_steps
+            deviations.append(abs(rate - 1.0) if math.isfinite(rate) else 1.0)
         env.close()
-    return total / n
+    return total / n - touchdown_penalty * float(np.mean(deviations))
 
 
 def refine(base: dict, task: dict, generations: int = 12, popsize: int = 10, sigma0: float = 0.3,
-           seed: int = 0, episodes: int = 2, min_clearance_share: float = 0.0, log=print) -> dict:
-    """CMA-ES on ``_refined``'s 21 numbers maximizing ``reward_fitness`` (fresh individuals per
-    generation, common to its candidates) among the gaits that keep ``min_clearance_share`` of the
-    start's swing clearance (0: all); the held-out best (the start included) is returned."""
+           seed: int = 0, episodes: int = 2, min_clearance_share: float = 0.0, log=print,
+           touchdown_penalty: float = 0.0, duration_s: float = 2.0) -> dict:
+    """CMA-ES on ``_refined``'s 21 numbers maximizing ``reward_fitness`` (with its
+    ``touchdown_penalty``; fresh individuals per generation, common to its candidates) among the
+    gaits that keep ``min_clearance_share`` of the start's swing clearance (0: all); the held-out
+    best (the start included) is returned."""
     import cma
 
     from terrainrun.envs.animal_gait import swing_clearance_m
@@ -341,7 +370,7 @@ def refine(base: dict, task: dict, generations: int = 12, popsize: int = 10, sig
         gait = _refined(base, x)
         if min_clearance_share > 0 and swing_clearance_m(gait) < min_clearance_m:
             return INFEASIBLE_FITNESS
-        return reward_fitness(gait, task, seeds, **kw)
+        return reward_fitness(gait, task, seeds, duration_s=duration_s, touchdown_penalty=touchdown_penalty, **kw)
 
     es = cma.CMAEvolutionStrategy(np.zeros(3 * len(cpg.GAIT_JOINTS)), sigma0,
                                   {"bounds": [-1.0, 1.0], "seed": seed + 1, "verbose": -9,
@@ -375,6 +404,7 @@ def refine(base: dict, task: dict, generations: int = 12, popsize: int = 10, sig
     gait["source"] = base.get("source", "") + "; refined by CMA-ES on the task reward (gait_search.refine)"
     gait["refine"] = {"generations": len(history), "popsize": popsize, "seed": seed, "share": REFINE_SHARE,
                       "min_clearance_share": min_clearance_share, "swing_clearance_m": swing_clearance_m(gait),
+                      "touchdown_penalty": touchdown_penalty, "duration_s": duration_s,
                       "episodes": episodes, "task": dict(task),
                       "selected_generation": gen, "holdout_seeds": list(holdout),
                       "start_holdout_reward_per_step": start, "holdout_reward_per_step": fit,
