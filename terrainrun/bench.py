@@ -267,8 +267,11 @@ def ppo_report_lines(res: dict) -> list[str]:
             lines.append(f"ratio {what}, {env_id}: {q['median']:.2f} [{q['min']:.2f}-{q['max']:.2f}]"
                          f" (target >= {q['target']:.2f}: {'met' if q['met'] else 'missed'})")
     for what, b in ratios["budget"].items():
+        floor = b.get("physics_us")
         lines.append(f"budget, {what}: the target needs the vec env step <= {b['max_env_step_us']:.0f} us per env"
-                     f" step with the rest of PPO as measured; it is {b['env_step_us']:.0f} us")
+                     f" step with the rest of PPO as measured; it is {b['env_step_us']:.0f} us"
+                     + ("" if floor is None else f"; MuJoCo alone steps the model in {floor:.0f} us per env step"
+                        + (" (the target needs less than MuJoCo's own step)" if b["max_env_step_us"] < floor else "")))
     return lines
 
 
@@ -330,7 +333,19 @@ def run_bench(rounds: int = 5, ppo: bool = True, ppo_timesteps: int = 2048, ppo_
         result["ppo_steps_per_s"] = {e: {n: r["steps_per_s"] for n, r in per.items()}
                                      for e, per in result["ppo"].items()}
         result["ppo_ratios"] = ppo_ratios(result["ppo"])
+        add_physics_floor(result)
     return result
+
+
+def add_physics_floor(result: dict) -> None:
+    """Beside each lizard budget, MuJoCo's own time for one env step of that id (``frame_skip`` x
+    its raw ``mj_step``, us; ``physics_us``): a budget below it cannot be met by any code around
+    MuJoCo, only by less physics per control step."""
+    for what, b in result["ppo_ratios"]["budget"].items():
+        env_id = what.split(" n_envs=")[0]
+        raw = result["raw_steps_per_s"].get(env_id)
+        if raw:
+            b["physics_us"] = result["frame_skip"][env_id] * 1e6 / raw
 
 
 # ---------------------------------------------------------------- time to a forward speed

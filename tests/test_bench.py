@@ -83,3 +83,20 @@ def test_bench_prints_the_cpu_and_both_ratios_with_their_targets(monkeypatch, ca
     assert "/ HalfCheetah-v5's, one env each, terrainrun/LizardSolid-v5: 0.90 [0.90-0.90] (target >= 0.90: met)" in out
     assert "two envs / with one env, terrainrun/LizardSolid-v5: 1.11 [1.11-1.11] (target >= 1.20: missed)" in out
     assert "n_steps 2048 per env, batch 256, 10 epochs" in out and "budget" in out
+
+
+def test_each_budget_is_set_beside_mujocos_own_step_of_the_model():
+    from terrainrun.bench import add_physics_floor, ppo_report_lines, ppo_ratios, ppo_settings
+    ppo = _fake_ppo({"terrainrun/LizardSolid-v5": {"1": [900], "2": [1000]}, "HalfCheetah-v5": {"1": [1000]}})
+    res = {"raw_steps_per_s": {"terrainrun/LizardSolid-v5": 40000.0}, "frame_skip": {"terrainrun/LizardSolid-v5": 10},
+           "ppo": ppo, "ppo_ratios": ppo_ratios(ppo), "ppo_settings": ppo_settings(1)}
+    add_physics_floor(res)
+    for b in res["ppo_ratios"]["budget"].values():
+        assert b["physics_us"] == pytest.approx(10 * 1e6 / 40000.0)      # 250 us per env step
+    lines = [x for x in ppo_report_lines(res) if x.startswith("budget")]
+    one = next(x for x in lines if "n_envs=1 vs HalfCheetah-v5" in x)
+    # the budget, 1111 - 1111 + 300 = 300 us (1e6/1000/0.9 - (1e6/900 - 300)), is above MuJoCo's 250
+    assert "MuJoCo alone steps the model in 250 us per env step" in one and "less than MuJoCo" not in one
+    two = next(x for x in lines if "n_envs=2 vs n_envs=1" in x)
+    # 1e6/900/1.2 - (1e6/1000 - 300) = 226 us: below MuJoCo's own 250
+    assert "(the target needs less than MuJoCo's own step)" in two
