@@ -12,7 +12,7 @@ from terrainrun.config import ConfigError
 from terrainrun.experiments import ablation as A
 from terrainrun.training.files import CheckpointError, IntegrityError
 
-ENV_ID = "terrainrun/LizardSolid-v7"
+ENV_ID = "terrainrun/LizardSolid-v6"
 
 
 def _ind(**values):
@@ -105,15 +105,15 @@ def test_a_missing_directory_and_an_ambiguous_out_directory_are_named(tmp_path):
     with pytest.raises(CheckpointError, match="does not exist"):
         A.main([str(tmp_path / "missing")])
     for n in (1, 2):
-        (tmp_path / "out" / "ppo" / f"LizardSolid-v7_{n}").mkdir(parents=True)
-        (tmp_path / "out" / "ppo" / f"LizardSolid-v7_{n}" / "config.yaml").write_text("{}")
+        (tmp_path / "out" / "ppo" / f"LizardSolid-v6_{n}").mkdir(parents=True)
+        (tmp_path / "out" / "ppo" / f"LizardSolid-v6_{n}" / "config.yaml").write_text("{}")
     with pytest.raises(CheckpointError, match="has no config.yaml and 2 runs under ppo/.*allowed: an agent"):
         A.policy_dir(tmp_path / "out")
 
 
 @pytest.fixture(scope="module")
 def tiny_model(tmp_path_factory):
-    """An untrained PPO zip for the v7 muscle lizard (nothing is trained)."""
+    """An untrained PPO zip for the v6 muscle lizard (nothing is trained)."""
     import gymnasium as gym
     from stable_baselines3 import PPO
 
@@ -125,8 +125,8 @@ def tiny_model(tmp_path_factory):
 
 
 def _run_dir(tmp_path, model, hashes=True):
-    """``<tmp>/out/ppo/LizardSolid-v7_1/`` laid out as a finished run (no normalization)."""
-    run = tmp_path / "out" / "ppo" / "LizardSolid-v7_1"
+    """``<tmp>/out/ppo/LizardSolid-v6_1/`` laid out as a finished run (no normalization)."""
+    run = tmp_path / "out" / "ppo" / "LizardSolid-v6_1"
     run.mkdir(parents=True)
     (run / "model.zip").write_bytes(model.read_bytes())
     block = {"n_timesteps": 1, "normalize": False, "env_kwargs": {"actuation": "muscle", "muscle_cost": "metabolic"}}

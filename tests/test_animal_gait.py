@@ -24,7 +24,7 @@ def test_every_task_uses_one_prior_and_one_reward(version):
     assert len(shared) == 4 and all(s == shared[0] for s in shared)
     muscles = version == MUSCLE_VERSION
     assert shared[0]["muscle_cost"] == ("force_aware" if muscles else "metabolic")
-    assert shared[0]["cpg_gait"] == "animal_lifted_refined" and shared[0]["reflex_gain"] == 2.0
+    assert shared[0]["cpg_gait"] == "animal_lifted_refined" and shared[0]["reflex_gain"] == 1.0
     own = set(MUSCLE_KWARGS) if muscles else set()      # the muscles and their cost
     assert all(set(TASK_KWARGS[i]) <= course | own for i in ids)      # the ids set only where the lizard runs
 

@@ -86,7 +86,7 @@ def test_bench_prints_the_cpu_and_both_ratios_with_their_targets(monkeypatch, ca
 
 
 def test_each_budget_is_set_beside_mujocos_own_step_of_the_model():
-    from terrainrun.bench import add_physics_floor, ppo_report_lines, ppo_ratios, ppo_settings
+    from terrainrun.bench import add_physics_floor, ppo_ratios, ppo_report_lines, ppo_settings
     ppo = _fake_ppo({"terrainrun/LizardSolid-v5": {"1": [900], "2": [1000]}, "HalfCheetah-v5": {"1": [1000]}})
     res = {"raw_steps_per_s": {"terrainrun/LizardSolid-v5": 40000.0}, "frame_skip": {"terrainrun/LizardSolid-v5": 10},
            "ppo": ppo, "ppo_ratios": ppo_ratios(ppo), "ppo_settings": ppo_settings(1)}

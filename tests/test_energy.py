@@ -16,10 +16,10 @@ TOLERANCE = 0.01   # of the gross work: the integrator's O(dt) error is ~1e-3 he
 # The balance is checked on the hand-set oscillator prior (gentle motion) and on the registered
 # tasks' tuned priors under large residuals, where servos often sit at their force limit (MuJoCo
 # then drops their implicit damping term, which the ledger follows).
-# v7: the muscles' work (gear -1 or +1, explicit force) balances the same way.
+# v6: the muscles' work (gear -1 or +1, explicit force) balances the same way.
 @pytest.mark.parametrize("terrain,prior,version", [("Solid", "handset", 5), ("Granular", "handset", 5),
                                                    ("Transition", "handset", 5), ("Solid", None, 5),
-                                                   ("Granular", None, 5), ("Solid", None, 7), ("Granular", None, 7)])
+                                                   ("Granular", None, 5), ("Solid", None, 6), ("Granular", None, 6)])
 def test_mechanical_energy_change_equals_work_of_all_forces(terrain, prior, version):
     # transition at x = 0: the lizard straddles the board and the bed
     kw = {"transition_distance_m": 0.0} if terrain == "Transition" else {}

@@ -207,14 +207,13 @@ def test_render_rgb_array_headless():
     assert frame.shape == (48, 64, 3) and frame.std() > 0
 
 
-@pytest.mark.parametrize("old", ["v0", "v1", "v2", "v3", "v4", "v6"])
+@pytest.mark.parametrize("old", ["v0", "v1", "v2", "v3", "v4"])
 @pytest.mark.parametrize("name", ["LizardSolid", "LizardGranular", "LizardTransition", "LizardMultiTerrain"])
 def test_old_ids_raise_an_error_naming_the_newest(name, old):
     """v1 changed the foot (strut, not servo); v2 the prior (the animal's, shared) and the reward
     (metabolic cost, shared); v3 the prior's swing (the whole foot lifted), so the actions mean
     something else; v4 the individuals ``randomize_morphology`` draws (one size factor); v5 the
     observation (the ground-force vectors of all four feet and the fore feet's depth); v6 the
-    actuators (muscles) and the cost (force-aware); v7 the reflex gains and the prior. v5 stays
-    registered: the shipped agents run on it."""
-    with pytest.raises(gym.error.DeprecatedEnv, match=f"terrainrun/{name}-v7"):
+    actuators (muscles) and the cost (force-aware). v5 stays registered: the shipped agents run on it."""
+    with pytest.raises(gym.error.DeprecatedEnv, match=f"terrainrun/{name}-v6"):
         gym.make(f"terrainrun/{name}-{old}")

@@ -155,7 +155,7 @@ def test_the_touchdown_penalty_subtracts_its_weight_times_the_deviation(monkeypa
 def test_refine_task_takes_the_ids_keywords_and_refuses_the_ones_it_sets():
     from terrainrun.cli.gait_search import refine_task
     from terrainrun.config import ConfigError
-    task = refine_task("terrainrun/LizardMultiTerrain-v7", {"reflex_gain": 3.0})
+    task = refine_task("terrainrun/LizardMultiTerrain-v6", {"reflex_gain": 3.0})
     assert task["actuation"] == "muscle" and task["muscle_cost"] == "force_aware" and task["reflex_gain"] == 3.0
     assert "terrain" not in task and "cpg_gait" not in task and "course_weights" not in task
     assert "actuation" not in refine_task(None, {})            # the class default: servos

@@ -85,7 +85,7 @@ def test_hind_foot_markers_compare_the_hind_feet_alone():
     """imitation_markers="hind_foot": the error is the hind feet's six markers' (ankle, MP, digit tip
     of both sides), recomputed here from the sites in the trunk frame against the table; a pose
     that moves only the fore limbs and knees away from the reference leaves it at 0."""
-    env = gym.make("terrainrun/LizardSolid-v7", imitation_weight=1.0, imitation_markers="hind_foot").unwrapped
+    env = gym.make("terrainrun/LizardSolid-v6", imitation_weight=1.0, imitation_markers="hind_foot").unwrapped
     env.reset(seed=2)
     e, m, d = env._arrays, env.model, env.data
     phase = 2 * math.pi * 11 / IM.N_PHASE
@@ -107,4 +107,4 @@ def test_hind_foot_markers_compare_the_hind_feet_alone():
     want = float(((local - e.imitation[1 + 11][hind]) ** 2).sum())
     assert want > 1e-8 and _kernel_error(env) == pytest.approx(want, rel=1e-9)
     with pytest.raises(ConfigError, match="imitation_markers"):
-        gym.make("terrainrun/LizardSolid-v7", imitation_markers="fore")
+        gym.make("terrainrun/LizardSolid-v6", imitation_markers="fore")

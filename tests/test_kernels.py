@@ -19,7 +19,7 @@ RTOL = 1e-9       # relative tolerance of every comparison with the reference
 def _sim(terrain):
     if terrain == "granular_rft":     # the RFT vertical law (granular_model="rft")
         return LizardSim(terrain="granular", granular_model="rft")
-    if terrain == "granular_muscle":  # the muscles (actuation="muscle", v7): reflexes, activations, gears, heat
+    if terrain == "granular_muscle":  # the muscles (actuation="muscle", v6): reflexes, activations, gears, heat
         return LizardSim(terrain="granular", actuation="muscle")
     # transition at x = 0: fore feet over the bed, hind feet on the board (both laws at once)
     return LizardSim(terrain=terrain, transition_x_m=0.0)

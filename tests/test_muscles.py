@@ -1,6 +1,6 @@
-"""Muscle actuation (``actuation="muscle"``, v7) and the activation heat: the model's muscle pairs,
+"""Muscle actuation (``actuation="muscle"``, v6) and the activation heat: the model's muscle pairs,
 the reflex, MuJoCo's activation dynamics and force-velocity curve as ``model.muscles`` states them,
-the heat law, the ledger, the force-aware cost and the v7 observation. Expected values are written
+the heat law, the ledger, the force-aware cost and the v6 observation. Expected values are written
 from the formulas of the docstrings, not taken from the code under test."""
 import math
 
@@ -72,7 +72,7 @@ def test_a_reflex_gain_without_muscles_is_refused_naming_both_keys():
     with pytest.raises(ConfigError, match="key 'reflex_gain' has value 3.*'actuation' 'servo'"):
         gym.make("terrainrun/LizardSolid-v5", reflex_gain=3.0)
     with pytest.raises(ConfigError, match="reflex_gain"):
-        gym.make("terrainrun/LizardSolid-v7", reflex_gain=0.0)
+        gym.make("terrainrun/LizardSolid-v6", reflex_gain=0.0)
     assert gym.make("terrainrun/LizardSolid-v5", reflex_gain=MU.REFLEX_GAIN).unwrapped.sim.actuation == "servo"
 
 
@@ -143,8 +143,8 @@ def test_the_ledger_charges_each_muscle_its_heat_at_its_activation(sim):
     assert got[sim.actuators["reflex"]].sum() > 0.0
 
 
-@pytest.mark.parametrize("env_id", ["terrainrun/LizardSolid-v7", "terrainrun/LizardGranular-v7"])
-def test_v7_observation_holds_the_activations_and_the_reward_charges_the_heat(env_id):
+@pytest.mark.parametrize("env_id", ["terrainrun/LizardSolid-v6", "terrainrun/LizardGranular-v6"])
+def test_v6_observation_holds_the_activations_and_the_reward_charges_the_heat(env_id):
     env = gym.make(env_id)
     obs, _ = env.reset(seed=3)
     lizard = env.unwrapped
@@ -168,7 +168,7 @@ def test_v7_observation_holds_the_activations_and_the_reward_charges_the_heat(en
 def test_bad_actuation_is_refused_naming_the_key():
     from terrainrun.config import ConfigError
     with pytest.raises(ConfigError, match="actuation.*'servo', 'muscle'"):
-        gym.make("terrainrun/LizardSolid-v7", actuation="hill")
+        gym.make("terrainrun/LizardSolid-v6", actuation="hill")
 
 
 def test_a_servo_model_is_unchanged_by_the_muscle_option():
@@ -179,8 +179,8 @@ def test_a_servo_model_is_unchanged_by_the_muscle_option():
                         rel_tol=1e-6)
 
 
-@pytest.mark.parametrize("env_id", ["terrainrun/LizardSolid-v7", "terrainrun/LizardGranular-v7"])
-def test_v7_joints_stay_within_their_ranges_under_bang_bang_actions(env_id):
+@pytest.mark.parametrize("env_id", ["terrainrun/LizardSolid-v6", "terrainrun/LizardGranular-v6"])
+def test_v6_joints_stay_within_their_ranges_under_bang_bang_actions(env_id):
     """Every hinge, sampled at every substep, within 0.05 rad of its range (the stiff limits'
     design bound, tests/test_foot.py) under full actions of random sign, new every 1, 2 or 5
     control steps (in a diagnostic run v5's ankle went up to 0.2 rad past its limit on the bed under such actions)."""

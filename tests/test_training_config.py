@@ -92,12 +92,12 @@ SHIPPED = [
      {**_resolved(300000, {"n_steps": 2048, "batch_size": 256, "learning_rate": 1.0e-4}, _RANDOM,
                   eval_freq=50000, checkpoint_freq=100000, critic_warmup_timesteps=50000, **_STAGE_OWN),
       "n_envs": 2}),
-    # v7: the same settings with 2 envs; the ablation's shared block (500k steps)
-    ("lizard.yaml", "terrainrun/LizardSolid-v7",
+    # v6: the same settings with 2 envs; the ablation's shared block (500k steps)
+    ("lizard.yaml", "terrainrun/LizardSolid-v6",
      {**_resolved(1000000, _LIZARD_PPO, _RANDOM, **_LIZARD_OWN), "n_envs": 2}),
-    ("lizard.yaml", "terrainrun/LizardGranular-v7",
+    ("lizard.yaml", "terrainrun/LizardGranular-v6",
      {**_resolved(1000000, _LIZARD_PPO, _RANDOM, **_LIZARD_OWN), "n_envs": 2}),
-    ("ablation_v6.yaml", "terrainrun/LizardSolid-v5", {**_resolved(500000, _LIZARD_PPO, _RANDOM, **_LIZARD_OWN),
+    ("ablation_v6.yaml", "terrainrun/LizardSolid-v6", {**_resolved(500000, _LIZARD_PPO, _RANDOM, **_LIZARD_OWN),
                                                        "n_envs": 2}),
 ]
 

@@ -42,9 +42,9 @@ terrainrun/LizardGranular-v5:
   n_epochs: 10
   clip_range: 0.2
 
-# v7 (muscles, their cost and prior, envs.registration.MUSCLE_KWARGS): v5's settings with 2 envs,
+# v6 (muscles and the force-aware cost, envs.registration.MUSCLE_KWARGS): v5's settings with 2 envs,
 # which step in this process (training/runtime.py: 1.2-1.4x one env's steps/s on the 2 cores, docs/performance.md).
-terrainrun/LizardSolid-v7:
+terrainrun/LizardSolid-v6:
   n_timesteps: 1000000
   n_envs: 2
   policy: MlpPolicy
@@ -59,7 +59,7 @@ terrainrun/LizardSolid-v7:
   n_epochs: 10
   clip_range: 0.2
 
-terrainrun/LizardGranular-v7:
+terrainrun/LizardGranular-v6:
   n_timesteps: 1000000
   n_envs: 2
   policy: MlpPolicy
@@ -114,8 +114,8 @@ terrainrun/LizardMultiTerrain-v5:
 # terrainrun train's own settings, by env id. Under RL Zoo the evaluation and checkpoints are its
 # command-line options (--eval-freq, --eval-episodes, --save-freq).
 
-# v7 of the transition and multi-terrain ids: the same settings as v5's.
-terrainrun/LizardTransition-v7:
+# v6 of the transition and multi-terrain ids: the same settings as v5's.
+terrainrun/LizardTransition-v6:
   n_timesteps: 300000
   n_envs: 1
   policy: MlpPolicy
@@ -130,7 +130,7 @@ terrainrun/LizardTransition-v7:
   n_epochs: 10
   clip_range: 0.2
 
-terrainrun/LizardMultiTerrain-v7:
+terrainrun/LizardMultiTerrain-v6:
   n_timesteps: 1000000
   n_envs: 1
   policy: MlpPolicy
@@ -156,12 +156,12 @@ terrainrun:
     n_eval_episodes: 3
     eval_episode_steps: 400
     checkpoint_freq: 50000
-  terrainrun/LizardSolid-v7:
+  terrainrun/LizardSolid-v6:
     eval_freq: 25000
     n_eval_episodes: 3
     eval_episode_steps: 400
     checkpoint_freq: 50000
-  terrainrun/LizardGranular-v7:
+  terrainrun/LizardGranular-v6:
     eval_freq: 25000
     n_eval_episodes: 3
     eval_episode_steps: 400
@@ -176,12 +176,12 @@ terrainrun:
     n_eval_episodes: 4
     eval_episode_steps: 400
     checkpoint_freq: 50000
-  terrainrun/LizardTransition-v7:
+  terrainrun/LizardTransition-v6:
     eval_freq: 25000
     n_eval_episodes: 3
     eval_episode_steps: 400
     checkpoint_freq: 50000
-  terrainrun/LizardMultiTerrain-v7:
+  terrainrun/LizardMultiTerrain-v6:
     eval_freq: 25000
     n_eval_episodes: 4
     eval_episode_steps: 400

@@ -92,7 +92,7 @@ class LizardEnv(gym.Env, EzPickle):
     load at the previous step (swing); servo targets stay 0.1 rad inside each joint's range.
 
     ## Observation space
-    ``Box(-inf, inf, (67,), float64)`` (with ``actuation="muscle"``, v7: ``(91,)``, the 24 muscle
+    ``Box(-inf, inf, (67,), float64)`` (with ``actuation="muscle"``, v6: ``(91,)``, the 24 muscle
     activations in the model's actuator order appended at 67-90):
 
     | index | observation | unit |
@@ -130,7 +130,7 @@ class LizardEnv(gym.Env, EzPickle):
     * ``reward_work`` with P the muscle cost per second of all actuators and struts: the metabolic
       power P+/0.25 + |P-|/1.2 (``muscle_cost="metabolic"``, default; Margaria 1968) or the positive
       mechanical power P+ (``"positive_work"``), or the force-aware metabolic power (``"force_aware"``,
-      v7): Margaria's plus every actuator's activation-maintenance heat h_AM m a^0.6 (Umberger et al.
+      v6): Margaria's plus every actuator's activation-maintenance heat h_AM m a^0.6 (Umberger et al.
       2003, ``physics.muscle_heat``; a servo at a = |tau| / tau_max, a strut at tension / strength),
       and c = P / (m g 1.1 m/s) its cost of transport;
       ``work_baseline_cot`` defaults to 4.5, the minimum metabolic cost of transport of an 11 g
@@ -217,26 +217,20 @@ class LizardEnv(gym.Env, EzPickle):
     ``TypeError`` rather than return a copy that silently lost the state.
 
     ## Version history
-    * v7 (``terrainrun/Lizard*-v7``; ``actuation="muscle"``, ``muscle_cost="force_aware"`` over
-      v5's keywords): v6's muscles with reflexes of twice the servos' gains (``reflex_gain``; at
-      the servos' gains the open-loop prior barely moves on the board,
-      ``model.muscles.REFLEX_GAIN``). Observation, action space, prior and cost are v6's. v6 is
-      deprecated; its task is v5's keywords with ``actuation="muscle"``,
-      ``muscle_cost="force_aware"`` and ``reflex_gain=1`` (``registration.MUSCLE_V6_KWARGS``, the
-      ablation of docs/training.md).
-    * v6: muscles. Hip adduction and flexion, knee, shoulder adduction and flexion and elbow
+    * v6 (``terrainrun/Lizard*-v6``; ``actuation="muscle"``, ``muscle_cost="force_aware"`` over v5's
+      keywords): muscles. Hip adduction and flexion, knee, shoulder adduction and flexion and elbow
       are each driven by a pair of MuJoCo muscle actuators (one toward each end of the range) with
       activation dynamics (7 ms rising, 12 ms falling, Marsh & Bennett 1986) and force-length-
       velocity curves (zero force at 16 optimal fibre lengths per second, Johnston & Gleeson 1984),
       whose excitations a stretch reflex sets at every substep from the joint's target (v5's servo
-      gains): the action still sets the targets, as in v5, but force now needs activation and
-      falls with shortening speed (``model.muscles``). The ankle strut and the swing servos of
-      ankle and toes are v5's. The observation appends the 24 activations (``data.act``, indices
-      67-90). The cost is force-aware: Margaria's work plus each actuator's activation-maintenance
-      heat (``physics.muscle_heat``, ``info["activation_heat_J"]``,
-      ``info["metabolic_energy_force_aware_J"]``). v5 stays registered (its agents are shipped) and
-      is still what ``LizardEnv()``'s defaults are; ``actuation`` and ``muscle_cost`` switch each
-      change alone (the ablation of docs/training.md).
+      gains times ``reflex_gain``, default 1): the action still sets the targets, as in v5, but
+      force now needs activation and falls with shortening speed (``model.muscles``). The ankle
+      strut and the swing servos of ankle and toes are v5's. The observation appends the 24
+      activations (``data.act``, indices 67-90). The cost is force-aware: Margaria's work plus each
+      actuator's activation-maintenance heat (``physics.muscle_heat``,
+      ``info["activation_heat_J"]``, ``info["metabolic_energy_force_aware_J"]``). v5 stays
+      registered (its agents are shipped) and is still what ``LizardEnv()``'s defaults are;
+      ``actuation`` and ``muscle_cost`` switch each change alone (the ablation of docs/training.md).
     * v5: the observation gains the ground-force vectors of all four feet (horizontal components
       of each foot and the fore feet's vertical force, indices 55-64) and the fore feet's depth
       (65-66); indices 0-54 are v4's. v4's policy sensed only the hind feet's vertical force, so

@@ -40,14 +40,11 @@ TASK_KWARGS: dict[str, dict] = {
                                                             "solid_to_granular": 1.0, "granular_to_solid": 1.0},
                                          "transition_distance_range_m": (0.3, 1.0)},
 }
-# v7: the same tasks with muscles (activation dynamics and force-velocity limits behind a stretch
-# reflex of twice the servos' gains, ``model.muscles.REFLEX_GAIN``) and the force-aware metabolic
-# cost (Margaria's work plus the activation-maintenance heat, ``physics.muscle_heat``); the
-# observation adds the 24 muscle activations. (v6 was these muscles with the servos' gains:
-# ``MUSCLE_V6_KWARGS`` over v5's keywords.)
-MUSCLE_VERSION = "v7"
+# v6: the same tasks with muscles (activation dynamics and force-velocity limits behind a stretch
+# reflex, ``model.muscles``) and the force-aware metabolic cost (Margaria's work plus the activation-
+# maintenance heat, ``physics.muscle_heat``); the observation adds the 24 muscle activations
+MUSCLE_VERSION = "v6"
 MUSCLE_KWARGS = {"actuation": "muscle", "muscle_cost": "force_aware"}
-MUSCLE_V6_KWARGS = {"actuation": "muscle", "muscle_cost": "force_aware", "reflex_gain": 1.0}
 TASK_KWARGS.update({env_id.replace("-v5", f"-{MUSCLE_VERSION}"): {**kw, **MUSCLE_KWARGS}
                     for env_id, kw in list(TASK_KWARGS.items())})
 ENV_IDS = TASK_KWARGS                      # kept for callers that iterate over the ids

@@ -170,7 +170,7 @@ class BodyConfig:
     ``morphology_sd_scale``, clipped at ``morphology_clip_sd`` sd, dimensions correlated by
     ``morphology_size_correlation``); its joints driven by ``actuation`` "servo" (ideal position
     servos, v5) or "muscle" (muscle pairs with activation dynamics and force-velocity limits
-    behind a stretch reflex of ``reflex_gain`` x the servo's gains, ``model.muscles``, v7)."""
+    behind a stretch reflex of ``reflex_gain`` x the servo's gains, ``model.muscles``, v6)."""
     morphology: Morphology | dict | None = None
     randomize_morphology: bool = False
     morphology_clip_sd: float = 2.0

@@ -51,7 +51,7 @@ from terrainrun.training.files import CheckpointError
 
 TERRAIN = "solid"
 TERRAINS = ("solid", "granular")
-PRIOR_ENV_ID = "terrainrun/LizardSolid-v7"   # the open-loop prior's (--prior)
+PRIOR_ENV_ID = "terrainrun/LizardSolid-v6"   # the open-loop prior's (--prior)
 # per-individual key -> the report's key (mean over the strides used)
 REPORT_KEYS = {"heel_load_share_midstance": "heel_load_share_midstance",
                "touchdown_foot_angle_deg": "touchdown_foot_angle_deg", "E_storage": "E_storage",

@@ -1,4 +1,4 @@
-"""Muscle actuation (``actuation="muscle"``, the v7 lizard): each servoed joint (hip adduction and
+"""Muscle actuation (``actuation="muscle"``, the v6 lizard): each servoed joint (hip adduction and
 flexion, knee, shoulder adduction and flexion, elbow) is driven by a pair of MuJoCo ``muscle``
 actuators, one pulling the joint toward each end of its range, with MuJoCo's activation dynamics
 and force-length-velocity curves; the policy's targets reach them through a stretch reflex.
@@ -66,13 +66,13 @@ MUSCLE_DENSITY_KG_PER_M3 = 1060.0
 # The strut's fibres (the lower-leg muscle in series with the foot tendon), m: ~1 cm (as
 # ``body.STRUT_MAX_SPEED_M_PER_S`` assumes).
 STRUT_FIBRE_LENGTH_M = 0.01
-# The stretch reflex's gains (``reflex_gain``), x the v5 servo's kp and kv: tuned, not measured in
-# an animal. At the servo's gains (v6) activation dynamics leave a joint lagging its target, and the
-# open-loop prior barely runs on the board (0.14 +- 0.24 m/s); of the gains 1, 1.5, 2, 3 and 5, x2
-# gives the fastest prior on the bed and, with x5, on the board, and the cheapest (force-aware J/m)
-# on both (docs/physics.md, "Reflex gain", by ``experiments.ablation --prior muscle
-# --prior-env-kwargs reflex_gain=G``).
-REFLEX_GAIN = 2.0
+# The stretch reflex's gains (``reflex_gain``), x the v5 servo's kp and kv: not measured in an
+# animal. At x1 activation dynamics leave a joint lagging its target, and the open-loop prior runs
+# 0.14 +- 0.24 m/s on the board; x2 runs it at 0.26 +- 0.05. Trained, x2 was no faster to learn
+# (seeds 11-13, 500-600k steps: best evaluations 0.56-0.68 m/s against x1's 0.60-0.72), stored less (E_storage
+# 0.032-0.034 E_td in every seed against 0.040-0.067) and cost more per metre (force-aware 3.0-3.4
+# J/m against 2.1-2.6): v6 keeps x1 (docs/physics.md, "Reflex gain").
+REFLEX_GAIN = 1.0
 
 
 def muscle_name(joint: str, side: str, direction: str) -> str:
