@@ -8,6 +8,8 @@ from terrainrun.analysis import transition as TR
 from terrainrun.envs.lizard import LizardEnv
 from terrainrun.model.morphology import Morphology
 
+TRACK_ID = "terrainrun/LizardTransition-v5"      # the scripted agents run at v5
+
 
 def test_bed_forces_appear_only_after_the_boundary():
     env = LizardEnv(terrain="transition", transition_distance_m=0.0, init_forward_speed_m_per_s=0.0)
@@ -89,7 +91,7 @@ def test_pooled_steps_average_over_individuals():
 
 
 def test_run_transition_indexes_steps_from_the_first_touchdown_on_the_new_surface():
-    agent = SimpleNamespace(env_kwargs={"cpg_gait": "solid", "transition_order": "solid_to_granular",
+    agent = SimpleNamespace(env_id=TRACK_ID, env_kwargs={"cpg_gait": "solid", "transition_order": "solid_to_granular",
                                         "transition_distance_m": 0.15},
                             act=lambda obs: np.zeros(15), path="scripted")
     res = TR.run_transition(agent, [Morphology()], seconds=1.5, steady_seconds=1.6, warmup_s=0.3)
@@ -119,7 +121,8 @@ def test_given_steady_rows_the_pure_terrain_is_not_recorded_again(monkeypatch):
         calls.append(env.terrain)
         return real(env, *a, **kw)
     monkeypatch.setattr(recording, "record_policy", counting)
-    agent = SimpleNamespace(env_kwargs={"transition_order": "solid_to_granular", "transition_distance_m": 0.1},
+    agent = SimpleNamespace(env_id=TRACK_ID,
+                            env_kwargs={"transition_order": "solid_to_granular", "transition_distance_m": 0.1},
                             act=lambda obs: np.zeros(15), path="scripted")
     rows = [[{ANGLE: 3.0}, {ANGLE: 5.0}]]
     res = TR.run_transition(agent, [Morphology()], seconds=0.3, steady_rows=rows, steady_source="given rows")

@@ -27,7 +27,7 @@ import gymnasium as gym
 import numpy as np
 
 from terrainrun.config import check_options
-from terrainrun.envs.registration import PURE_TERRAIN_ENV_ID, TASK_KWARGS, TERRAIN_ENV_ID, course_kwargs
+from terrainrun.envs.registration import PURE_TERRAIN_ENV_ID, TASK_KWARGS, course_kwargs, same_version_env_id
 from terrainrun.model.morphology import SIZE_CORRELATION, sample_individuals
 from terrainrun.training.agents import load_agent
 from terrainrun.training.card import BlockOf, write_agent_readme
@@ -86,10 +86,9 @@ def _course_env(agent, course: str, individual):
     kwargs = {a: b for a, b in agent.env_kwargs.items() if a != "morphology"}
     if course in TRANSITION_COURSES:
         kwargs.update(terrain="transition", transition_order=course, transition_distance_m=EVAL_TRANSITION_X_M)
-        env_id = TERRAIN_ENV_ID["transition"]
     else:
         kwargs.update(terrain=course)
-        env_id = PURE_TERRAIN_ENV_ID[course]
+    env_id = same_version_env_id(agent.env_id, kwargs["terrain"])      # the agent's version's course
     kwargs = course_kwargs(kwargs, kwargs["terrain"])
     kwargs["randomize_morphology"] = False
     return gym.make(env_id, max_episode_steps=None, morphology=individual, **kwargs)

@@ -29,7 +29,7 @@ import numpy as np
 from terrainrun.analysis import recording
 from terrainrun.analysis.energetics import analyse_energetics
 from terrainrun.analysis.gait import analyse_gait
-from terrainrun.envs.registration import TERRAIN_ENV_ID, course_kwargs
+from terrainrun.envs.registration import course_kwargs, same_version_env_id
 
 # the foot's adaptation, tabulated per individual with its steps to adapt
 ADAPT_VARIABLES = ("touchdown_foot_angle_deg", "max_hind_foot_depth_stance_cm", "midstance_mp_height_cm")
@@ -155,7 +155,7 @@ def run_transition(agent, individuals, seconds: float, seed: int = 0, steady_sec
                          f"({len(individuals)})")
     per_ind = []
     for k, ind in enumerate(individuals):
-        env = gym.make(TERRAIN_ENV_ID["transition"], max_episode_steps=None,
+        env = gym.make(same_version_env_id(agent.env_id, "transition"), max_episode_steps=None,
                        **dict(kw, morphology=ind, randomize_morphology=False))
         try:
             arrays, meta = recording.record_policy(env.unwrapped, agent.act, seconds, seed=seed + k)
@@ -169,7 +169,7 @@ def run_transition(agent, individuals, seconds: float, seed: int = 0, steady_sec
             rows = steady_rows[k]
         else:
             pure_kw = {k2: v for k2, v in kw.items() if k2 not in ("transition_order", "transition_distance_m")}
-            env = gym.make(TERRAIN_ENV_ID[new_terrain], max_episode_steps=None,
+            env = gym.make(same_version_env_id(agent.env_id, new_terrain), max_episode_steps=None,
                            **dict(pure_kw, terrain=new_terrain, morphology=ind, randomize_morphology=False))
             try:
                 s_arrays, s_meta = recording.record_policy(env.unwrapped, agent.act, steady_seconds, seed=seed + k)

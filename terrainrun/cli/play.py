@@ -5,7 +5,7 @@ from pathlib import Path
 
 from terrainrun.cli import checks
 from terrainrun.cli.help import HelpFormatter
-from terrainrun.envs.registration import TERRAIN_ENV_ID
+from terrainrun.envs.registration import TASK_KWARGS, same_version_env_id
 from terrainrun.outputs import check_output_file
 from terrainrun.rendering import ensure_gl_backend
 from terrainrun.training.agents import load_agent, run_episode
@@ -42,8 +42,8 @@ def run(args) -> int:
     overrides = {"terrain": args.terrain} if args.terrain else {}
     env_id = None
     if args.terrain:
-        env_id = TERRAIN_ENV_ID[args.terrain]
-    own = next(t for t, e in TERRAIN_ENV_ID.items() if e == agent.env_id)
+        env_id = same_version_env_id(agent.env_id, args.terrain)     # the course at the agent's version
+    own = TASK_KWARGS[agent.env_id]["terrain"]
     terrain = args.terrain or agent.env_kwargs.get("terrain") or own
     path = Path(args.video) if args.video else default_video_path(args.agent, terrain)
     if not args.no_video:

@@ -8,6 +8,7 @@ agents on which course); this module parses the command line and prints the cons
 from __future__ import annotations
 
 from terrainrun.cli.checks import options_from_args
+from terrainrun.envs.registration import registered_versions
 from terrainrun.experiments.agent_report import (
     AGENT_DIRS,
     DEFAULT_ORDER,
@@ -32,6 +33,9 @@ def add_parser(sub) -> None:
                         f"default: <agents>/{MULTI_DIR} if present, else the specialists)")
     p.add_argument("--agents", default="agents", help="directory of the agents: " + ", ".join(
         f"{d}/" for d in AGENT_DIRS.values()) + f" (the specialists), {MULTI_DIR}/ (one policy)")
+    p.add_argument("--env-version", default="v5", choices=list(registered_versions()),
+                   help="the version of the agents in --agents: their directories are named as its ids (e.g."
+                        " LizardSolid-v6/) and each runs on its own version's courses (default v5, the shipped)")
     p.add_argument("--specialists", action="store_true",
                    help=f"report the specialists, each on its own terrain, even where <agents>/{MULTI_DIR} exists")
     p.add_argument("--specialist-individuals", type=int, default=SPECIALIST_INDIVIDUALS,

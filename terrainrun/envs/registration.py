@@ -48,6 +48,8 @@ MUSCLE_KWARGS = {"actuation": "muscle", "muscle_cost": "force_aware"}
 TASK_KWARGS.update({env_id.replace("-v5", f"-{MUSCLE_VERSION}"): {**kw, **MUSCLE_KWARGS}
                     for env_id, kw in list(TASK_KWARGS.items())})
 ENV_IDS = TASK_KWARGS                      # kept for callers that iterate over the ids
+FAMILY_NAMES = {"solid": "LizardSolid", "granular": "LizardGranular", "transition": "LizardTransition",
+                "multi": "LizardMultiTerrain"}          # terrain keyword -> the name of its ids
 # "solid" -> its env id (the shipped agents' version, v5)
 TERRAIN_ENV_ID = {kw["terrain"]: env_id for env_id, kw in TASK_KWARGS.items() if env_id.endswith("-v5")}
 PURE_TERRAINS = ("solid", "granular")
@@ -67,6 +69,33 @@ def __getattr__(name: str):
     if name == "TASK_REWARD_AND_PRIOR":      # computed on first use: this module loads before envs.task can
         return task_reward_and_prior()
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def env_version(env_id: str) -> str:
+    """The version of a terrainrun id ("terrainrun/LizardSolid-v6" -> "v6")."""
+    if env_id not in TASK_KWARGS:
+        raise KeyError(f"unknown env id {repr(env_id)[:80]}; allowed: {', '.join(TASK_KWARGS)}")
+    return env_id.rsplit("-", 1)[1]
+
+
+def terrain_env_id(terrain: str, version: str = "v5") -> str:
+    """The registered id of ``terrain`` ("solid", "granular", "transition", "multi") at ``version``."""
+    env_id = f"terrainrun/{FAMILY_NAMES.get(terrain, terrain)}-{version}"
+    if terrain not in FAMILY_NAMES or env_id not in TASK_KWARGS:
+        raise KeyError(f"no env id for terrain {terrain!r} at version {version!r}; allowed: terrain one of"
+                       f" {', '.join(FAMILY_NAMES)}, version one of {', '.join(registered_versions())}")
+    return env_id
+
+
+def registered_versions() -> tuple[str, ...]:
+    """The versions with registered ids, oldest first."""
+    return tuple(sorted({env_id.rsplit("-", 1)[1] for env_id in TASK_KWARGS}, key=lambda v: int(v[1:])))
+
+
+def same_version_env_id(env_id: str, terrain: str) -> str:
+    """The id of ``terrain`` at ``env_id``'s version: where an agent of ``env_id`` runs on that
+    course (its version's dynamics, observation and cost)."""
+    return terrain_env_id(terrain, env_version(env_id))
 
 
 def task_kwargs(env_id: str, overrides: dict | None = None) -> dict:

@@ -50,14 +50,22 @@ from terrainrun.analysis import recording
 from terrainrun.analysis.spread import compare_spreads, range_text, set_seeds
 from terrainrun.analysis.transition import new_terrain_of, run_transition
 from terrainrun.config import MAX_SEED, ConfigError, check_integer, check_number, check_options
-from terrainrun.envs.registration import PURE_TERRAIN_ENV_ID, TASK_KWARGS, TERRAIN_ENV_ID, course_kwargs
+from terrainrun.envs.registration import (
+    PURE_TERRAIN_ENV_ID,
+    TASK_KWARGS,
+    TERRAIN_ENV_ID,
+    course_kwargs,
+    registered_versions,
+    same_version_env_id,
+    terrain_env_id,
+)
 from terrainrun.experiments.morphology import agent_sweep
 from terrainrun.model.morphology import sample_individuals
 from terrainrun.outputs import check_output_dir
 from terrainrun.training import agents as training_agents
 from terrainrun.training.files import CheckpointError
 
-AGENT_DIRS = {t: env_id.split("/")[-1] for t, env_id in PURE_TERRAIN_ENV_ID.items()}
+AGENT_DIRS = {t: env_id.split("/")[-1] for t, env_id in PURE_TERRAIN_ENV_ID.items()}   # v5's, as shipped
 TRANSITION_DIR = TERRAIN_ENV_ID["transition"].split("/")[-1]
 MULTI_DIR = TERRAIN_ENV_ID["multi"].split("/")[-1]        # the default one-policy source
 TRACK_KEYS = ("terrain", "transition_order", "transition_distance_m")   # what makes the transition track
@@ -95,6 +103,7 @@ class ReportOptions:
     transition_seconds: float = 2.5
     foot_area_factors: tuple[float, ...] = FOOT_AREA_FACTORS
     foot_area_individuals: int = 2
+    env_version: str = "v5"                  # the version of the agents in ``agents`` (their directory names)
 
     def __post_init__(self):
         if self.rollout is not None:
@@ -117,9 +126,15 @@ class ReportOptions:
         for f in self.foot_area_factors:
             check_number("--foot-area-factors", f, 0, 100, lo_open=True)
         for flag, value, allowed in (("--granular-model", self.granular_model, GRANULAR_MODELS),
-                                     ("--transition-order", self.transition_order, TRANSITION_ORDERS)):
+                                     ("--transition-order", self.transition_order, TRANSITION_ORDERS),
+                                     ("--env-version", self.env_version, registered_versions())):
             if value is not None and value not in allowed:
                 raise ConfigError(f"{flag} has value {value!r}; allowed: {', '.join(allowed)}")
+
+
+def dir_name(terrain: str, version: str = "v5") -> str:
+    """The agent directory's name of ``terrain``'s id at ``version`` (e.g. ``LizardSolid-v6``)."""
+    return terrain_env_id(terrain, version).split("/")[-1]
 
 
 def record_seconds(strides: int, warmup_s: float) -> float:
@@ -140,7 +155,7 @@ def report_source(options: ReportOptions) -> tuple[str, Path | None]:
         return "rollouts", None
     if options.agent:
         return "agent", Path(options.agent)
-    multi = Path(options.agents) / MULTI_DIR
+    multi = Path(options.agents) / dir_name("multi", options.env_version)
     if not options.specialists and multi.is_dir():
         return "agent", multi
     return "specialists", None
@@ -171,11 +186,12 @@ def track_keywords(order: str | None = None, base: dict | None = None) -> dict:
     return track
 
 
-def find_specialists(agents_dir: Path) -> tuple[dict, dict]:
-    """{terrain: specialist agent directory} present, and {terrain: reason} missing."""
+def find_specialists(agents_dir: Path, version: str = "v5") -> tuple[dict, dict]:
+    """{terrain: specialist agent directory} present, and {terrain: reason} missing (the
+    directories named as ``version``'s ids)."""
     found, missing = {}, {}
-    for terrain, name in AGENT_DIRS.items():
-        d = agents_dir / name
+    for terrain in AGENT_DIRS:
+        d = agents_dir / dir_name(terrain, version)
         if d.is_dir():
             found[terrain] = d
         else:
@@ -183,24 +199,25 @@ def find_specialists(agents_dir: Path) -> tuple[dict, dict]:
     return found, missing
 
 
-def find_agents(agents_dir: Path) -> tuple[dict, dict]:
+def find_agents(agents_dir: Path, version: str = "v5") -> tuple[dict, dict]:
     """{terrain: agent directory} present, and {terrain: reason} missing; at least one. Errors
     name the file."""
-    found, missing = find_specialists(agents_dir)
+    found, missing = find_specialists(agents_dir, version)
     if not found:
         raise FileNotFoundError("no agent found: looked for " + " and ".join(
-            repr(str(agents_dir / n)) for n in AGENT_DIRS.values()) + f" and {str(agents_dir / MULTI_DIR)!r} (use "
+            repr(str(agents_dir / dir_name(t, version))) for t in AGENT_DIRS)
+            + f" and {str(agents_dir / dir_name('multi', version))!r} (use "
             "--agent DIR, --agents DIR or --rollout FILE.npz)")
     return found, missing
 
 
-def load_agents(found: dict) -> dict:
+def load_agents(found: dict, version: str = "v5") -> dict:
     agents = {}
     for terrain, d in found.items():
         agent = training_agents.load_agent(d)        # CheckpointError names the missing / bad file
-        if agent.env_id != PURE_TERRAIN_ENV_ID[terrain]:
+        if agent.env_id != terrain_env_id(terrain, version):
             raise ValueError(f"{d / 'config.yaml'}: agent is for {agent.env_id!r}, but directory {str(d)!r} "
-                             f"must hold a {PURE_TERRAIN_ENV_ID[terrain]!r} agent")
+                             f"must hold a {terrain_env_id(terrain, version)!r} agent")
         agents[terrain] = agent
     return agents
 
@@ -227,7 +244,7 @@ def record_agents(options: ReportOptions, agents: dict, out: Path, individuals: 
                                 desc=f"recording {save_prefix.replace('_', ' ')}rollouts", unit="rollout"):
         agent = agents[terrain]
         kwargs = dict(course_kwargs(agent.env_kwargs, terrain), morphology=ind, randomize_morphology=False)
-        env = gym.make(TERRAIN_ENV_ID[terrain], max_episode_steps=None, **kwargs)
+        env = gym.make(same_version_env_id(agent.env_id, terrain), max_episode_steps=None, **kwargs)
         try:
             arrays, meta = recording.record_policy(env.unwrapped, agent.act, seconds, seed=o.seed + k)
         finally:
@@ -261,12 +278,12 @@ def transition_agent(options: ReportOptions, agents: dict, source=None):
     if source is not None and not o.transition:
         return (on_course(source, "transition", track_keywords(o.transition_order), o.granular_model),
                 f"the report's agent {source.path} on the transition track")
-    choice = o.transition or str(Path(o.agents) / TRANSITION_DIR)
+    choice = o.transition or str(Path(o.agents) / dir_name("transition", o.env_version))
     if Path(choice).is_dir():
         agent = training_agents.load_agent(choice)
-        if agent.env_id != TERRAIN_ENV_ID["transition"]:
+        if agent.env_id != terrain_env_id("transition", o.env_version):
             raise ValueError(f"{choice}/config.yaml: agent is for {agent.env_id!r}; --transition needs a "
-                             f"{TERRAIN_ENV_ID['transition']!r} agent")
+                             f"{terrain_env_id('transition', o.env_version)!r} agent")
         return (on_course(agent, "transition", track_keywords(o.transition_order, agent.env_kwargs),
                           o.granular_model), f"the transition agent {agent.path}")
     if o.transition:
@@ -307,7 +324,7 @@ def run_specialists(options: ReportOptions, source, out: Path) -> tuple[dict | N
     n = min(o.specialist_individuals, o.individuals)
     if n == 0:
         return None, "skipped (--specialist-individuals 0)"
-    found, missing = find_specialists(Path(o.agents))
+    found, missing = find_specialists(Path(o.agents), o.env_version)
     agents = {}
     for terrain, d in found.items():
         if Path(d).resolve() == Path(source.path).resolve():
@@ -318,9 +335,9 @@ def run_specialists(options: ReportOptions, source, out: Path) -> tuple[dict | N
         except (CheckpointError, ValueError) as err:
             missing[terrain] = f"{d}: could not be loaded: {err}"
             continue
-        if agent.env_id != PURE_TERRAIN_ENV_ID[terrain]:
+        if agent.env_id != terrain_env_id(terrain, o.env_version):
             missing[terrain] = (f"{d / 'config.yaml'}: agent is for {agent.env_id!r}, not "
-                                f"{PURE_TERRAIN_ENV_ID[terrain]!r}")
+                                f"{terrain_env_id(terrain, o.env_version)!r}")
             continue
         agents[terrain] = on_course(agent, terrain, granular_model=o.granular_model)
     if not agents:
@@ -374,8 +391,9 @@ def report_one_set(options: ReportOptions, out: Path, other_sets: tuple[list, li
         agents = {t: on_course(source, t, granular_model=o.granular_model) for t in AGENT_DIRS}
         missing: dict = {}
     else:
-        found, missing = find_agents(Path(o.agents))
-        agents = {t: on_course(a, t, granular_model=o.granular_model) for t, a in load_agents(found).items()}
+        found, missing = find_agents(Path(o.agents), o.env_version)
+        agents = {t: on_course(a, t, granular_model=o.granular_model)
+                  for t, a in load_agents(found, o.env_version).items()}
     results, info = record_agents(o, agents, out)
     if source is not None:
         info["source"] = (f"one agent on every course: {source.path} ({source.env_id}) on solid, granular and the "

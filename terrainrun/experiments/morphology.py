@@ -34,7 +34,7 @@ from scipy.optimize import brentq
 from terrainrun.analysis import recording
 from terrainrun.common import finite_mean, loglog_slope, new_figure, save_figure, to_jsonable
 from terrainrun.config import ConfigError, check_number, check_options
-from terrainrun.envs.registration import TERRAIN_ENV_ID, course_kwargs
+from terrainrun.envs.registration import course_kwargs, same_version_env_id
 from terrainrun.model.morphology import Morphology, sample_individuals
 from terrainrun.physics import granular as G
 from terrainrun.physics import tendon as T
@@ -213,7 +213,7 @@ def agent_sweep(experiment: str, agent, factors, terrain: str, individuals: int 
     from terrainrun.analysis.metrics import analyse_individual
 
     factors = _check_factors("factors", factors)
-    env_id = TERRAIN_ENV_ID[terrain]
+    env_id = same_version_env_id(agent.env_id, terrain)
     inds = sample_individuals(individuals, seed=seed)
     rows = []
     # the swept value: its key in each row and its Morphology field
