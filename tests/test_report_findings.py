@@ -217,8 +217,8 @@ def test_default_report_assesses_every_finding_in_md_html_and_json(tmp_path, mon
     agents = {t: Agent(env_id, task_kwargs(env_id), None, None, 10.0, 1e-8, Path(f"scripted-{t}"))
               for t, env_id in PURE_TERRAIN_ENV_ID.items()}           # no model: nothing is run
     monkeypatch.setattr(recording, "record_policy", _fake_record)
-    monkeypatch.setattr(R, "find_agents", lambda d: ({t: d for t in agents}, {}))
-    monkeypatch.setattr(R, "load_agents", lambda found: agents)
+    monkeypatch.setattr(R, "find_agents", lambda d, version: ({t: d for t in agents}, {}))
+    monkeypatch.setattr(R, "load_agents", lambda found, version: agents)
     out = tmp_path / "rep"
     assert main(["report", "--agents", str(tmp_path), "--individuals", "2", "--strides", "3",
                  "--foot-area-individuals", "1", "--out", str(out)]) == 0
