@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import statistics
 import time
+from functools import partial
 from pathlib import Path
 
 import gymnasium as gym
@@ -55,6 +56,15 @@ def _env_step_s(env, n: int, rng) -> float:
     return (time.perf_counter() - t) / n
 
 
+def _interleaved(raw, env, rounds: int, env_steps: int, rng) -> tuple[float, float]:
+    """Medians over ``rounds`` of ``raw()`` (s per substep) and of ``env``'s step (s), alternated."""
+    raws, steps = [], []
+    for _ in range(rounds):
+        raws.append(raw())
+        steps.append(_env_step_s(env, env_steps, rng))
+    return statistics.median(raws), statistics.median(steps)
+
+
 def measure_env(rounds: int = 5, env_steps: int = 400, raw_steps: int = 4000, gymnasium_steps: int = 1000) -> dict:
     rng = np.random.default_rng(0)
     out = {}
@@ -65,11 +75,7 @@ def measure_env(rounds: int = 5, env_steps: int = 400, raw_steps: int = 4000, gy
         dt = env.unwrapped.dt
         actuation = env.unwrapped.task.body.actuation
         _env_step_s(env, 20, rng)               # warm-up (compiled kernels load from cache)
-        raw, stepped = [], []
-        for _ in range(rounds):
-            raw.append(_raw_substep_s(terrain, raw_steps, actuation))
-            stepped.append(_env_step_s(env, env_steps, rng))
-        r, e = statistics.median(raw), statistics.median(stepped)
+        r, e = _interleaved(partial(_raw_substep_s, terrain, raw_steps, actuation), env, rounds, env_steps, rng)
         out[env_id] = {"raw_steps_per_s": 1.0 / r, "env_steps_per_s": 1.0 / e,
                        "overhead_ratio": (e / frame_skip) / r, "realtime_factor": dt / e,
                        "frame_skip": frame_skip}
@@ -101,12 +107,8 @@ def _measure_gymnasium(env_id: str, rounds: int, rng, env_steps: int = 1000, raw
         return (time.perf_counter() - t) / raw_steps
 
     _env_step_s(env, 50, rng)
-    raws, steps = [], []
-    for _ in range(rounds):
-        raws.append(raw())
-        steps.append(_env_step_s(env, env_steps, rng))
+    r, e = _interleaved(raw, env, rounds, env_steps, rng)
     env.close()
-    r, e = statistics.median(raws), statistics.median(steps)
     return {"raw_steps_per_s": 1.0 / r, "env_steps_per_s": 1.0 / e, "overhead_ratio": (e / frame_skip) / r,
             "frame_skip": frame_skip}
 
@@ -237,12 +239,14 @@ def ppo_ratios(ppo: dict) -> dict:
         if hc is not None and env_id != HALFCHEETAH:
             out["lizard_vs_halfcheetah"][env_id] = _spread(
                 [a["steps_per_s"] / b["steps_per_s"] for a, b in zip(one["rounds"], hc["rounds"])], lizard_target)
-            out["budget"][f"{env_id} n_envs=1 vs {HALFCHEETAH}"] = _budget(one["rounds"], hc["rounds"], lizard_target)
+            out["budget"][f"{env_id} n_envs=1 vs {HALFCHEETAH}"] = {
+                **_budget(one["rounds"], hc["rounds"], lizard_target), "env_id": env_id}
         if two is not None:
             out["two_envs_vs_one"][env_id] = _spread(
                 [a["steps_per_s"] / b["steps_per_s"] for a, b in zip(two["rounds"], one["rounds"])], two_target)
             if env_id != HALFCHEETAH:
-                out["budget"][f"{env_id} n_envs=2 vs n_envs=1"] = _budget(two["rounds"], one["rounds"], two_target)
+                out["budget"][f"{env_id} n_envs=2 vs n_envs=1"] = {
+                    **_budget(two["rounds"], one["rounds"], two_target), "env_id": env_id}
     return out
 
 
@@ -341,11 +345,10 @@ def add_physics_floor(result: dict) -> None:
     """Beside each lizard budget, MuJoCo's own time for one env step of that id (``frame_skip`` x
     its raw ``mj_step``, us; ``physics_us``): a budget below it cannot be met by any code around
     MuJoCo, only by less physics per control step."""
-    for what, b in result["ppo_ratios"]["budget"].items():
-        env_id = what.split(" n_envs=")[0]
-        raw = result["raw_steps_per_s"].get(env_id)
+    for b in result["ppo_ratios"]["budget"].values():
+        raw = result["raw_steps_per_s"].get(b["env_id"])
         if raw:
-            b["physics_us"] = result["frame_skip"][env_id] * 1e6 / raw
+            b["physics_us"] = result["frame_skip"][b["env_id"]] * 1e6 / raw
 
 
 # ---------------------------------------------------------------- time to a forward speed

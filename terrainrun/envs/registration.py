@@ -48,10 +48,10 @@ MUSCLE_KWARGS = {"actuation": "muscle", "muscle_cost": "force_aware"}
 TASK_KWARGS.update({env_id.replace("-v5", f"-{MUSCLE_VERSION}"): {**kw, **MUSCLE_KWARGS}
                     for env_id, kw in list(TASK_KWARGS.items())})
 ENV_IDS = TASK_KWARGS                      # kept for callers that iterate over the ids
-FAMILY_NAMES = {"solid": "LizardSolid", "granular": "LizardGranular", "transition": "LizardTransition",
-                "multi": "LizardMultiTerrain"}          # terrain keyword -> the name of its ids
 # "solid" -> its env id (the shipped agents' version, v5)
 TERRAIN_ENV_ID = {kw["terrain"]: env_id for env_id, kw in TASK_KWARGS.items() if env_id.endswith("-v5")}
+# terrain keyword -> the name of its ids at every version ("solid" -> "LizardSolid")
+FAMILY_NAMES = {t: env_id.split("/")[1].rsplit("-", 1)[0] for t, env_id in TERRAIN_ENV_ID.items()}
 PURE_TERRAINS = ("solid", "granular")
 PURE_TERRAIN_ENV_ID = {t: TERRAIN_ENV_ID[t] for t in PURE_TERRAINS}
 MAX_EPISODE_STEPS = 1000   # 5 s at the 200 Hz control rate
