@@ -21,6 +21,23 @@ def test_overhead_ratio_has_not_regressed_and_keys_exist():
         assert set(r) >= {"raw_steps_per_s", "env_steps_per_s", "overhead_ratio", "realtime_factor"}
         assert r["overhead_ratio"] < REGRESSION_BOUND, (env_id, r)
         assert r["realtime_factor"] > 0
+        floor = r["compiled_physics"]       # the compiled step alone: no Python, so at most the env's
+        assert 0.5 < floor["ratio"] < REGRESSION_BOUND and floor["raw_us"] > 0, (env_id, floor)
+
+
+def test_overhead_lines_give_what_each_target_leaves_around_the_compiled_step():
+    from terrainrun.bench import OVERHEAD_TARGETS, overhead_target_lines
+    solid = "terrainrun/LizardSolid-v5"
+    assert OVERHEAD_TARGETS[solid] == 1.10
+    # raw 50000 substeps/s x 10 substeps = 200 us per env step; overhead 1.40, compiled step alone 1.05
+    res = {"overhead_ratio": {solid: 1.40}, "compiled_physics": {solid: {"ratio": 1.05, "raw_us": 190.0}},
+           "frame_skip": {solid: 10}, "raw_steps_per_s": {solid: 50000.0}}
+    (line,) = overhead_target_lines(res)
+    assert line.startswith(f"overhead, {solid}: 1.40 (target <= 1.10: missed)")
+    assert "alone is 1.05x raw" in line and "leaves 10 us per env step" in line and "takes 70 us" in line
+    res["compiled_physics"][solid]["ratio"] = 1.15          # the compiled step alone above the target
+    (line,) = overhead_target_lines(res)
+    assert "above the target: no code around it can meet it" in line and "takes 50 us" in line
 
 
 @pytest.mark.integration

@@ -8,8 +8,10 @@ import re
 import pytest
 import yaml
 
-from terrainrun.bench import (
-    SHIPPED_PPO_CONFIG,
+from terrainrun.bench import SHIPPED_PPO_CONFIG
+from terrainrun.cli.main import main
+from terrainrun.config import ConfigError
+from terrainrun.time_to_speed import (
     TIME_TO_SPEED_TARGET_S,
     first_time_to_speed,
     median_line,
@@ -17,8 +19,6 @@ from terrainrun.bench import (
     runs_time_to_speed,
     time_to_speed_line,
 )
-from terrainrun.cli.main import main
-from terrainrun.config import ConfigError
 from terrainrun.training.config import load_config, train_block, validate_block
 from terrainrun.training.evaluations import EVAL_FIELDS
 

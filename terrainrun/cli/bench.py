@@ -39,7 +39,7 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from terrainrun.bench import machine_line, ppo_report_lines, run_bench
+    from terrainrun.bench import machine_line, overhead_target_lines, ppo_report_lines, run_bench
     from terrainrun.cli import checks
     if args.time_to_speed is not None or args.time_to_speed_of:
         return _time_to_speed(args)
@@ -55,13 +55,17 @@ def run(args) -> int:
         print(json.dumps(res, indent=2))
         return 0
     print(machine_line(res["machine"]))
-    print(f"{'env':32s}{'raw mj_step/s':>15s}{'env steps/s':>13s}{'overhead':>10s}{'realtime x':>12s}")
+    print(f"{'env':32s}{'raw mj_step/s':>15s}{'env steps/s':>13s}{'overhead':>10s}{'realtime x':>12s}"
+          f"{'compiled step alone':>21s}")
     for k in res["raw_steps_per_s"]:
         print(f"{k:32s}{res['raw_steps_per_s'][k]:15.0f}{res['env_steps_per_s'][k]:13.0f}"
-              f"{res['overhead_ratio'][k]:10.2f}{res['realtime_factor'][k]:12.2f}")
+              f"{res['overhead_ratio'][k]:10.2f}{res['realtime_factor'][k]:12.2f}"
+              f"{res['compiled_physics'][k]['ratio']:21.2f}")
     for k, g in res["gymnasium"].items():        # Gymnasium's own envs, measured the same way
         print(f"{k + ' (Gymnasium)':32s}{g['raw_steps_per_s']:15.0f}{g['env_steps_per_s']:13.0f}"
               f"{g['overhead_ratio']:10.2f}{'':>12s}")
+    for line in overhead_target_lines(res):
+        print(line)
     if not res["gymnasium"]:
         print(f"Gymnasium's MuJoCo envs not measured: {res.get('halfcheetah_error')}")
     for line in ppo_report_lines(res) if "ppo" in res else ():
@@ -70,19 +74,19 @@ def run(args) -> int:
 
 
 def _time_to_speed(args) -> int:
-    from terrainrun import bench
+    from terrainrun import time_to_speed as tts
 
-    speed = bench.TIME_TO_SPEED_M_PER_S if args.speed is None else args.speed
+    speed = tts.TIME_TO_SPEED_M_PER_S if args.speed is None else args.speed
     if args.time_to_speed_of:
         given = [f"--{k.replace('_', '-')}" for k in FOR_NEW_RUN if getattr(args, k) is not None]
         if given:
             raise ValueError(f"{', '.join(given)} cannot be combined with --time-to-speed-of (it reads runs"
                              " trained before; only --speed and --json go with it)")
-        res = bench.runs_time_to_speed(args.time_to_speed_of, speed)
-        lines = [*map(bench.time_to_speed_line, res["runs"]), bench.median_line(res)]
+        res = tts.runs_time_to_speed(args.time_to_speed_of, speed)
+        lines = [*map(tts.time_to_speed_line, res["runs"]), tts.median_line(res)]
     else:
-        res = bench.time_to_speed(args.time_to_speed, seed=0 if args.seed is None else args.seed,
-                                  max_timesteps=args.max_timesteps, speed=speed, out=args.out)
-        lines = [bench.time_to_speed_line(res)]
+        res = tts.time_to_speed(args.time_to_speed, seed=0 if args.seed is None else args.seed,
+                                max_timesteps=args.max_timesteps, speed=speed, out=args.out)
+        lines = [tts.time_to_speed_line(res)]
     print(json.dumps(res, indent=2) if args.json else "\n".join(lines))
     return 130 if res.get("interrupted_by_signal") is not None else 0

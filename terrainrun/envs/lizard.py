@@ -449,11 +449,7 @@ class LizardEnv(gym.Env, EzPickle):
     def step(self, action):
         self._check_episode()
         a, e, sim = self._check_action(action), self._arrays, self.sim
-        if self.substep_hook is None:
-            status = SK.step_physics(a, e, sim.mj, sim.elements, sim.tendons, sim.actuators, sim.ledger,
-                                     sim.params, sim.v0)
-        else:
-            status = self._step_with_hook(a)
+        status = self.physics_step(a) if self.substep_hook is None else self._step_with_hook(a)
         if status == SK.BAD_ACTION:
             bad = np.where(~np.isfinite(a))[0].tolist()
             raise ValueError(f"action contains NaN or infinite values at indices {bad}: {a.tolist()};"
@@ -480,6 +476,15 @@ class LizardEnv(gym.Env, EzPickle):
             self._end_episode("the trunk flipped")
         info.update(reward_info)
         return obs, reward, flipped, False, info
+
+    def physics_step(self, action: np.ndarray) -> int:
+        """The compiled control step alone (``step_kernels.step_physics``: the command, actuators and
+        ``frame_skip`` substeps) for a float64 ``action`` of the action space's shape; no checks,
+        observation, reward or info. Returns the kernel's status. ``step`` calls it; ``terrainrun
+        bench`` times it against raw ``mj_step`` (the overhead no Python around it can remove)."""
+        sim = self.sim
+        return SK.step_physics(action, self._arrays, sim.mj, sim.elements, sim.tendons, sim.actuators,
+                               sim.ledger, sim.params, sim.v0)
 
     def _check_episode(self) -> None:
         if not self._needs_reset:
