@@ -152,3 +152,11 @@ def test_the_library_options_refuse_what_the_command_refuses(command, values, me
     with pytest.raises(ConfigError) as err:
         cls(**required, **values)
     assert str(err.value) == message
+
+
+def test_distill_takes_teachers_of_the_students_version(tmp_path, capsys):
+    """v6's student (muscles, 91 observations) cannot learn from v5's shipped teachers (the defaults)."""
+    _fails(["distill", "--env", "terrainrun/LizardMultiTerrain-v6", "--out", str(tmp_path)], capsys,
+           "--solid 'agents/LizardSolid-v5' is an agent of terrainrun/LizardSolid-v5; allowed: an agent of"
+           " terrainrun/LizardSolid-v6 (the version of --env terrainrun/LizardMultiTerrain-v6)")
+    assert not (tmp_path / "distill").exists()

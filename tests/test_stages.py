@@ -292,3 +292,21 @@ def test_a_sequence_skips_finished_stages_and_resumes_the_others(tmp_path, capsy
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "model.zip" in err[0] and "was changed after the run wrote it" in err[0]
+
+
+@pytest.mark.parametrize("distill, fragment", [
+    ({"iterations": 1}, "distill key 'solid' has value 'agents/LizardSolid-v5', an agent of"
+                        " terrainrun/LizardSolid-v5; allowed: an agent of terrainrun/LizardSolid-v6 (the version of"
+                        " terrainrun/LizardMultiTerrain-v6)"),
+    ({"iterations": 1, "solid": "agents/LizardGranular-v5"}, "distill key 'solid' has value"
+     " 'agents/LizardGranular-v5', an agent of terrainrun/LizardGranular-v5; allowed: an agent of"
+     " terrainrun/LizardSolid-v6"),
+])
+def test_a_distill_stage_takes_teachers_of_its_own_version(tmp_path, capsys, at_root, distill, fragment):
+    """A v6 student distilled from v5's shipped teachers would learn servo actions for a 67-value
+    observation: refused before any work, naming the teacher and the id it must be an agent of."""
+    out = tmp_path / "work"
+    path = _family(tmp_path, [{"name": "s", "seed": 1, "distill": distill}], env_id="terrainrun/LizardMultiTerrain-v6")
+    assert main(["train", "--config", path, "--stages", "--out", str(out), "--dry-run"]) == 2
+    assert fragment in capsys.readouterr().err
+    assert not out.exists()

@@ -99,6 +99,14 @@ SHIPPED = [
      {**_resolved(1000000, _LIZARD_PPO, _RANDOM, **_LIZARD_OWN), "n_envs": 2}),
     ("ablation_v6.yaml", "terrainrun/LizardSolid-v6", {**_resolved(500000, _LIZARD_PPO, _RANDOM, **_LIZARD_OWN),
                                                        "n_envs": 2}),
+    # the heading experiment: the ablation's block (its stages set the arm's keywords)
+    ("heading_v6.yaml", "terrainrun/LizardSolid-v6", {**_resolved(500000, _LIZARD_PPO, _RANDOM, **_LIZARD_OWN),
+                                                      "n_envs": 2}),
+    # v6's multi-terrain stages: the v5 stages' shared block
+    ("multiterrain_v6.yaml", "terrainrun/LizardMultiTerrain-v6",
+     {**_resolved(300000, {"n_steps": 2048, "batch_size": 256, "learning_rate": 1.0e-4}, _RANDOM,
+                  eval_freq=50000, checkpoint_freq=100000, critic_warmup_timesteps=50000, **_STAGE_OWN),
+      "n_envs": 2}),
 ]
 
 

@@ -13,23 +13,33 @@ from __future__ import annotations
 from pathlib import Path
 
 from terrainrun.cli import checks
-from terrainrun.envs.registration import TERRAIN_ENV_ID
+from terrainrun.envs.registration import (
+    TERRAIN_ENV_ID,
+    env_version,
+    registered_versions,
+    same_version_env_id,
+    terrain_env_id,
+)
 from terrainrun.outputs import check_output_dir
 from terrainrun.training.agents import inspect_agent
 from terrainrun.training.config import load_config
 from terrainrun.training.stages import DEFAULT_TEACHERS
 
+# the ids a student can run on: the multi-terrain course and the transition track, every version
+STUDENT_ENV_IDS = [terrain_env_id(t, v) for v in registered_versions() for t in ("multi", "transition")]
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser("distill", help="distil the solid and granular agents into one multi-terrain policy (DAgger)")
-    p.add_argument("--env", default=TERRAIN_ENV_ID["multi"],
-                   choices=[TERRAIN_ENV_ID["multi"], TERRAIN_ENV_ID["transition"]],
-                   help="env id the student runs on: the multi-terrain id or the transition track"
+    p.add_argument("--env", default=TERRAIN_ENV_ID["multi"], choices=STUDENT_ENV_IDS,
+                   help="env id the student runs on: the multi-terrain id or the transition track, at any"
+                        " version; the teachers are agents of that version's solid and granular ids"
                         " (default: %(default)s)")
     p.add_argument("--config", default="configs/ppo/lizard.yaml", help="training config (default: %(default)s)")
-    p.add_argument("--solid", default=DEFAULT_TEACHERS["solid"], help="solid teacher (default: %(default)s)")
+    p.add_argument("--solid", default=DEFAULT_TEACHERS["solid"],
+                   help="solid teacher, an agent of --env's version (default: %(default)s, the shipped v5 one)")
     p.add_argument("--granular", default=DEFAULT_TEACHERS["granular"],
-                   help="granular teacher (default: %(default)s)")
+                   help="granular teacher, an agent of --env's version (default: %(default)s, the shipped v5 one)")
     p.add_argument("--crossing", metavar="AGENT_DIR",
                    help="teacher near a sand-to-board boundary (an agent of any of the ids: they share"
                         " observation, action and reward); default: none, the surfaces' teachers")
@@ -59,16 +69,20 @@ def run(args) -> int:
     teachers = {"solid": Path(args.solid), "granular": Path(args.granular)}
     for surface, d in teachers.items():
         files = inspect_agent(d)       # a missing or unreadable teacher fails here, before any work
-        if files.env_id != TERRAIN_ENV_ID[surface]:
+        wanted = same_version_env_id(args.env, surface)     # the student's dynamics, observation and cost
+        if files.env_id != wanted:
             raise ValueError(f"--{surface} {str(d)!r} is an agent of {files.env_id}; allowed: an agent of"
-                             f" {TERRAIN_ENV_ID[surface]}")
+                             f" {wanted} (the version of --env {args.env})")
     window = tuple(args.crossing_window) if args.crossing_window is not None else CROSSING_WINDOW_M
     for v in window:
         checks.number("--crossing-window", v, -1.0, 1.0, unit="m")
     if not window[0] < window[1]:
         raise ValueError(f"--crossing-window has value {list(window)}; allowed: LO_M < HI_M")
     if args.crossing is not None:
-        inspect_agent(args.crossing)      # any task's agent: they share observation, action and reward
+        crossing = inspect_agent(args.crossing).env_id    # any id of the version: they share observation,
+        if env_version(crossing) != env_version(args.env):  # action and reward
+            raise ValueError(f"--crossing {args.crossing!r} is an agent of {crossing}; allowed: an agent of any"
+                             f" {env_version(args.env)} id (the version of --env {args.env})")
         teachers["crossing"] = Path(args.crossing)
     check_output_dir(args.out, "--out")
     out = new_run_dir(Path(args.out), args.env, kind="distill")

@@ -84,8 +84,8 @@ DISTILL_SCHEMA = {
     "action_noise_std": Setting((int, float), "a finite number in [0, 2]",
                                 lambda v: is_finite_number(v) and 0 <= v <= 2),
     "crossing_window": Setting(list, "[LO_M, HI_M], each in [-1, 1] m, LO_M < HI_M", _window),
-    "solid": Setting(str, "an agent directory of terrainrun/LizardSolid-v5", bool),
-    "granular": Setting(str, "an agent directory of terrainrun/LizardGranular-v5", bool),
+    "solid": Setting(str, "an agent directory of the family's version of terrainrun/LizardSolid", bool),
+    "granular": Setting(str, "an agent directory of the family's version of terrainrun/LizardGranular", bool),
     "crossing": Setting(str, "an agent directory", bool),
     "config": Setting(str, "a training file with a block for the id (distill's default: configs/ppo/lizard.yaml)",
                       bool),
@@ -342,7 +342,7 @@ def plan(family: Family, stages: list[Stage], out: Path) -> list[Planned]:
             for surface in ("solid", "granular", "crossing"):
                 teacher = stage.distill.get(surface, DEFAULT_TEACHERS.get(surface))
                 if teacher is not None:
-                    inspect_agent(teacher)
+                    _check_teacher(family.env_id, surface, teacher, inspect_agent(teacher).env_id, where)
             state, detail = _distill_state(run, where)
         else:
             check_env_builds(family.env_id, stage.block["env_kwargs"], where)
@@ -363,6 +363,21 @@ def plan(family: Family, stages: list[Stage], out: Path) -> list[Planned]:
             state, detail, total = _ppo_state(family, stage, run, where)
         planned.append(Planned(stage, run, agent, init_dir, state, detail, total if stage.kind == "ppo" else None))
     return planned
+
+
+def _check_teacher(env_id: str, surface: str, teacher: str, teacher_env_id: str, where: str) -> None:
+    """A surface's teacher is an agent of that surface at the student's version; the crossing
+    teacher an agent of any id at that version (they share observation, action and reward)."""
+    from terrainrun.envs.registration import env_version, same_version_env_id
+
+    if surface == "crossing":
+        ok, allowed = env_version(teacher_env_id) == env_version(env_id), f"any {env_version(env_id)} id"
+    else:
+        allowed = same_version_env_id(env_id, surface)
+        ok = teacher_env_id == allowed
+    if not ok:
+        raise ConfigError(f"{where}: distill key {surface!r} has value {teacher!r}, an agent of {teacher_env_id};"
+                          f" allowed: an agent of {allowed} (the version of {env_id})")
 
 
 def _distill_state(run: Path, where: str) -> tuple[str, str]:
