@@ -14,6 +14,7 @@ import terrainrun.analysis.evaluation as E
 
 EPISODE_KEYS = ("lateral_drift_m", "abs_lateral_drift_m", "final_heading_deg", "max_abs_heading_deg", "seconds")
 COURSE_KEYS = ("mean_abs_lateral_drift_cm", "sd_abs_lateral_drift_cm", "max_abs_lateral_drift_cm",
+               "lateral_drift_cm_per_m",
                "mean_abs_final_heading_deg", "sd_abs_final_heading_deg", "max_abs_final_heading_deg",
                "lateral_drift_bar_m", "lateral_drift_bar_exceeded", "meets_lateral_drift_bar")
 
@@ -39,9 +40,9 @@ def test_straightness_of_a_synthetic_episode():
     assert s["max_abs_heading_deg"] == pytest.approx(12.0, abs=1e-12)
 
 
-def _row(drift_m: float, heading_deg: float) -> dict:
+def _row(drift_m: float, heading_deg: float, speed_m_per_s: float = 0.5) -> dict:
     return {"lateral_drift_m": drift_m, "abs_lateral_drift_m": abs(drift_m), "final_heading_deg": heading_deg,
-            "max_abs_heading_deg": abs(heading_deg), "seconds": 4.0}
+            "max_abs_heading_deg": abs(heading_deg), "seconds": 4.0, "speed_m_per_s": speed_m_per_s}
 
 
 def test_straightness_summary_and_drift_bar():
@@ -51,11 +52,15 @@ def test_straightness_summary_and_drift_bar():
     assert s["mean_abs_lateral_drift_cm"] == pytest.approx(8.0, abs=1e-9)
     assert s["sd_abs_lateral_drift_cm"] == pytest.approx(math.sqrt(26.0), abs=1e-9)
     assert s["max_abs_lateral_drift_cm"] == pytest.approx(15.0, abs=1e-9)
+    assert s["lateral_drift_cm_per_m"] == pytest.approx(24.0 / 6.0, abs=1e-9)     # 24 cm over 3 x 2 m
     assert s["mean_abs_final_heading_deg"] == pytest.approx(34.0 / 3, abs=1e-9)
     assert s["sd_abs_final_heading_deg"] == pytest.approx(math.sqrt(392.0 / 9), abs=1e-9)
     assert s["max_abs_final_heading_deg"] == pytest.approx(20.0, abs=1e-9)
     assert s["lateral_drift_bar_m"] == pytest.approx(0.10)
     assert s["lateral_drift_bar_exceeded"] == 1 and s["meets_lateral_drift_bar"] is False
+    slow = E.straightness_summary([_row(0.03, 0.0, 0.25), _row(0.03, 0.0, -0.1)])     # backwards runs no distance
+    assert slow["lateral_drift_cm_per_m"] == pytest.approx(6.0 / 1.0, abs=1e-9)
+    assert math.isnan(E.straightness_summary([_row(0.03, 0.0, 0.0)])["lateral_drift_cm_per_m"])
     at_bar = E.straightness_summary([_row(0.10, 0.0), _row(-0.099, 0.0)])     # 10 cm meets it
     assert at_bar["lateral_drift_bar_exceeded"] == 0 and at_bar["meets_lateral_drift_bar"] is True
 
@@ -69,7 +74,9 @@ def test_console_prints_the_drift_bar_beside_the_one_verdict():
               "fall_rate_ci95": [0.0, 0.56], "bar_m_per_s": 0.8, "meets_bar": True,
               **E.straightness_summary(rows), "episodes": rows}
     lines = E.result_lines({"courses": ["solid"], "own_courses": ["solid"], "solid": course})
-    assert "  straight: |drift| 8.0 +- 5.1 cm (max 15.0 cm), |heading| 11 +- 7 deg (max 20 deg)" in lines
+    # 24 cm of drift over 3 episodes x 1 m/s x 4 s = 12 m: 2.0 cm per metre run
+    assert ("  straight: |drift| 8.0 +- 5.1 cm (max 15.0 cm; 2.0 cm per metre run), |heading| 11 +- 7 deg"
+            " (max 20 deg)") in lines
     assert "  drift bar: lateral drift <= 10 cm over the episode, 1/3 episodes exceed it, not met" in lines
     assert any("drift -15.0 cm in 4.00 s  heading -20 deg (max 20)" in line for line in lines)
     assert lines[-1] == "verdict: meets the shipping bar on 1/1 own course"

@@ -194,6 +194,7 @@ def _course(speed: float, falls: int, bar: float, own: bool, n: int = 5) -> dict
             "falls": falls, "fall_rate_ci95": [0.0, 0.4], "bar_m_per_s": bar,
             "meets_bar": speed >= bar and falls == 0,
             "mean_abs_lateral_drift_cm": 1.0, "sd_abs_lateral_drift_cm": 0.0, "max_abs_lateral_drift_cm": 1.0,
+            "lateral_drift_cm_per_m": 0.25,
             "mean_abs_final_heading_deg": 3.0, "sd_abs_final_heading_deg": 0.0, "max_abs_final_heading_deg": 3.0,
             "lateral_drift_bar_m": 0.10, "lateral_drift_bar_exceeded": 0, "meets_lateral_drift_bar": True,
             "episodes": [dict(episode, fell=k < falls) for k in range(n)]}

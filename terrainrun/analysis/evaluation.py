@@ -131,13 +131,16 @@ def _episode(agent, env, seed: int, seconds: float) -> dict:
 
 def straightness_summary(rows: list[dict]) -> dict:
     """A course's straightness over its episodes (individuals): |lateral drift| (cm) and |final
-    heading| (deg), mean +- sd (as the speeds') and max, and the drift bar: how many episodes drift
-    more than ``LATERAL_DRIFT_BAR_M``; met when none does."""
+    heading| (deg), mean +- sd (as the speeds') and max; the drift per metre run (cm/m: the summed
+    |drift| over the summed forward distance, so courses run at different speeds compare); and the
+    drift bar: how many episodes drift more than ``LATERAL_DRIFT_BAR_M``; met when none does."""
     drift_cm = 100 * np.array([r["abs_lateral_drift_m"] for r in rows])
     heading = np.abs([r["final_heading_deg"] for r in rows])
     exceed = int(sum(r["abs_lateral_drift_m"] > LATERAL_DRIFT_BAR_M for r in rows))
+    run_m = sum(max(r["speed_m_per_s"] * r["seconds"], 0.0) for r in rows)    # forward distance, m
     return {"mean_abs_lateral_drift_cm": float(np.mean(drift_cm)), "sd_abs_lateral_drift_cm": float(np.std(drift_cm)),
             "max_abs_lateral_drift_cm": float(np.max(drift_cm)),
+            "lateral_drift_cm_per_m": float(np.sum(drift_cm) / run_m) if run_m > 0 else float("nan"),
             "mean_abs_final_heading_deg": float(np.mean(heading)), "sd_abs_final_heading_deg": float(np.std(heading)),
             "max_abs_final_heading_deg": float(np.max(heading)),
             "lateral_drift_bar_m": LATERAL_DRIFT_BAR_M, "lateral_drift_bar_exceeded": exceed,
@@ -265,7 +268,8 @@ def _straightness_lines(r: dict) -> list[str]:
     """A course's straightness (``straightness_summary``) and its drift bar, two console lines."""
     bar_cm = r["lateral_drift_bar_m"] * 100
     return [f"  straight: |drift| {r['mean_abs_lateral_drift_cm']:.1f} +- {r['sd_abs_lateral_drift_cm']:.1f} cm"
-            f" (max {r['max_abs_lateral_drift_cm']:.1f} cm), |heading| {r['mean_abs_final_heading_deg']:.0f} +-"
+            f" (max {r['max_abs_lateral_drift_cm']:.1f} cm; {r['lateral_drift_cm_per_m']:.1f} cm per metre run),"
+            f" |heading| {r['mean_abs_final_heading_deg']:.0f} +-"
             f" {r['sd_abs_final_heading_deg']:.0f} deg (max {r['max_abs_final_heading_deg']:.0f} deg)",
             f"  drift bar: lateral drift <= {bar_cm:g} cm over the episode, {r['lateral_drift_bar_exceeded']}/"
             f"{len(r['episodes'])} episodes exceed it, {'MET' if r['meets_lateral_drift_bar'] else 'not met'}"]
