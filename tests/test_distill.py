@@ -1,6 +1,8 @@
 """Distillation of the terrain specialists into one policy (``training.distill``)."""
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -67,6 +69,7 @@ def test_a_tiny_distillation_writes_an_agent_ppo_can_fine_tune(tmp_path):
 
     from terrainrun.training.agents import load_agent
     from terrainrun.training.config import load_config
+    from terrainrun.training.files import sha256_file
     from terrainrun.training.manifest import write_manifest
     from terrainrun.training.train import _init_from_files
 
@@ -75,6 +78,8 @@ def test_a_tiny_distillation_writes_an_agent_ppo_can_fine_tune(tmp_path):
     teachers = {"solid": Path("agents/LizardSolid-v5"), "granular": Path("agents/LizardGranular-v5")}
     out = D.distill(env_id, cfg, teachers, 0, tmp_path / "LizardMultiTerrain-v5", iterations=2, episodes=1,
                     epochs=1, log=lambda s: None)
+    recorded = json.loads((out / "status.json").read_text())["sha256"]     # as a PPO run's final files
+    assert recorded == {n: sha256_file(out / n) for n in ("model.zip", "vecnormalize.pkl")}
     write_manifest(tmp_path)
     agent = load_agent(out)
     assert agent.env_id == env_id and agent.act(np.zeros(SS.OBS_SIZE)).shape == (15,)

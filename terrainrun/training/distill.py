@@ -185,10 +185,14 @@ def distill(env_id: str, cfg: dict, teachers: dict[str, Path], seed: int, out: P
 
 
 def _write_student(out: Path, model: PPO, vn: VecNormalize, env_id: str, cfg: dict, record: dict) -> None:
-    """The student as an agent directory: model.zip, vecnormalize.pkl, config.yaml, distill.json."""
+    """The student as an agent directory: model.zip, vecnormalize.pkl, config.yaml, distill.json, and
+    status.json with their sha256 (what a PPO run's status.json records of its final files, so the
+    student is shipped and fine-tuned with its files checked)."""
+    from terrainrun.training.checkpoints import save_model_and_stats
+
     out.mkdir(parents=True, exist_ok=True)
-    model.save(out / "model.zip")
-    vn.save(out / "vecnormalize.pkl")
+    hashes = save_model_and_stats(model, vn, out / "model.zip", out / "vecnormalize.pkl")
+    (out / "status.json").write_text(json.dumps({"sha256": hashes}, indent=2) + "\n")
     (out / "config.yaml").write_text(yaml.safe_dump({env_id: cfg, "seed": record["seed"]}, sort_keys=False))
     (out / "meta.json").write_text(json.dumps(run_meta(env_id, cfg, record["seed"]), indent=2) + "\n")
     (out / "distill.json").write_text(json.dumps({"env_id": env_id, **record}, indent=2) + "\n")
