@@ -219,3 +219,23 @@ def test_prior_keywords_are_checked_before_any_run():
         prior_policy("servo", {"reflex_gain": 3.0})
     with pytest.raises(SystemExit):
         A.main(["--prior-env-kwargs", "reflex_gain=2", "x"])        # without --prior
+
+
+def test_a_multi_terrain_agent_runs_on_the_board_at_its_own_version(monkeypatch):
+    """A multi-terrain agent's keywords carry its course draw (course_weights): the rollout is made
+    from the board's own id at the agent's version, so it neither refuses those keywords nor
+    changes the agent's version (v6: muscles, 91 observations)."""
+    from terrainrun.envs.registration import task_kwargs
+    from terrainrun.model.morphology import Morphology
+
+    env_id = "terrainrun/LizardMultiTerrain-v6"
+    agent = A._ZeroResidual(env_id, {k: v for k, v in task_kwargs(env_id).items() if k != "terrain"})
+    made, real_make = [], A.gym.make
+
+    def make(env_id, **kw):
+        made.append(env_id)
+        return real_make(env_id, **kw)
+
+    monkeypatch.setattr(A.gym, "make", make)
+    A.run_individual(agent, Morphology(), 3, 0.2, 0.05, terrain="solid")
+    assert made == ["terrainrun/LizardSolid-v6"]

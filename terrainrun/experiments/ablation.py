@@ -38,7 +38,7 @@ from terrainrun.analysis.metrics import analyse_individual, individual_value
 from terrainrun.analysis.recording import record_policy
 from terrainrun.common import to_jsonable
 from terrainrun.config import check_options
-from terrainrun.envs.registration import course_kwargs
+from terrainrun.envs.registration import course_kwargs, same_version_env_id
 from terrainrun.envs.rewards import MUSCLE_COSTS
 from terrainrun.experiments.foot_use import WARMUP_S
 from terrainrun.model.morphology import sample_individuals
@@ -207,7 +207,8 @@ def measure(ind: dict, arrays: dict, sums: dict) -> dict:
 def run_individual(agent, individual, seed: int, seconds: float, warmup_s: float, terrain: str = TERRAIN) -> dict:
     """One rollout of ``agent`` as ``individual`` on ``terrain`` (episode seed ``seed``), measured."""
     kw = dict(course_kwargs(agent.env_kwargs, terrain), morphology=individual, randomize_morphology=False)
-    env = gym.make(agent.env_id, max_episode_steps=None, **kw)
+    # the course's own id at the agent's version: a multi-terrain agent's id registers its course draw
+    env = gym.make(same_version_env_id(agent.env_id, terrain), max_episode_steps=None, **kw)
     sums = dict.fromkeys(("t_s", "seconds", "distance_m", *COST_KEYS), 0.0)
 
     def add(_reward, info):
