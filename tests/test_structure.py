@@ -23,7 +23,7 @@ LAYERS = (
     ("sim",),
     ("envs", "_autoregister", ""),               # "": the package itself (it installs the registration hook)
     ("training",),
-    ("analysis", "validation", "experiments", "bench"),
+    ("analysis", "validation", "experiments", "bench", "time_to_speed"),
     ("cli",),
 )
 TOP_LIBRARY = ("analysis", "validation", "experiments")
