@@ -66,18 +66,26 @@ def _interleaved(raw, env, rounds: int, env_steps: int, rng) -> tuple[float, flo
     return statistics.median(raws), statistics.median(steps)
 
 
+MAX_STATE_EPISODES = 100      # episodes _visited_states tries for one long enough
+
+
 def _visited_states(env, rng, n: int, every: int = 20) -> list[np.ndarray]:
     """``n`` MuJoCo integration states (controls and applied forces included) that ``env`` visits
     under random actions, all within one episode (a multi-terrain reset builds another model)."""
     model, spec = None, mujoco.mjtState.mjSTATE_INTEGRATION
-    states = []
+    states, episodes = [], 1
     env.reset(seed=0)
     while len(states) < n:
         for _ in range(every):
             _, _, term, trunc, _ = env.step(rng.uniform(-1, 1, env.action_space.shape).astype(np.float32))
             if term or trunc:
+                if episodes == MAX_STATE_EPISODES:
+                    raise RuntimeError(f"{env.spec.id if env.spec else env}: {episodes} episodes under random actions"
+                                       f" all ended within {n * every} steps; the compiled step is timed on {n}"
+                                       f" states {every} steps apart in one episode")
                 env.reset()
                 states.clear()
+                episodes += 1
         model, data = env.unwrapped.sim.model, env.unwrapped.sim.data
         s = np.empty(mujoco.mj_stateSize(model, spec))
         mujoco.mj_getState(model, data, s, spec)

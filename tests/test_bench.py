@@ -117,3 +117,16 @@ def test_each_budget_is_set_beside_mujocos_own_step_of_the_model():
     two = next(x for x in lines if "n_envs=2 vs n_envs=1" in x)
     # 1e6/900/1.2 - (1e6/1000 - 300) = 226 us: below MuJoCo's own 250
     assert "(the target needs less than MuJoCo's own step)" in two
+
+
+def test_the_states_of_the_compiled_step_timing_come_from_one_episode_or_a_clear_error():
+    import gymnasium as gym
+    import numpy as np
+
+    from terrainrun.bench import MAX_STATE_EPISODES, _visited_states
+    env = gym.make("terrainrun/LizardSolid-v5")
+    states = _visited_states(env, np.random.default_rng(0), 3, every=5)
+    assert len(states) == 3 and len({s.tobytes() for s in states}) == 3
+    short = gym.make("terrainrun/LizardSolid-v5", max_episode_steps=4)      # every episode ends first
+    with pytest.raises(RuntimeError, match=f"{MAX_STATE_EPISODES} episodes under random actions all ended"):
+        _visited_states(short, np.random.default_rng(0), 3, every=5)
