@@ -72,7 +72,7 @@ MAX_STATE_EPISODES = 100      # episodes _visited_states tries for one long enou
 def _visited_states(env, rng, n: int, every: int = 20) -> list[np.ndarray]:
     """``n`` MuJoCo integration states (controls and applied forces included) that ``env`` visits
     under random actions, all within one episode (a multi-terrain reset builds another model)."""
-    model, spec = None, mujoco.mjtState.mjSTATE_INTEGRATION
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
     states, episodes = [], 1
     env.reset(seed=0)
     while len(states) < n:

@@ -310,3 +310,16 @@ def test_a_distill_stage_takes_teachers_of_its_own_version(tmp_path, capsys, at_
     assert main(["train", "--config", path, "--stages", "--out", str(out), "--dry-run"]) == 2
     assert fragment in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_a_teacher_is_an_agent_of_the_students_version():
+    """The rule the CLI and a stages file's plan share (``wrong_teacher``): a surface's teacher is
+    that surface's id at the student's version, a crossing teacher any id of that version."""
+    from terrainrun.training.stages import wrong_teacher
+    v6 = "terrainrun/LizardMultiTerrain-v6"
+    assert wrong_teacher(v6, "solid", "terrainrun/LizardSolid-v6") is None
+    assert wrong_teacher(v6, "solid", "terrainrun/LizardSolid-v5") == "terrainrun/LizardSolid-v6"
+    assert wrong_teacher(v6, "granular", "terrainrun/LizardSolid-v6") == "terrainrun/LizardGranular-v6"
+    assert wrong_teacher(v6, "crossing", "terrainrun/LizardTransition-v6") is None
+    assert wrong_teacher(v6, "crossing", "terrainrun/LizardGranular-v5") == "any v6 id"
+    assert wrong_teacher("terrainrun/LizardTransition-v5", "solid", "terrainrun/LizardSolid-v5") is None

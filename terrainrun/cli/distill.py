@@ -13,17 +13,11 @@ from __future__ import annotations
 from pathlib import Path
 
 from terrainrun.cli import checks
-from terrainrun.envs.registration import (
-    TERRAIN_ENV_ID,
-    env_version,
-    registered_versions,
-    same_version_env_id,
-    terrain_env_id,
-)
+from terrainrun.envs.registration import TERRAIN_ENV_ID, registered_versions, terrain_env_id
 from terrainrun.outputs import check_output_dir
 from terrainrun.training.agents import inspect_agent
 from terrainrun.training.config import load_config
-from terrainrun.training.stages import DEFAULT_TEACHERS
+from terrainrun.training.stages import DEFAULT_TEACHERS, wrong_teacher
 
 # the ids a student can run on: the multi-terrain course and the transition track, every version
 STUDENT_ENV_IDS = [terrain_env_id(t, v) for v in registered_versions() for t in ("multi", "transition")]
@@ -41,8 +35,8 @@ def add_parser(sub) -> None:
     p.add_argument("--granular", default=DEFAULT_TEACHERS["granular"],
                    help="granular teacher, an agent of --env's version (default: %(default)s, the shipped v5 one)")
     p.add_argument("--crossing", metavar="AGENT_DIR",
-                   help="teacher near a sand-to-board boundary (an agent of any of the ids: they share"
-                        " observation, action and reward); default: none, the surfaces' teachers")
+                   help="teacher near a sand-to-board boundary (an agent of any id of --env's version: they"
+                        " share observation, action and reward); default: none, the surfaces' teachers")
     p.add_argument("--crossing-window", type=float, nargs=2, metavar=("LO_M", "HI_M"), default=None,
                    help="CoM positions relative to the sand-to-board boundary, m, where --crossing labels"
                         " (default: training.distill.CROSSING_WINDOW_M)")
@@ -58,6 +52,16 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run)
 
 
+def _check_teacher(args, surface: str, agent_dir: Path) -> None:
+    """The teacher agent of ``surface`` has the student's version (``stages.wrong_teacher``): its
+    dynamics, observation and cost."""
+    env_id = inspect_agent(agent_dir).env_id
+    allowed = wrong_teacher(args.env, surface, env_id)
+    if allowed is not None:
+        raise ValueError(f"--{surface} {str(agent_dir)!r} is an agent of {env_id}; allowed: an agent of"
+                         f" {allowed} (the version of --env {args.env})")
+
+
 def run(args) -> int:
     from terrainrun.training.distill import CROSSING_WINDOW_M, distill
     from terrainrun.training.train import new_run_dir
@@ -68,22 +72,15 @@ def run(args) -> int:
     cfg = load_config(args.config, args.env)
     teachers = {"solid": Path(args.solid), "granular": Path(args.granular)}
     for surface, d in teachers.items():
-        files = inspect_agent(d)       # a missing or unreadable teacher fails here, before any work
-        wanted = same_version_env_id(args.env, surface)     # the student's dynamics, observation and cost
-        if files.env_id != wanted:
-            raise ValueError(f"--{surface} {str(d)!r} is an agent of {files.env_id}; allowed: an agent of"
-                             f" {wanted} (the version of --env {args.env})")
+        _check_teacher(args, surface, d)  # a missing or unreadable teacher fails here, before any work
     window = tuple(args.crossing_window) if args.crossing_window is not None else CROSSING_WINDOW_M
     for v in window:
         checks.number("--crossing-window", v, -1.0, 1.0, unit="m")
     if not window[0] < window[1]:
         raise ValueError(f"--crossing-window has value {list(window)}; allowed: LO_M < HI_M")
     if args.crossing is not None:
-        crossing = inspect_agent(args.crossing).env_id    # any id of the version: they share observation,
-        if env_version(crossing) != env_version(args.env):  # action and reward
-            raise ValueError(f"--crossing {args.crossing!r} is an agent of {crossing}; allowed: an agent of any"
-                             f" {env_version(args.env)} id (the version of --env {args.env})")
         teachers["crossing"] = Path(args.crossing)
+        _check_teacher(args, "crossing", teachers["crossing"])
     check_output_dir(args.out, "--out")
     out = new_run_dir(Path(args.out), args.env, kind="distill")
     distill(args.env, cfg, teachers, args.seed, out, args.iterations, args.episodes, args.epochs,

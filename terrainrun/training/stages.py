@@ -365,17 +365,23 @@ def plan(family: Family, stages: list[Stage], out: Path) -> list[Planned]:
     return planned
 
 
-def _check_teacher(env_id: str, surface: str, teacher: str, teacher_env_id: str, where: str) -> None:
-    """A surface's teacher is an agent of that surface at the student's version; the crossing
-    teacher an agent of any id at that version (they share observation, action and reward)."""
+def wrong_teacher(student_env_id: str, surface: str, teacher_env_id: str) -> str | None:
+    """None when an agent of ``teacher_env_id`` may teach a student of ``student_env_id`` on
+    ``surface`` ("solid", "granular": an agent of that surface at the student's version;
+    "crossing": of any id at that version, which share observation, action and reward); else what
+    is allowed, in words (for the caller's error)."""
     from terrainrun.envs.registration import env_version, same_version_env_id
 
     if surface == "crossing":
-        ok, allowed = env_version(teacher_env_id) == env_version(env_id), f"any {env_version(env_id)} id"
-    else:
-        allowed = same_version_env_id(env_id, surface)
-        ok = teacher_env_id == allowed
-    if not ok:
+        version = env_version(student_env_id)
+        return None if env_version(teacher_env_id) == version else f"any {version} id"
+    wanted = same_version_env_id(student_env_id, surface)
+    return None if teacher_env_id == wanted else wanted
+
+
+def _check_teacher(env_id: str, surface: str, teacher: str, teacher_env_id: str, where: str) -> None:
+    allowed = wrong_teacher(env_id, surface, teacher_env_id)
+    if allowed is not None:
         raise ConfigError(f"{where}: distill key {surface!r} has value {teacher!r}, an agent of {teacher_env_id};"
                           f" allowed: an agent of {allowed} (the version of {env_id})")
 
